@@ -1,0 +1,111 @@
+"""One exception hierarchy for the whole package.
+
+Every message says what was expected and what was received ("expected X, got Y").
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+
+class DobhsmicError(Exception):
+    """Base class of every error raised by dobhsmic."""
+
+
+class ConfigError(DobhsmicError, ValueError):
+    """An invalid configuration value, parameter or file."""
+
+
+class InputError(DobhsmicError, ValueError):
+    """Invalid runtime input: wrong size, NaN or Inf, out-of-order data."""
+
+
+class ModelError(DobhsmicError):
+    """A robot model could not be built or is inconsistent."""
+
+
+class IKError(DobhsmicError):
+    """Inverse kinematics failed in a way the caller asked to be raised."""
+
+
+def as_vector(name: str, value: ArrayLike, size: int, *,
+              error: type[DobhsmicError] = ConfigError,
+              finite: bool = True) -> NDArray[np.float64]:
+    """Return ``value`` as a float vector of ``size`` elements or raise.
+
+    Args:
+        name: Name used in the error message.
+        value: Anything numpy can turn into a 1-D float array (a scalar is broadcast).
+        size: Expected number of elements.
+        error: Exception class to raise.
+        finite: Reject NaN and Inf when true.
+
+    Returns:
+        A new contiguous float64 array of shape ``(size,)``.
+
+    Raises:
+        DobhsmicError: Of class ``error`` when the value has the wrong size or is not finite.
+    """
+    try:
+        arr = np.array(value, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise error(f'{name}: expected {size} numbers, got {value!r}') from exc
+    if arr.ndim == 0:
+        arr = np.full(size, float(arr))
+    if arr.shape != (size,):
+        raise error(f'{name}: expected {size} numbers, got shape {arr.shape}')
+    if finite and not np.all(np.isfinite(arr)):
+        raise error(f'{name}: expected finite numbers, got {arr.tolist()}')
+    return np.ascontiguousarray(arr)
+
+
+def as_matrix(name: str, value: ArrayLike, shape: tuple[int, int], *,
+              error: type[DobhsmicError] = ConfigError) -> NDArray[np.float64]:
+    """Return ``value`` as a finite float matrix of ``shape`` or raise.
+
+    A 1-D value of length ``shape[0]`` is taken as the diagonal of a square matrix.
+
+    Args:
+        name: Name used in the error message.
+        value: Matrix, or diagonal as a vector.
+        shape: Expected shape.
+        error: Exception class to raise.
+
+    Returns:
+        A float64 array of ``shape``.
+
+    Raises:
+        DobhsmicError: Of class ``error`` on a wrong shape or non-finite entries.
+    """
+    arr = np.array(value, dtype=np.float64)
+    if arr.ndim == 1 and shape[0] == shape[1] and arr.shape == (shape[0],):
+        arr = np.diag(arr)
+    if arr.shape != shape:
+        raise error(f'{name}: expected shape {shape}, got {arr.shape}')
+    if not np.all(np.isfinite(arr)):
+        raise error(f'{name}: expected finite numbers, got {arr.tolist()}')
+    return arr
+
+
+def require(condition: bool, error: type[DobhsmicError], message: str) -> None:
+    """Raise ``error(message)`` unless ``condition`` holds (never use ``assert`` for input).
+
+    Args:
+        condition: The check that must hold.
+        error: Exception class to raise.
+        message: An "expected X, got Y" message.
+
+    Raises:
+        DobhsmicError: Of class ``error`` when ``condition`` is false.
+    """
+    if not condition:
+        raise error(message)
+
+
+def describe(value: Any) -> str:
+    """Short representation of a value for error messages."""
+    text = repr(value)
+    return text if len(text) <= 80 else text[:77] + '...'

@@ -1,0 +1,48 @@
+"""ament_python set-up of the dobhsmic package (colcon and pip both use it)."""
+
+from glob import glob
+import os
+
+from setuptools import setup
+
+PACKAGE = 'dobhsmic'
+
+
+def tree(directory):
+    """Return data_files entries that install ``directory`` into share/dobhsmic keeping paths."""
+    entries = {}
+    for path in glob(os.path.join(directory, '**', '*'), recursive=True):
+        if os.path.isfile(path):
+            target = os.path.join('share', PACKAGE, os.path.dirname(path))
+            entries.setdefault(target, []).append(path)
+    return sorted(entries.items())
+
+
+setup(
+    name=PACKAGE,
+    version='0.1.0',
+    packages=[
+        'dobhsmic', 'dobhsmic.core', 'dobhsmic.nodes', 'dobhsmic.tools', 'sim_bridge',
+    ],
+    package_data={'dobhsmic': ['py.typed'], 'sim_bridge': ['py.typed']},
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE]),
+        ('share/' + PACKAGE, ['package.xml']),
+        ('share/' + PACKAGE + '/launch', glob('launch/*.launch.py')),
+    ] + tree('config') + tree('description'),
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='dobhsmic developers',
+    maintainer_email='dobhsmic@example.com',
+    description='Sensorless constant contact-force control (momentum observer + HSMIC).',
+    license='Apache-2.0',
+    tests_require=['pytest'],
+    entry_points={
+        'console_scripts': [
+            'servo_bridge = sim_bridge.servo_bridge_node:main',
+            'disturbance_observer = dobhsmic.nodes.disturbance_observer_node:main',
+            'hsmic_controller = dobhsmic.nodes.hsmic_controller_node:main',
+            'dobhsmic = sim_bridge.cli:main',
+        ],
+    },
+)
