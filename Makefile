@@ -1,0 +1,36 @@
+# dobhsmic: the two commands of the README.
+#   make run    set everything up (first time only) and run the main job
+#   make test   set up if needed and run the whole test suite (lint and mypy included)
+VENV ?= .venv
+BIN := $(VENV)/bin
+OUT ?= results/exp3_-40N
+
+.PHONY: setup run test test-fast bench report description clean
+
+setup:
+	@./scripts/setup.sh
+
+run: setup
+	@$(BIN)/dobhsmic experiment config/scenarios/exp3.yaml --set controller.desired_force_n=-40 \
+		--ros --out $(OUT)
+
+test: setup
+	@$(BIN)/python -m pytest -q
+
+test-fast: setup
+	@$(BIN)/python -m pytest -q -m 'not ros and not slow'
+
+bench: setup
+	@$(BIN)/python scripts/bench_core_model.py
+	@$(BIN)/python scripts/bench_controller.py
+	@$(BIN)/python scripts/bench_sim.py
+	@$(BIN)/python scripts/bench_lockstep.py
+
+report: setup
+	@$(BIN)/dobhsmic report
+
+description: setup
+	@$(BIN)/python -m dobhsmic.core.description
+
+clean:
+	rm -rf build install log results .pytest_cache .mypy_cache .ruff_cache

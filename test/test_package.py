@@ -1,0 +1,138 @@
+"""Package-level checks: colcon install layout, the core/ROS split, lint and types (issue #2)."""
+
+from __future__ import annotations
+
+import ast
+import os
+from pathlib import Path
+import re
+import shutil
+import subprocess
+import sys
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+EXECUTABLES = ('servo_bridge', 'disturbance_observer', 'hsmic_controller', 'dobhsmic')
+LINTED = ['dobhsmic', 'sim_bridge', 'test', 'scripts', 'launch', 'setup.py']
+
+
+def _imports(path: Path) -> set[str]:
+    tree = ast.parse(path.read_text(encoding='utf-8'))
+    names: set[str] = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            names.update(alias.name.split('.')[0] for alias in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            names.add(node.module.split('.')[0])
+    return names
+
+
+def test_core_never_imports_ros_or_the_simulator() -> None:
+    files = sorted((ROOT / 'dobhsmic' / 'core').glob('*.py'))
+    assert len(files) >= 5
+    for path in files:
+        bad = _imports(path) & {'rclpy', 'sim_bridge', 'launch', 'launch_ros'}
+        assert not bad, f'{path.relative_to(ROOT)} imports {sorted(bad)}'
+    for path in sorted((ROOT / 'dobhsmic').rglob('*.py')):
+        assert 'sim_bridge' not in _imports(path), f'{path.relative_to(ROOT)} imports sim_bridge'
+
+
+def test_core_imports_without_rclpy_on_the_path() -> None:
+    modules = sorted(p.stem for p in (ROOT / 'dobhsmic' / 'core').glob('*.py')
+                     if p.stem != '__init__')
+    code = (
+        'import sys\n'
+        'class Block:\n'
+        '    def find_spec(self, name, path=None, target=None):\n'
+        '        if name.split(".")[0] in ("rclpy", "rosidl_runtime_py", "sim_bridge"):\n'
+        '            raise ImportError("blocked " + name)\n'
+        'sys.meta_path.insert(0, Block())\n'
+        'import importlib\n'
+        f'for m in {modules!r}:\n'
+        '    importlib.import_module("dobhsmic.core." + m)\n'
+        'print("ok", len(sys.modules))\n')
+    result = subprocess.run([sys.executable, '-c', code], cwd=ROOT, capture_output=True,
+                            text=True, timeout=120)
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.startswith('ok')
+
+
+@pytest.fixture(scope='module')
+def colcon_install(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    colcon = shutil.which('colcon') or str(Path(sys.executable).parent / 'colcon')
+    if not Path(colcon).exists():
+        pytest.fail('colcon is not installed: run the README set-up command')
+    ws = tmp_path_factory.mktemp('colcon_ws')
+    (ws / 'src').mkdir()
+    ignore = shutil.ignore_patterns('.venv', '.git', 'build', 'install', 'log', 'results',
+                                    '__pycache__', '*.egg-info', '.*_cache')
+    shutil.copytree(ROOT, ws / 'src' / 'dobhsmic', ignore=ignore)
+    env = dict(os.environ)
+    result = subprocess.run([colcon, 'build', '--base-paths', 'src'], cwd=ws, env=env,
+                            capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stdout + result.stderr
+    return ws / 'install' / 'dobhsmic'
+
+
+def test_colcon_build_installs_what_ros2_run_and_launch_look_up(colcon_install: Path) -> None:
+    for exe in EXECUTABLES:
+        path = colcon_install / 'lib' / 'dobhsmic' / exe
+        assert path.is_file() and os.access(path, os.X_OK), f'missing executable {exe}'
+    marker = colcon_install / 'share' / 'ament_index' / 'resource_index' / 'packages'
+    assert (marker / 'dobhsmic').is_file()
+    share = colcon_install / 'share' / 'dobhsmic'
+    assert (share / 'package.xml').is_file()
+    assert (share / 'launch' / 'sim.launch.py').is_file()
+    for src in (ROOT / 'config').rglob('*'):
+        if src.is_file():
+            assert (share / src.relative_to(ROOT)).is_file(), f'not installed: {src}'
+    for src in (ROOT / 'description').glob('*'):
+        assert (share / 'description' / src.name).is_file()
+
+
+def test_launch_file_names_only_installed_things(colcon_install: Path) -> None:
+    text = (ROOT / 'launch' / 'sim.launch.py').read_text(encoding='utf-8')
+    ast.parse(text)
+    executables = set(re.findall(r"executable\s*=\s*'([^']+)'", text))
+    assert executables == {'servo_bridge', 'disturbance_observer', 'hsmic_controller'}
+    for exe in executables:
+        assert (colcon_install / 'lib' / 'dobhsmic' / exe).is_file()
+    params = set(re.findall(r"'([\w/.-]+\.yaml)'", text))
+    assert params, 'the launch file should load parameter files from config/'
+    share = colcon_install / 'share' / 'dobhsmic'
+    for name in params:
+        candidates = [share / name, share / 'config' / name]
+        assert any(c.is_file() for c in candidates), f'launch names missing file {name}'
+
+
+def test_package_xml_declares_the_dependencies() -> None:
+    text = (ROOT / 'package.xml').read_text(encoding='utf-8')
+    assert '<package format="3">' in text
+    assert '<build_type>ament_python</build_type>' in text
+    for dep in ('rclpy', 'sensor_msgs', 'geometry_msgs', 'std_msgs', 'std_srvs',
+                'rosgraph_msgs', 'python3-numpy', 'python3-scipy', 'pinocchio',
+                'python3-matplotlib'):
+        assert f'<exec_depend>{dep}</exec_depend>' in text, dep
+    assert '<test_depend>python3-pytest</test_depend>' in text
+
+
+def _tool(name: str) -> str:
+    path = shutil.which(name) or str(Path(sys.executable).parent / name)
+    if not Path(path).exists():
+        pytest.fail(f'{name} is not installed: run the README set-up command')
+    return path
+
+
+def test_lint_ament_style() -> None:
+    """99 columns, single quotes, import order, docstrings on public API (ruff config)."""
+    targets = [t for t in LINTED if (ROOT / t).exists()]
+    result = subprocess.run([_tool('ruff'), 'check', '--no-cache', *targets], cwd=ROOT,
+                            capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stdout[-6000:] + result.stderr
+
+
+def test_mypy_on_the_core() -> None:
+    result = subprocess.run([_tool('mypy'), '--no-incremental', 'dobhsmic/core'], cwd=ROOT,
+                            capture_output=True, text=True, timeout=600)
+    assert result.returncode == 0, result.stdout[-6000:] + result.stderr
