@@ -647,14 +647,33 @@ def write_description_files(root: str | Path) -> list[Path]:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Console entry: regenerate the description files in the source tree."""
+    """Console entry: regenerate the shipped files, or write one model for a profile.
+
+    ``python -m dobhsmic.core.description`` regenerates ``description/`` in the source tree;
+    ``python -m dobhsmic.core.description --profile NAME --format urdf -o FILE`` writes the
+    nominal model of profile ``NAME`` (``--true`` for the true model).
+    """
     import argparse
-    parser = argparse.ArgumentParser(description='Regenerate the robot description files.')
+    parser = argparse.ArgumentParser(description='Generate the robot description files.')
     parser.add_argument('--root', default=str(Path(__file__).resolve().parents[2]),
                         help='package source directory (default: this source tree)')
+    parser.add_argument('--profile', help='write the nominal model of this profile')
+    parser.add_argument('--true', action='store_true', help='write the true model instead')
+    parser.add_argument('--format', choices=('urdf', 'mjcf'), default='urdf')
+    parser.add_argument('-o', '--output', help='output file (default: stdout)')
     args = parser.parse_args(argv)
-    for path in write_description_files(args.root):
-        print(f'wrote {path}')
+    if args.profile is None and not args.true:
+        for path in write_description_files(args.root):
+            print(f'wrote {path}')
+        return 0
+    spec = load_spec()
+    if not args.true:
+        spec = nominal_spec(spec, load_profile_perturbation(args.profile))
+    text = generate_urdf(spec) if args.format == 'urdf' else generate_mjcf(spec)
+    if args.output:
+        Path(args.output).write_text(text, encoding='utf-8')
+    else:
+        print(text, end='')
     return 0
 
 
