@@ -1,0 +1,240 @@
+"""Inverse kinematics: damped least squares on SE(3), warm-started, step- and limit-bounded.
+
+Per iteration, with ``T = base_T_tool(q)`` and the target ``T_t``:
+
+    e  = log6(T^-1 T_t)                      twist in the current tool frame (LOCAL)
+    Je = Jlog6(T_t^-1 T) J_local(q)          (Jlog6 ~ I when |e| < 1e-3: small-error form)
+    dq = Je^T (Je Je^T + damping I)^-1 e
+
+(``T(q + dq) = T exp(J dq)``, so with ``Jlog6 = I`` one step lands exactly on the target to
+first order.) After each step ``q`` is clamped to ``[lower + margin, upper - margin]`` and the
+total change from the seed is scaled so ``|q - q_seed|_inf <= max_step_rad``; when the scaling
+binds the solver stops with :attr:`IKStatus.STEP_LIMITED`. The solution returned never jumps
+more than ``max_step_rad`` from the seed, converged or not. Convergence is
+``|p_t - p| <= tolerance_m`` and rotation angle ``<= tolerance_rad``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import enum
+import math
+from typing import Any, NamedTuple
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+import pinocchio as pin
+from scipy.linalg import lapack
+
+from dobhsmic.core.dynamics import RobotDynamics, check_vector
+from dobhsmic.core.errors import ConfigError, InputError, as_matrix, describe, require
+
+Array = NDArray[np.float64]
+
+_SMALL_ERROR = 1e-3
+
+
+@dataclass(frozen=True)
+class IKConfig:
+    """Settings of :class:`IKSolver` (validated on construction).
+
+    Attributes:
+        max_iterations: Iterations per solve (>= 1).
+        tolerance_m: Position tolerance (> 0), m.
+        tolerance_rad: Orientation tolerance (> 0), rad.
+        damping: ``lambda^2`` added to ``J J^T`` (>= 0).
+        max_step_rad: Largest joint change ever returned relative to ``q_seed`` (> 0), rad.
+        joint_margin_rad: Distance kept from each joint limit (>= 0), rad.
+    """
+
+    max_iterations: int = 10
+    tolerance_m: float = 1e-6
+    tolerance_rad: float = 1e-5
+    damping: float = 1e-8
+    max_step_rad: float = 0.05
+    joint_margin_rad: float = 0.01
+
+    def __post_init__(self) -> None:
+        require(isinstance(self.max_iterations, (int, np.integer))
+                and not isinstance(self.max_iterations, bool) and self.max_iterations >= 1,
+                ConfigError,
+                f'max_iterations: expected an integer >= 1, got {describe(self.max_iterations)}')
+        for name in ('tolerance_m', 'tolerance_rad', 'max_step_rad'):
+            value = _number(name, getattr(self, name))
+            require(value > 0.0, ConfigError, f'{name}: expected a number > 0, got {value!r}')
+            object.__setattr__(self, name, value)
+        for name in ('damping', 'joint_margin_rad'):
+            value = _number(name, getattr(self, name))
+            require(value >= 0.0, ConfigError, f'{name}: expected a number >= 0, got {value!r}')
+            object.__setattr__(self, name, value)
+        object.__setattr__(self, 'max_iterations', int(self.max_iterations))
+
+    @classmethod
+    def from_mapping(cls, values: dict[str, Any]) -> IKConfig:
+        """Build from a mapping with the attribute names as keys (unknown keys rejected)."""
+        allowed = {f for f in cls.__dataclass_fields__}
+        unknown = sorted(set(values) - allowed)
+        require(not unknown, ConfigError,
+                f'ik config: expected keys among {sorted(allowed)}, got unknown {unknown}')
+        return cls(**values)
+
+
+def _number(name: str, value: Any) -> float:
+    try:
+        out = float(value)
+    except (TypeError, ValueError) as exc:
+        raise ConfigError(f'{name}: expected a number, got {describe(value)}') from exc
+    require(math.isfinite(out), ConfigError, f'{name}: expected a finite number, got {out!r}')
+    return out
+
+
+class IKStatus(enum.Enum):
+    """Outcome of :meth:`IKSolver.solve`."""
+
+    CONVERGED = 'converged'
+    MAX_ITERATIONS = 'max_iterations'
+    STEP_LIMITED = 'step_limited'
+    SINGULAR = 'singular'
+
+
+class IKResult(NamedTuple):
+    """Result of one solve.
+
+    Attributes:
+        q: Joint solution (6,), rad; ``|q - q_seed|_inf <= max_step_rad`` always.
+        converged: True when both tolerances hold at ``q``.
+        status: Why the solver stopped.
+        position_error_m: ``|p_target - p(q)|``, m.
+        orientation_error_rad: Rotation angle of ``R(q)^T R_target``, rad.
+        iterations: DLS updates applied.
+    """
+
+    q: Array
+    converged: bool
+    status: IKStatus
+    position_error_m: float
+    orientation_error_rad: float
+    iterations: int
+
+
+class IKSolver:
+    """Damped-least-squares IK of the tool frame (see the module docstring)."""
+
+    def __init__(self, dynamics: RobotDynamics, config: IKConfig | None = None) -> None:
+        """Create a solver sharing the model (not the data) of ``dynamics``.
+
+        Args:
+            dynamics: Robot model; its tool frame is solved for.
+            config: Settings (defaults if None).
+        """
+        self.config = IKConfig() if config is None else config
+        if not isinstance(self.config, IKConfig):
+            raise ConfigError(f'config: expected an IKConfig, got {describe(config)}')
+        self.dynamics = dynamics
+        self.model = dynamics.model
+        self.data = dynamics.model.createData()
+        self.frame_id = dynamics.tool_frame_id
+        margin = self.config.joint_margin_rad
+        self.lower_rad = dynamics.lower_rad + margin
+        self.upper_rad = dynamics.upper_rad - margin
+        if np.any(self.lower_rad > self.upper_rad):
+            raise ConfigError(f'joint_margin_rad: expected less than half of every joint range, '
+                              f'got {margin!r}')
+        self._singular_threshold = dynamics.singular_value_threshold
+        self._damp_eye = (self.config.damping * np.eye(6)) if self.config.damping > 0.0 else None
+
+    def solve(self, target_pose: ArrayLike, q_seed: ArrayLike) -> IKResult:
+        """Solve for ``base_T_tool(q) = target_pose`` starting from ``q_seed``.
+
+        Args:
+            target_pose: ``base_T_tool`` target (4, 4).
+            q_seed: Warm start (6,), rad (usually the previous solution).
+
+        Returns:
+            :class:`IKResult`; non-convergence is reported in ``status``, never raised.
+
+        Raises:
+            InputError: On a malformed target or seed.
+        """
+        target_arr = _check_target(target_pose)
+        seed = check_vector('q_seed', q_seed)
+        target = pin.SE3(target_arr)
+        cfg = self.config
+        model, data, fid = self.model, self.data, self.frame_id
+        lower, upper = self.lower_rad, self.upper_rad
+        max_step = cfg.max_step_rad
+        tol_m, tol_rad = cfg.tolerance_m, cfg.tolerance_rad
+        target_inv = target.inverse()
+        damp_eye = self._damp_eye
+
+        q = np.minimum(np.maximum(seed, lower), upper)
+        if max(map(abs, (q - seed).tolist())) > max_step:
+            q = _limit_step(seed, q, max_step)
+        status = IKStatus.MAX_ITERATIONS
+        iterations = 0
+        while True:
+            pin.computeJointJacobians(model, data, q)
+            current = pin.updateFramePlacement(model, data, fid)
+            delta = current.actInv(target)                    # T^-1 T_t
+            err = pin.log6(delta).vector
+            e = err.tolist()
+            pos_err = math.hypot(*delta.translation.tolist())
+            rot_err = math.hypot(e[3], e[4], e[5])
+            if pos_err <= tol_m and rot_err <= tol_rad:
+                status = IKStatus.CONVERGED
+                break
+            if iterations >= cfg.max_iterations or status is IKStatus.STEP_LIMITED:
+                if status is not IKStatus.STEP_LIMITED:
+                    status = IKStatus.MAX_ITERATIONS
+                break
+            jac = pin.getFrameJacobian(model, data, fid, pin.LOCAL)
+            if math.hypot(*e) > _SMALL_ERROR:
+                jac = pin.Jlog6(target_inv * current).dot(jac)
+            jjt = jac.dot(jac.T)
+            if damp_eye is not None:
+                jjt += damp_eye
+            _, y, info = lapack.dposv(jjt, err)
+            if info != 0:
+                status = IKStatus.SINGULAR
+                break
+            q_new = np.minimum(np.maximum(q + jac.T.dot(y), lower), upper)
+            iterations += 1
+            if max(map(abs, (q_new - seed).tolist())) > max_step:
+                q = _limit_step(seed, q_new, max_step)
+                status = IKStatus.STEP_LIMITED
+            else:
+                q = q_new
+        if status is IKStatus.MAX_ITERATIONS and self._near_singular(q):
+            status = IKStatus.SINGULAR
+        return IKResult(q, status is IKStatus.CONVERGED, status, pos_err, rot_err, iterations)
+
+    def _near_singular(self, q: Array) -> bool:
+        jac = pin.computeFrameJacobian(self.model, self.data, q, self.frame_id, pin.LOCAL)
+        w = np.linalg.eigvalsh(jac.dot(jac.T))
+        return bool(w[0] < self._singular_threshold ** 2)
+
+
+def _check_target(target_pose: ArrayLike) -> Array:
+    """Return the target as a (4, 4) float array or raise :class:`InputError` (cheap checks)."""
+    if type(target_pose) is np.ndarray and target_pose.shape == (4, 4) \
+            and target_pose.dtype == np.float64:
+        arr = target_pose
+    else:
+        arr = as_matrix('target_pose', target_pose, (4, 4), error=InputError)
+    f = arr.ravel().tolist()
+    det = (f[0] * (f[5] * f[10] - f[6] * f[9]) - f[1] * (f[4] * f[10] - f[6] * f[8])
+           + f[2] * (f[4] * f[9] - f[5] * f[8]))
+    if not (math.isfinite(sum(f)) and abs(det - 1.0) < 1e-6
+            and f[12] == 0.0 and f[13] == 0.0 and f[14] == 0.0 and f[15] == 1.0):
+        raise InputError(f'target_pose: expected a finite homogeneous transform with a rotation '
+                         f'block, got {describe(arr.tolist())}')
+    return arr
+
+
+def _limit_step(seed: Array, q: Array, max_step: float) -> Array:
+    """Scale ``q - seed`` so its largest component is ``max_step`` (tiny margin inside)."""
+    delta = q - seed
+    largest = float(np.abs(delta).max())
+    if largest <= max_step:
+        return q
+    return np.asarray(seed + delta * (max_step * (1.0 - 1e-12) / largest))

@@ -1,0 +1,586 @@
+"""Generalized-momentum disturbance observer (paper eqs. 7-11) and the naive estimate.
+
+Continuous time (eqs. 7-10), with ``beta = tau + C_r^T dq - G - tau_f + tau_comp``::
+
+    p     = M(q) dq
+    p_hat = p(0) + integral_0^t (beta + r) dt          (p_hat(0) = p(0))
+    r     = K_I (p - p_hat)
+
+so ``r_dot = K_I (p_dot - beta - r)``: each ``r_i`` is a first-order low-pass (time constant
+``1 / K_I,i``) of the disturbance ``p_dot - beta = tau_ext + model_error - tau_comp``. With
+``tau_comp`` equal to the model error, ``r`` converges to the external joint torque
+``tau_ext = J^T F`` and ``F_hat = J^-T r`` (eq. 11) to the external wrench on tool0 (the
+damped inverse of :mod:`dobhsmic.core.dynamics`). No joint acceleration is used anywhere.
+
+Discrete time (sample period ``dt``, index k). Over one period the disturbance
+``d = p_dot - beta`` is taken as constant and ``beta`` as linear in time, which gives the
+exact solution of the first-order law above:
+
+    d_k   = (p_k - p_{k-1}) / dt - (beta_k + beta_{k-1}) / 2      (trapezoidal beta)
+    r_k   = a r_{k-1} + (1 - a) d_k,        a = exp(-K_I dt)      (per joint)
+    p_hat_k = p_k - r_k / K_I
+
+It is unconditionally stable (``0 < a < 1`` for any gain), needs only the momentum difference
+(no acceleration) and for a step of the external torque aligned with a sample reproduces
+``r(t_k) = tau_ext (1 - exp(-K_I t_k))`` exactly.
+
+The naive estimate beside it (the paper's "direct estimate through the Jacobian and the joint
+torques", DESIGN.md section 9) is the quasi-static one without observer dynamics:
+
+    naive_wrench = J^-T (tau_model - tau_measured),   tau_model = G + tau_f + C_r dq
+
+It ignores ``M ddq`` (no acceleration is ever used) and applies no compensation. Sign: from
+eq. 1, ``tau_d = M ddq + C_r dq + G + tau_f - tau``, so the model torque minus the measured
+torque is the disturbance ON the robot, the same quantity ``r`` estimates and the sign
+DESIGN.md section 4 requires for every wrench; DESIGN.md section 9 writes the difference the
+other way round (``tau_measured - tau_model``), which would be the wrench the robot exerts.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+import math
+from pathlib import Path
+from typing import Any, NamedTuple
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+import pinocchio as pin
+import yaml
+
+from dobhsmic.core.dynamics import (
+    RobotDynamics,
+    check_vector,
+    damped_inverse_transpose,
+    damped_transpose_solve,
+)
+from dobhsmic.core.errors import ConfigError, InputError, as_vector, describe, require
+from dobhsmic.core.friction import FrictionModel
+
+Array = NDArray[np.float64]
+
+N_JOINTS = 6
+
+
+# ---------------------------------------------------------------------------- configuration
+@dataclass(frozen=True, eq=False)
+class ObserverConfig:
+    """Settings of :class:`MomentumObserver` (validated on construction).
+
+    After construction ``gains_per_s`` holds a read-only float64 array of shape (6,).
+
+    Attributes:
+        gains_per_s: Diagonal of K_I per joint (all > 0), 1/s (the paper: 1, 10, 5, 0.5, 1,
+            0.01).
+        dt_s: Sample period of :meth:`MomentumObserver.update` (> 0), s.
+        friction: Nominal eq. 2 friction subtracted in ``beta``.
+        jacobian_damping: Maximum ``lambda^2`` of the damped ``J^-T`` (>= 0).
+    """
+
+    gains_per_s: ArrayLike
+    dt_s: float = 0.001
+    friction: FrictionModel = field(default_factory=FrictionModel)
+    jacobian_damping: float = 1e-4
+    _gains: Array = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        gains = as_vector('gains_per_s', self.gains_per_s, N_JOINTS)
+        require(bool(np.all(gains > 0.0)), ConfigError,
+                f'gains_per_s: expected 6 values > 0, got {gains.tolist()}')
+        dt_s = _positive_float('dt_s', self.dt_s)
+        damping = _float('jacobian_damping', self.jacobian_damping)
+        require(damping >= 0.0, ConfigError,
+                f'jacobian_damping: expected a number >= 0, got {damping!r}')
+        require(isinstance(self.friction, FrictionModel), ConfigError,
+                f'friction: expected a FrictionModel, got {describe(self.friction)}')
+        gains.flags.writeable = False
+        object.__setattr__(self, 'gains_per_s', gains)
+        object.__setattr__(self, '_gains', gains)
+        object.__setattr__(self, 'dt_s', dt_s)
+        object.__setattr__(self, 'jacobian_damping', damping)
+
+    @property
+    def gains(self) -> Array:
+        """K_I diagonal as a typed read-only array (6,), 1/s."""
+        return self._gains
+
+    @classmethod
+    def from_mapping(cls, values: Mapping[str, Any]) -> ObserverConfig:
+        """Build from a YAML mapping or flat ROS parameters.
+
+        Accepted keys: ``gains_per_s`` (alias ``k_i``), ``dt_s``, ``jacobian_damping`` and
+        ``friction`` (a mapping for :meth:`FrictionModel.from_mapping`) or the flat
+        ``friction.viscous_nm_s_rad``, ``friction.coulomb_nm``,
+        ``friction.sign_velocity_rad_s``.
+
+        Args:
+            values: The mapping.
+
+        Returns:
+            The validated configuration.
+
+        Raises:
+            ConfigError: On unknown or missing keys and invalid values.
+        """
+        require(isinstance(values, Mapping), ConfigError,
+                f'observer config: expected a mapping, got {describe(values)}')
+        known = {'gains_per_s', 'k_i', 'dt_s', 'jacobian_damping', 'friction'}
+        friction_raw: dict[str, Any] = {}
+        kwargs: dict[str, Any] = {}
+        unknown = []
+        for key, value in values.items():
+            if key.startswith('friction.'):
+                friction_raw[key[len('friction.'):]] = value
+            elif key == 'friction':
+                require(isinstance(value, Mapping), ConfigError,
+                        f'friction: expected a mapping, got {describe(value)}')
+                friction_raw.update(value)
+            elif key in known:
+                kwargs['gains_per_s' if key == 'k_i' else key] = value
+            else:
+                unknown.append(key)
+        require(not unknown, ConfigError,
+                f'observer config: expected keys among {sorted(known)} or friction.*, got '
+                f'unknown {sorted(unknown)}')
+        require('gains_per_s' in kwargs, ConfigError,
+                'observer config: expected gains_per_s (or k_i), got none')
+        if friction_raw:
+            kwargs['friction'] = FrictionModel.from_mapping(friction_raw)
+        return cls(**kwargs)
+
+
+def _float(name: str, value: Any) -> float:
+    try:
+        out = float(value)
+    except (TypeError, ValueError) as exc:
+        raise ConfigError(f'{name}: expected a number, got {describe(value)}') from exc
+    require(math.isfinite(out), ConfigError, f'{name}: expected a finite number, got {out!r}')
+    return out
+
+
+def _positive_float(name: str, value: Any) -> float:
+    out = _float(name, value)
+    require(out > 0.0, ConfigError, f'{name}: expected a number > 0, got {out!r}')
+    return out
+
+
+# ---------------------------------------------------------------------------- compensation
+class TorqueCompensation:
+    """Additive joint-torque term ``tau_comp(q)`` of the observer (iterative compensation).
+
+    A table of joint-space samples ``q_samples`` (N, 6) with torques ``tau`` (N, 6) taken as a
+    polyline through joint space (the recorded path of the planning trajectory). Lookup:
+
+    * ``mode='interpolate'`` (default): the point of the polyline closest to ``q`` (Euclidean
+      in rad), and the torque interpolated linearly along that segment;
+    * ``mode='nearest'``: the torque of the nearest sample;
+    * one sample (:meth:`constant`): the same torque everywhere.
+
+    The search is local: it starts around the segment found by the previous call (window of
+    ``window`` segments each side) and falls back to a global search at the first call, when
+    the best point lies on the window edge, or when it is farther than ``jump_rad`` from
+    ``q`` (a jump along the path), so following a path costs O(window) per call. A path that
+    comes back within ``jump_rad`` of itself may therefore match the nearer branch.
+
+    Sign: ``tau_comp`` is the estimated model error; the observer residual converges to
+    ``tau_ext + model_error - tau_comp``.
+    """
+
+    MODES = ('interpolate', 'nearest')
+
+    def __init__(self, q_samples_rad: ArrayLike, tau_nm: ArrayLike, *,
+                 mode: str = 'interpolate', window: int = 16, jump_rad: float = 0.02) -> None:
+        """Create a table.
+
+        Args:
+            q_samples_rad: Joint samples (N, 6), rad, N >= 1.
+            tau_nm: Compensation torques (N, 6), N m.
+            mode: ``'interpolate'`` or ``'nearest'``.
+            window: Segments searched on each side of the previous match (>= 1).
+            jump_rad: Distance from the local match beyond which the whole table is searched.
+
+        Raises:
+            ConfigError: On inconsistent shapes, non-finite values or an unknown mode.
+        """
+        q_arr = np.array(q_samples_rad, dtype=np.float64)
+        tau = np.array(tau_nm, dtype=np.float64)
+        if q_arr.ndim == 1 and q_arr.shape == (N_JOINTS,):
+            q_arr = q_arr[None, :]
+        if tau.ndim == 1 and tau.shape == (N_JOINTS,):
+            tau = tau[None, :]
+        require(q_arr.ndim == 2 and q_arr.shape[1] == N_JOINTS and q_arr.shape[0] >= 1,
+                ConfigError, f'q_samples_rad: expected shape (N, 6) with N >= 1, got '
+                f'{q_arr.shape}')
+        require(tau.shape == q_arr.shape, ConfigError,
+                f'tau_nm: expected shape {q_arr.shape} like q_samples_rad, got {tau.shape}')
+        require(bool(np.all(np.isfinite(q_arr)) and np.all(np.isfinite(tau))), ConfigError,
+                'compensation table: expected finite numbers, got NaN or Inf')
+        require(mode in self.MODES, ConfigError,
+                f'mode: expected one of {self.MODES}, got {mode!r}')
+        require(int(window) >= 1, ConfigError, f'window: expected >= 1, got {window!r}')
+        self.q_samples_rad = q_arr
+        self.tau_nm = tau
+        self.mode = mode
+        self.window = int(window)
+        self.jump_rad = float(jump_rad)
+        require(self.jump_rad > 0.0, ConfigError, f'jump_rad: expected > 0, got {jump_rad!r}')
+        self._jump2 = self.jump_rad * self.jump_rad
+        self._last = -1
+        self._seg_d = np.diff(q_arr, axis=0)                   # (N-1, 6)
+        self._seg_len2 = np.einsum('ij,ij->i', self._seg_d, self._seg_d)
+        self._seg_len2[self._seg_len2 == 0.0] = np.inf           # repeated samples
+        self._seg_dtau = np.diff(tau, axis=0)
+
+    @classmethod
+    def constant(cls, tau_nm: ArrayLike) -> TorqueCompensation:
+        """The constant-offset case: ``tau_comp(q) = tau_nm`` everywhere."""
+        tau = as_vector('tau_nm', tau_nm, N_JOINTS)
+        return cls(np.zeros((1, N_JOINTS)), tau[None, :])
+
+    @classmethod
+    def zeros_along(cls, q_samples_rad: ArrayLike) -> TorqueCompensation:
+        """A zero table on the given samples (iteration 1 of the paper's procedure)."""
+        q_arr = np.array(q_samples_rad, dtype=np.float64)
+        return cls(q_arr, np.zeros_like(q_arr))
+
+    @property
+    def is_constant(self) -> bool:
+        """True when the table has a single sample."""
+        return self.q_samples_rad.shape[0] == 1
+
+    def __len__(self) -> int:
+        return int(self.q_samples_rad.shape[0])
+
+    def torque(self, q: Array) -> Array:
+        """Compensation torque at ``q`` (6,), N m (``q`` is not re-validated)."""
+        if self.q_samples_rad.shape[0] == 1:
+            return self.tau_nm[0].copy()
+        if self.mode == 'nearest':
+            diff = self.q_samples_rad - q
+            idx = int(np.argmin(np.einsum('ij,ij->i', diff, diff)))
+            self._last = idx
+            return self.tau_nm[idx].copy()
+        n_seg = self._seg_d.shape[0]
+        if self._last >= 0:
+            lo = max(self._last - self.window, 0)
+            hi = min(self._last + self.window + 1, n_seg)
+            idx, t, dist2 = self._best_segment(q, lo, hi)
+            if (idx == lo and lo > 0) or (idx == hi - 1 and hi < n_seg) or dist2 > self._jump2:
+                idx, t, dist2 = self._best_segment(q, 0, n_seg)
+        else:
+            idx, t, dist2 = self._best_segment(q, 0, n_seg)
+        self._last = idx
+        return np.asarray(self.tau_nm[idx] + t * self._seg_dtau[idx])
+
+    def lookup(self, q_samples_rad: ArrayLike) -> Array:
+        """Torques at many configurations (M, 6) (a fresh global search for each)."""
+        qs = np.array(q_samples_rad, dtype=np.float64).reshape(-1, N_JOINTS)
+        out = np.empty_like(qs)
+        for i, q in enumerate(qs):
+            self._last = -1
+            out[i] = self.torque(q)
+        self._last = -1
+        return out
+
+    def reset_search(self) -> None:
+        """Forget the previous match (the next lookup searches the whole table)."""
+        self._last = -1
+
+    def _best_segment(self, q: Array, lo: int, hi: int) -> tuple[int, float, float]:
+        a = self.q_samples_rad[lo:hi]
+        d = self._seg_d[lo:hi]
+        rel = q - a
+        t = np.einsum('ij,ij->i', rel, d) / self._seg_len2[lo:hi]
+        np.clip(t, 0.0, 1.0, out=t)
+        res = rel - t[:, None] * d
+        dist2 = np.einsum('ij,ij->i', res, res)
+        k = int(np.argmin(dist2))
+        return lo + k, float(t[k]), float(dist2[k])
+
+    def accumulate(self, q_samples_rad: ArrayLike, delta_tau_nm: ArrayLike,
+                   ) -> TorqueCompensation:
+        """One step of the paper's iterative compensation (section 6.2.4, steps 2-3).
+
+        The new table lives on ``q_samples_rad`` (the path just run) and holds
+        ``self(q_i) + delta_tau_i``. To make the observer match a reference sensor use
+        ``delta_tau = J^T (F_observer - F_sensor)`` (see :func:`compensation_increment`),
+        because ``r`` converges to ``tau_ext + model_error - tau_comp``.
+
+        Args:
+            q_samples_rad: Joint samples of the run (M, 6), rad.
+            delta_tau_nm: Torque increments at those samples (M, 6), N m, or a (6,) constant.
+
+        Returns:
+            A new table (same mode and window); ``self`` is unchanged.
+        """
+        qs = np.array(q_samples_rad, dtype=np.float64)
+        if qs.ndim == 1:
+            qs = qs[None, :]
+        require(qs.ndim == 2 and qs.shape[1] == N_JOINTS, ConfigError,
+                f'q_samples_rad: expected shape (M, 6), got {qs.shape}')
+        delta = np.array(delta_tau_nm, dtype=np.float64)
+        if delta.shape == (N_JOINTS,):
+            delta = np.broadcast_to(delta, qs.shape)
+        require(delta.shape == qs.shape, ConfigError,
+                f'delta_tau_nm: expected shape {qs.shape}, got {delta.shape}')
+        return TorqueCompensation(qs, self.lookup(qs) + delta, mode=self.mode,
+                                  window=self.window, jump_rad=self.jump_rad)
+
+    # ------------------------------------------------------------------------ files
+    def save(self, path: str | Path) -> Path:
+        """Write the table to an ``.npz`` file (keys q_samples_rad, tau_nm, mode)."""
+        out = Path(path)
+        np.savez(out, q_samples_rad=self.q_samples_rad, tau_nm=self.tau_nm,
+                 mode=np.array(self.mode))
+        return out if out.suffix == '.npz' else out.with_name(out.name + '.npz')
+
+    @classmethod
+    def load(cls, path: str | Path) -> TorqueCompensation:
+        """Read a table written by :meth:`save` (``.npz``) or a YAML file (``.yaml``)."""
+        p = Path(path)
+        if p.suffix in ('.yaml', '.yml'):
+            return cls.from_yaml(p)
+        try:
+            with np.load(p, allow_pickle=False) as data:
+                mode = str(data['mode']) if 'mode' in data else 'interpolate'
+                return cls(data['q_samples_rad'], data['tau_nm'], mode=mode)
+        except (OSError, KeyError, ValueError) as exc:
+            raise ConfigError(f'compensation file: expected an .npz with q_samples_rad and '
+                              f'tau_nm, got {str(p)!r}: {exc}') from exc
+
+    @classmethod
+    def from_yaml(cls, path: str | Path) -> TorqueCompensation:
+        """Read ``{constant_nm: [6]}`` or ``{q_samples_rad: [[6]...], tau_nm: [[6]...]}``."""
+        try:
+            with open(path, encoding='utf-8') as handle:
+                raw = yaml.safe_load(handle)
+        except (OSError, yaml.YAMLError) as exc:
+            raise ConfigError(f'compensation YAML: expected a readable file, got '
+                              f'{str(path)!r}: {exc}') from exc
+        return cls.from_mapping(raw)
+
+    @classmethod
+    def from_mapping(cls, raw: Any) -> TorqueCompensation:
+        """Build from a mapping (see :meth:`from_yaml`)."""
+        require(isinstance(raw, Mapping), ConfigError,
+                f'compensation: expected a mapping, got {describe(raw)}')
+        allowed = {'constant_nm', 'q_samples_rad', 'tau_nm', 'mode', 'window'}
+        unknown = sorted(set(raw) - allowed)
+        require(not unknown, ConfigError,
+                f'compensation: expected keys among {sorted(allowed)}, got unknown {unknown}')
+        if 'constant_nm' in raw:
+            require('q_samples_rad' not in raw and 'tau_nm' not in raw, ConfigError,
+                    'compensation: expected either constant_nm or a table, got both')
+            return cls.constant(raw['constant_nm'])
+        require('q_samples_rad' in raw and 'tau_nm' in raw, ConfigError,
+                f'compensation: expected constant_nm or q_samples_rad + tau_nm, got '
+                f'{sorted(raw)}')
+        return cls(raw['q_samples_rad'], raw['tau_nm'], mode=raw.get('mode', 'interpolate'),
+                   window=raw.get('window', 16))
+
+
+def compensation_increment(dynamics: RobotDynamics, q_samples_rad: ArrayLike,
+                           wrench_observer_tool0: ArrayLike,
+                           wrench_sensor_tool0: ArrayLike) -> Array:
+    """Joint-torque increments ``J(q_i)^T (F_observer_i - F_sensor_i)`` (M, 6).
+
+    Feeding them to :meth:`TorqueCompensation.accumulate` moves the observer estimate onto
+    the sensor value (paper section 6.2.4, step 2), given the sign convention of this module.
+
+    Args:
+        dynamics: Nominal dynamics (the observer's).
+        q_samples_rad: Joint samples (M, 6), rad.
+        wrench_observer_tool0: Observer wrenches at those samples (M, 6).
+        wrench_sensor_tool0: Reference wrenches in tool0 (M, 6).
+
+    Returns:
+        Torque increments (M, 6), N m.
+    """
+    qs = np.array(q_samples_rad, dtype=np.float64).reshape(-1, N_JOINTS)
+    diff = (np.array(wrench_observer_tool0, dtype=np.float64).reshape(-1, 6)
+            - np.array(wrench_sensor_tool0, dtype=np.float64).reshape(-1, 6))
+    require(diff.shape == qs.shape, InputError,
+            f'wrenches: expected shape {qs.shape}, got {diff.shape}')
+    return np.array([dynamics.jacobian(q).T.dot(w) for q, w in zip(qs, diff)])
+
+
+# ---------------------------------------------------------------------------- observer
+class ObserverEstimate(NamedTuple):
+    """Output of one observer update.
+
+    Attributes:
+        r_nm: Residual r = K_I (p - p_hat) (6,), N m: estimated external joint torque.
+        wrench_tool0: ``J^-T r`` (6,): wrench on the robot about tool0, in tool0 (eq. 11).
+        naive_wrench_tool0: ``J^-T (G + tau_f + C_r dq - tau)`` (6,), no observer.
+        tau_compensation_nm: The compensation torque used this cycle (6,), N m.
+    """
+
+    r_nm: Array
+    wrench_tool0: Array
+    naive_wrench_tool0: Array
+    tau_compensation_nm: Array
+
+
+class MomentumObserver:
+    """Eqs. 7-11 with the exact first-order discretisation of the module docstring."""
+
+    def __init__(self, dynamics: RobotDynamics, config: ObserverConfig,
+                 compensation: TorqueCompensation | None = None) -> None:
+        """Create an observer (call :meth:`reset` or let the first update initialise it).
+
+        Args:
+            dynamics: Nominal dynamics (tool frame = the wrench frame).
+            config: Gains, period, friction, damping.
+            compensation: Optional additive joint-torque term.
+        """
+        if not isinstance(config, ObserverConfig):
+            raise ConfigError(f'config: expected an ObserverConfig, got {describe(config)}')
+        self.dynamics = dynamics
+        self.config = config
+        self.compensation: TorqueCompensation | None = compensation
+        gains = config.gains
+        self._gains = gains
+        self._a = np.exp(-gains * config.dt_s)
+        one_minus_a = 1.0 - self._a
+        self._b_over_dt = one_minus_a / config.dt_s
+        self._half_b = 0.5 * one_minus_a
+        self._zero = np.zeros(N_JOINTS)
+        self._initialized = False
+        self._r = np.zeros(N_JOINTS)
+        self._p_prev = np.zeros(N_JOINTS)
+        self._beta_prev = np.zeros(N_JOINTS)
+        self._beta_valid = False
+        self.samples = 0
+
+    # ---------------------------------------------------------------- state access
+    @property
+    def initialized(self) -> bool:
+        """True once reset (explicitly or by the first update)."""
+        return self._initialized
+
+    @property
+    def r_nm(self) -> Array:
+        """Current residual r (6,), N m (a copy)."""
+        return self._r.copy()
+
+    @property
+    def p_hat(self) -> Array:
+        """Current momentum estimate ``p - r / K_I`` at the last sample (6,)."""
+        return np.asarray(self._p_prev - self._r / self._gains)
+
+    # ---------------------------------------------------------------- operation
+    def reset(self, q: ArrayLike, dq: ArrayLike,
+              tau_measured_nm: ArrayLike | None = None) -> None:
+        """Restart: ``p_hat(0) = p(0)`` and ``r = 0``.
+
+        Args:
+            q: Joint positions (6,), rad.
+            dq: Joint velocities (6,), rad/s.
+            tau_measured_nm: Joint torque at the reset sample (optional). Without it the first
+                update integrates ``beta`` with its end value only (rectangle rule) instead of
+                the trapezoid.
+        """
+        q = check_vector('q', q)
+        dq = check_vector('dq', dq)
+        model, data = self.dynamics.model, self.dynamics.data
+        mass = pin.crba(model, data, q)
+        self._p_prev = mass.dot(dq)
+        if tau_measured_nm is not None:
+            tau = check_vector('tau_measured_nm', tau_measured_nm)
+            coriolis = pin.computeCoriolisMatrix(model, data, q, dq)
+            grav = pin.computeGeneralizedGravity(model, data, q)
+            beta = tau + coriolis.T.dot(dq) - grav - self.config.friction.torque(dq)
+            if self.compensation is not None:
+                beta = beta + self.compensation.torque(q)
+            self._beta_prev = beta
+            self._beta_valid = True
+        else:
+            self._beta_valid = False
+        if self.compensation is not None:
+            self.compensation.reset_search()
+        self._r = np.zeros(N_JOINTS)
+        self._initialized = True
+        self.samples = 0
+
+    def update(self, q: ArrayLike, dq: ArrayLike, tau_measured_nm: ArrayLike,
+               ) -> ObserverEstimate:
+        """Advance one sample period and return the estimate.
+
+        Args:
+            q: Joint positions (6,), rad (encoder).
+            dq: Joint velocities (6,), rad/s (velocity signal).
+            tau_measured_nm: Joint torques from the motor currents (6,), N m.
+
+        Returns:
+            :class:`ObserverEstimate`. The first call after construction resets the observer
+            at that sample and returns ``r = 0``.
+
+        Raises:
+            InputError: On invalid inputs.
+        """
+        q, dq, tau = _check_inputs(q, dq, tau_measured_nm)
+        dyn = self.dynamics
+        model, data = dyn.model, dyn.data
+        mass = pin.crba(model, data, q)
+        coriolis = pin.computeCoriolisMatrix(model, data, q, dq)
+        jac = pin.getFrameJacobian(model, data, dyn.tool_frame_id, pin.LOCAL)
+        grav = pin.computeGeneralizedGravity(model, data, q)
+        quasi = tau - grav - self.config.friction.torque(dq)
+        beta = quasi + coriolis.T.dot(dq)
+        if self.compensation is not None:
+            comp = self.compensation.torque(q)
+            beta += comp
+        else:
+            comp = self._zero
+        p = mass.dot(dq)
+        if not self._initialized:
+            self._initialized = True
+            self._r = np.zeros(N_JOINTS)
+        else:
+            beta_prev = self._beta_prev if self._beta_valid else beta
+            self._r = (self._a * self._r + self._b_over_dt * (p - self._p_prev)
+                       - self._half_b * (beta + beta_prev))
+        self._p_prev = p
+        self._beta_prev = beta
+        self._beta_valid = True
+        self.samples += 1
+        j_inv_t = damped_inverse_transpose(jac, self.config.jacobian_damping,
+                                           dyn.singular_value_threshold)
+        return ObserverEstimate(self._r.copy(), j_inv_t.dot(self._r),
+                                j_inv_t.dot(coriolis.dot(dq) - quasi),
+                                comp if comp is not self._zero else self._zero.copy())
+
+
+def _check_inputs(q: ArrayLike, dq: ArrayLike, tau: ArrayLike) -> tuple[Array, Array, Array]:
+    """Validate the three observer inputs with one finiteness test in the common case."""
+    if (type(q) is np.ndarray and type(dq) is np.ndarray and type(tau) is np.ndarray
+            and q.shape == (N_JOINTS,) and dq.shape == (N_JOINTS,) and tau.shape == (N_JOINTS,)
+            and q.dtype == np.float64 and dq.dtype == np.float64 and tau.dtype == np.float64
+            and math.isfinite(q.dot(q) + dq.dot(dq) + tau.dot(tau))):
+        return q, dq, tau
+    return (check_vector('q', q), check_vector('dq', dq),
+            check_vector('tau_measured_nm', tau))
+
+
+def naive_wrench(dynamics: RobotDynamics, q: ArrayLike, dq: ArrayLike,
+                 tau_measured_nm: ArrayLike, friction: FrictionModel,
+                 damping: float = 1e-4) -> Array:
+    """The naive estimate ``J^-T ((G + tau_f + C_r dq) - tau)`` alone (6,).
+
+    Args:
+        dynamics: Nominal dynamics.
+        q: Joint positions (6,), rad.
+        dq: Joint velocities (6,), rad/s.
+        tau_measured_nm: Measured joint torques (6,), N m.
+        friction: Nominal friction model.
+        damping: Maximum ``lambda^2`` of the damped inverse.
+
+    Returns:
+        Wrench on the robot about tool0 in tool0 (6,).
+    """
+    t = dynamics.terms(q, dq, with_jacobian_dot=False)
+    tau = check_vector('tau_measured_nm', tau_measured_nm)
+    model_torque = t.G + friction.torque(t.dq) + t.C_r.dot(t.dq)
+    return damped_transpose_solve(t.J, model_torque - tau, damping,
+                                  dynamics.singular_value_threshold)
