@@ -1,0 +1,435 @@
+"""Hybrid sliding-mode impedance controller (paper eqs. 15-31) and the controller interface.
+
+Frames. Everything is expressed in ``tool0`` (local, Pinocchio ``LOCAL``): the measured
+twist is ``J_local dq``; the reference twist/acceleration are the desired tool0 frame's own;
+the pose error is ``[R_d^T (p - p_d), log3(R_d^T R)]`` (position difference in the desired
+tool0 axes and the rotation vector of ``R_d^T R``; this equals ``log6(T_d^-1 T)`` to first
+order and keeps translations and rotations unit-separable); ``F_hat`` is the estimated
+external wrench ON the robot in tool0. The output ``X_A`` is a tool0 pose increment that
+:class:`dobhsmic.core.pipeline.ForceControlPipeline` accumulates into the commanded offset
+(``T_cmd = T_d (+) offset``). Only ``e``, ``e_dot`` and ``e_I_dot = xdot - S xdot_d`` enter
+eqs. 17-18; ``e_I`` itself never appears.
+
+Sign. DESIGN.md wrenches act ON the robot (pressing gives fz < 0, desired -40 N). The
+paper's ``F_e`` in eqs. 13-17 is the force the robot exerts on the environment, so with
+``F_d`` and ``F_hat`` both on the robot::
+
+    e_f = F_e - (I - S) F_d  ->  e_f = (I - S) F_d - F_hat.
+
+Check along Z (S_z = 0, paper set in mm): eq. 21 gives K_vz = 8, K_fz = 2; with A = -0.2,
+C2 = 0.1 the sliding surface gives ``z_dot = -z + 2 e_f`` and ``xdot_eq = -0.1 z``, i.e.
+``xdot -> 0.2 (F_hat - F_d)`` mm/s after a 1 s lag. With ``F_hat = -k depth`` (depth along
++Z tool0, into the workpiece) the tool moves in when |F| is too small: stable.
+
+Units. See :mod:`dobhsmic.core.config`: translations are scaled to the gain set's unit (mm
+for the paper set) at this boundary; ``M_x`` and ``C_x`` stay in SI. This mixing is
+harmless: they appear on both sides of eq. 30, and the reaching dynamics ``M_x s_dot =
+-(C_x + D) s - eps sgn(s)`` in mixed units are a similarity transform (by the diagonal unit
+scaling) of the same dynamics in SI, so their eigenvalues (stability) are unchanged.
+
+Algorithm of one cycle (``u`` = unit scale, all vectors in controller units):
+
+1. ``e = S u err(T_d, T)``, ``e_dot = S (xdot - xdot_d)``, ``e_I_dot = xdot - v_ff`` with
+   ``v_ff = S xdot_d`` (paper) or ``xdot_d`` (``force_dims_feedforward``), ``e_f`` as above.
+2. ``z_dot = A z + K_pz e - C2^-1 C1 e_dot + K_vz e_I_dot + K_fz e_f`` (eq. 17, eq. 21 gains).
+3. ``s = e_I_dot + C1 e + C2 z`` (eq. 18).
+4. ``xdot_eq = v_ff - C1 e - C2 z``, ``xddot_eq = a_ff - C1 e_dot - C2 z_dot`` (``z_dot``
+   analytic from step 2, nothing is differentiated numerically).
+5. ``T_A' = M_x xddot_eq + C_x xdot_eq - D s - eps sgn(s)`` (eq. 30), optionally
+   ``sat(s / phi)`` instead of ``sgn(s)`` (boundary layer, per axis, off in the paper set).
+6. ``M_x Xddot_A + C_x Xdot_A = T_A'`` is integrated over one cycle with the modified Euler
+   (Heun) method for the persistent state ``Xdot_A``. The state is kept relative to the
+   reference (``w = Xdot_A - xdot_d``, so the reference motion is not counted twice when the
+   pipeline adds the adjustment to ``T_d``): ``M_x w_dot + C_x w = T_A' - M_x xddot_d -
+   C_x xdot_d``.
+7. Start-up limits (:class:`dobhsmic.core.config.StartupConfig`) clamp ``w`` per axis
+   (anti-windup: the clamped value is the state), ``X_A = w dT`` (eq. 31), converted to SI.
+8. ``z <- z + dT z_dot`` (explicit Euler).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple, Protocol, runtime_checkable
+
+import numpy as np
+from numpy.typing import NDArray
+import pinocchio as pin
+from scipy.linalg import lapack
+
+from dobhsmic.core.config import ControllerConfig, HsmicGains
+from dobhsmic.core.errors import InputError
+
+Array = NDArray[np.float64]
+PHASES: tuple[str, ...] = ('waiting', 'ramp', 'active')
+_dposv = lapack.dposv
+
+
+class CartesianState(NamedTuple):
+    """Measured tool0 state.
+
+    Attributes:
+        pose: ``base_T_tool0`` (4, 4), from forward kinematics of the measured q.
+        twist_tool0: ``J_local dq`` (6,), [v (m/s), w (rad/s)] in tool0.
+    """
+
+    pose: Array
+    twist_tool0: Array
+
+
+class CartesianModel(Protocol):
+    """What the controllers read from :class:`dobhsmic.core.dynamics.CartesianDynamics`."""
+
+    @property
+    def M_x(self) -> Array:
+        """Cartesian inertia (6, 6), SI."""
+        ...
+
+    @property
+    def C_x(self) -> Array:
+        """Cartesian Coriolis matrix (6, 6), SI."""
+        ...
+
+
+class ReferenceLike(Protocol):
+    """What the controllers read from :class:`dobhsmic.core.trajectory.CartesianReference`."""
+
+    @property
+    def pose(self) -> Array:
+        """Desired ``base_T_tool0`` (4, 4)."""
+        ...
+
+    @property
+    def twist_tool0(self) -> Array:
+        """Desired twist (6,) in tool0."""
+        ...
+
+    @property
+    def accel_tool0(self) -> Array:
+        """Time derivative of the desired twist (6,)."""
+        ...
+
+
+class ControllerStep(NamedTuple):
+    """Result of one controller update.
+
+    Attributes:
+        delta_tool0: X_A of this cycle (6,), SI (m, rad), tool0 frame.
+        force_error_n: Generalised force error ``e_f = (I - S) F_d - F_hat`` (6,), N and N m
+            (for fz: desired minus estimated).
+        s: Sliding variable (6,), controller units (zero for non-sliding controllers).
+        z: Compensator state (6,), controller units (zero for non-sliding controllers).
+        phase: ``'waiting'``, ``'ramp'`` or ``'active'``.
+    """
+
+    delta_tool0: Array
+    force_error_n: Array
+    s: Array
+    z: Array
+    phase: str
+
+
+@runtime_checkable
+class ForceController(Protocol):
+    """One interface for HSMIC, the impedance baseline and the proportional controller."""
+
+    config: ControllerConfig
+
+    def reset(self) -> None:
+        """Return every state to its start value (phase restarts from waiting)."""
+
+    def update(self, t_s: float, measured: CartesianState, reference: ReferenceLike,
+               wrench_tool0: Array, dyn: CartesianModel) -> ControllerStep:
+        """Compute this cycle's pose adjustment.
+
+        Args:
+            t_s: Time since motion start.
+            measured: Measured tool0 pose and twist.
+            reference: Desired tool0 pose, twist and acceleration.
+            wrench_tool0: Estimated (or measured) external wrench ON the robot in tool0.
+            dyn: Cartesian dynamics of this cycle (M_x, C_x in SI).
+
+        Returns:
+            The adjustment and diagnostics.
+        """
+        ...
+
+
+def pose_error_tool0(pose_desired: Array, pose: Array) -> Array:
+    """Pose error of ``pose`` relative to ``pose_desired`` in the desired tool0 axes (SI).
+
+    Args:
+        pose_desired: ``base_T_tool0_desired`` (4, 4).
+        pose: ``base_T_tool0`` (4, 4).
+
+    Returns:
+        ``[R_d^T (p - p_d), log3(R_d^T R)]`` (6,), m and rad.
+    """
+    rdt = pose_desired[:3, :3].T
+    out = np.empty(6)
+    out[:3] = rdt.dot(pose[:3, 3] - pose_desired[:3, 3])
+    out[3:] = pin.log3(rdt.dot(pose[:3, :3]))
+    return out
+
+
+def apply_offset_tool0(pose: Array, offset_tool0: Array) -> Array:
+    """Inverse of :func:`pose_error_tool0`: ``pose (+) offset`` with the offset in tool0.
+
+    Args:
+        pose: ``base_T_tool0`` (4, 4) to displace.
+        offset_tool0: ``[dp (m), rotation vector (rad)]`` in the axes of ``pose``.
+
+    Returns:
+        The displaced pose; ``pose_error_tool0(pose, result) == offset_tool0``.
+    """
+    out = np.array(pose, dtype=float)
+    r = pose[:3, :3]
+    out[:3, 3] = pose[:3, 3] + r.dot(offset_tool0[:3])
+    out[:3, :3] = r.dot(pin.exp3(np.ascontiguousarray(offset_tool0[3:])))
+    return out
+
+
+def eq21_gains(m_d: Array, c_d: Array, k_d: Array, c1: Array, c2: Array,
+               a: Array) -> tuple[Array, Array, Array]:
+    """Eq. 21 with full matrices: ``(K_pz, K_vz, K_fz)``.
+
+    Args:
+        m_d: M_d (6, 6).
+        c_d: C_d (6, 6).
+        k_d: K_d (6, 6).
+        c1: C1 (6, 6).
+        c2: C2 (6, 6), nonsingular.
+        a: A (6, 6).
+
+    Returns:
+        ``K_pz = C2^-1 (M_d^-1 K_d + C2 A C2^-1 C1)``, ``K_vz = C2^-1 (M_d^-1 C_d + C2 A
+        C2^-1)``, ``K_fz = C2^-1 M_d^-1``.
+    """
+    c2_inv = np.linalg.inv(c2)
+    m_inv = np.linalg.inv(m_d)
+    k_vz = c2_inv @ (m_inv @ c_d + c2 @ a @ c2_inv)
+    k_pz = c2_inv @ (m_inv @ k_d + c2 @ a @ c2_inv @ c1)
+    k_fz = c2_inv @ m_inv
+    return k_pz, k_vz, k_fz
+
+
+def switching(s: Array, boundary_layer: Array) -> Array:
+    """``sgn(s)``, or ``sat(s / phi)`` on axes whose boundary layer ``phi`` is > 0.
+
+    Args:
+        s: Sliding variable (6,).
+        boundary_layer: Per-axis ``phi`` (6,), 0 = pure sign.
+
+    Returns:
+        The switching vector (6,), entries in [-1, 1].
+    """
+    out = np.sign(s)
+    mask = boundary_layer > 0.0
+    if mask.any():
+        out[mask] = np.clip(s[mask] / boundary_layer[mask], -1.0, 1.0)
+    return out
+
+
+def check_wrench(wrench_tool0: Array) -> Array:
+    """Return the wrench as a finite (6,) float array or raise :class:`InputError`.
+
+    Finiteness is tested on the squared norm (cheap; a wrench above 1e150 counts as
+    non-finite).
+    """
+    w = np.asarray(wrench_tool0, dtype=float)
+    if w.shape != (6,) or not math.isfinite(float(w.dot(w))):
+        raise InputError(f'wrench_tool0: expected 6 finite numbers, got {w.tolist()}')
+    return w
+
+
+def solve_spd(matrix: Array, rhs: Array) -> Array:
+    """Solve ``matrix x = rhs`` for a symmetric positive definite matrix (LAPACK dposv).
+
+    Args:
+        matrix: SPD matrix (n, n), e.g. M_x.
+        rhs: Right-hand side (n,) or (n, k).
+
+    Returns:
+        The solution, same shape as ``rhs``.
+
+    Raises:
+        InputError: When the matrix is not positive definite.
+    """
+    _, x, info = _dposv(matrix, rhs)
+    if info != 0:
+        raise InputError(f'M_x: expected a symmetric positive definite matrix, got LAPACK '
+                         f'dposv info {info}')
+    return np.asarray(x)
+
+
+class HsmicController:
+    """The hybrid sliding-mode impedance controller (module docstring: eqs. and units).
+
+    Args:
+        config: Controller configuration (its gain set's ``hsmic`` gains are used).
+    """
+
+    def __init__(self, config: ControllerConfig) -> None:
+        self.config = config
+        g: HsmicGains = config.gain_set.hsmic
+        self.gains = g
+        self._u = config.gain_set.unit_scale()
+        self._S = np.array(g.selection)
+        self._c1 = np.array(g.c1)
+        self._c2 = np.array(g.c2)
+        self._a = np.array(g.a)
+        self._d = np.array(g.d)
+        self._eps = g.epsilon
+        self._phi = np.array(g.boundary_layer)
+        self.k_pz, self.k_vz, self.k_fz = g.compensator_gains()
+        self._ff = np.ones(6) if config.force_dims_feedforward else self._S
+        self._has_phi = bool(np.any(self._phi > 0.0))
+        self._G = linear_stage_matrix(g, self._u, self._ff, np.array(config.desired_wrench_tool0))
+        self._x = np.zeros(37)
+        self._x[36] = 1.0
+        self._rhs = np.empty((6, 7), order='F')
+        self._dt_over_u = config.dt_s / self._u
+        self._limit = config.startup.speed_limit_si() * self._u
+        self._dt = config.dt_s
+        self.z = np.zeros(6)
+        self.w = np.zeros(6)
+
+    def reset(self) -> None:
+        """Zero the compensator state z and the adjustment velocity state."""
+        self.z = np.zeros(6)
+        self.w = np.zeros(6)
+
+    def update(self, t_s: float, measured: CartesianState, reference: ReferenceLike,
+               wrench_tool0: Array, dyn: CartesianModel) -> ControllerStep:
+        """One control cycle (see the module docstring).
+
+        Steps 1-4 are linear in ``[err, xdot, xdot_d, xddot_d, F_hat, z, 1]`` with constant
+        diagonal coefficients, so they are evaluated as one matrix product (built once by
+        :func:`linear_stage_matrix`; ``test_hsmic.py`` checks it against
+        :func:`hsmic_equations`, the term-by-term form).
+
+        Args:
+            t_s: Time since motion start.
+            measured: Measured tool0 pose and twist.
+            reference: Desired tool0 pose, twist and acceleration.
+            wrench_tool0: External wrench estimate ON the robot in tool0 (N, N m).
+            dyn: Cartesian dynamics (M_x, C_x in SI).
+
+        Returns:
+            X_A in SI (tool0) and diagnostics.
+
+        Raises:
+            InputError: On a non-finite or wrongly sized wrench.
+        """
+        f_hat = check_wrench(wrench_tool0)
+        phase, ramp = self.config.startup.phase(t_s)
+        x = self._x
+        x[0:6] = pose_error_tool0(reference.pose, measured.pose)
+        x[6:12] = measured.twist_tool0
+        x[12:18] = reference.twist_tool0
+        x[18:24] = reference.accel_tool0
+        x[24:30] = f_hat
+        if phase == 'waiting':
+            self.reset()
+        z = self.z
+        x[30:36] = z
+        y = self._G.dot(x)
+        z_dot, s, v_eq_rel, a_eq_rel, e_f = y[0:6], y[6:12], y[12:18], y[18:24], y[24:30]
+        if phase == 'waiting':
+            return ControllerStep(np.zeros(6), e_f, s, z.copy(), phase)
+        # Step 5/6: f0 = M_x^-1 (T_A' - M_x xddot_d - C_x xdot_d - C_x w)
+        #             = a_eq_rel + K (v_eq_rel - w) - M_x^-1 (D s + eps sgn(s)), K = M_x^-1 C_x.
+        sw = np.sign(s) if not self._has_phi else switching(s, self._phi)
+        rhs = self._rhs
+        rhs[:, 0] = self._d * s + self._eps * sw
+        rhs[:, 1:] = dyn.C_x
+        sol = solve_spd(dyn.M_x, rhs)
+        kmat = sol[:, 1:]
+        w = self.w
+        f0 = a_eq_rel + kmat.dot(v_eq_rel - w) - sol[:, 0]
+        # Heun on the linear ODE: w+ = w + dT (f0 + f1) / 2 with f1 = f0 - dT K f0.
+        dt = self._dt
+        w_new = w + dt * (f0 - (0.5 * dt) * kmat.dot(f0))
+        # Step 7: start-up / safety limit on the adjustment velocity (the state itself).
+        limit = ramp * self._limit
+        w_new = np.minimum(np.maximum(w_new, -limit), limit)
+        self.w = w_new
+        # Step 8.
+        self.z = z + dt * z_dot
+        return ControllerStep(w_new * self._dt_over_u, e_f, s, z, phase)
+
+
+def hsmic_equations(gains: HsmicGains, unit_scale: Array, feedforward: Array,
+                    desired_wrench_tool0: Array, err: Array, twist_tool0: Array,
+                    ref_twist_tool0: Array, ref_accel_tool0: Array, wrench_tool0: Array,
+                    z: Array) -> dict[str, Array]:
+    """Steps 1-4 of the module docstring, term by term (the readable reference form).
+
+    Args:
+        gains: HSMIC gains.
+        unit_scale: ``[u, u, u, 1, 1, 1]``.
+        feedforward: ``v_ff = feedforward * xdot_d`` (S, or ones).
+        desired_wrench_tool0: F_d (6,), on the robot.
+        err: Pose error (6,), SI.
+        twist_tool0: Measured twist (6,), SI.
+        ref_twist_tool0: Reference twist (6,), SI.
+        ref_accel_tool0: Reference twist derivative (6,), SI.
+        wrench_tool0: F_hat (6,), on the robot.
+        z: Compensator state (6,).
+
+    Returns:
+        ``e, e_dot, e_i_dot, e_f, z_dot, s, v_eq_rel, a_eq_rel`` (controller units).
+    """
+    S = np.array(gains.selection)
+    c1, c2, a = np.array(gains.c1), np.array(gains.c2), np.array(gains.a)
+    k_pz, k_vz, k_fz = gains.compensator_gains()
+    u = unit_scale
+    e = S * u * err
+    xdot = u * twist_tool0
+    xd = u * ref_twist_tool0
+    xdd = u * ref_accel_tool0
+    v_ff = feedforward * xd
+    a_ff = feedforward * xdd
+    e_dot = S * (xdot - xd)
+    e_i_dot = xdot - v_ff
+    e_f = (1.0 - S) * desired_wrench_tool0 - wrench_tool0
+    z_dot = a * z + k_pz * e - (c1 / c2) * e_dot + k_vz * e_i_dot + k_fz * e_f   # eq. 17
+    s = e_i_dot + c1 * e + c2 * z                                               # eq. 18
+    x_eq_dot = v_ff - c1 * e - c2 * z
+    x_eq_ddot = a_ff - c1 * e_dot - c2 * z_dot
+    return {'e': e, 'e_dot': e_dot, 'e_i_dot': e_i_dot, 'e_f': e_f, 'z_dot': z_dot, 's': s,
+            'v_eq_rel': x_eq_dot - xd, 'a_eq_rel': x_eq_ddot - xdd}
+
+
+def linear_stage_matrix(gains: HsmicGains, unit_scale: Array, feedforward: Array,
+                        desired_wrench_tool0: Array) -> Array:
+    """The (30, 37) matrix of steps 1-4: rows ``[z_dot, s, v_eq_rel, a_eq_rel, e_f]``.
+
+    Columns: ``[err, twist, ref_twist, ref_accel, F_hat, z, 1]`` (SI inputs). Built by
+    evaluating :func:`hsmic_equations` on unit vectors (it is affine in its inputs).
+
+    Args:
+        gains: HSMIC gains.
+        unit_scale: ``[u, u, u, 1, 1, 1]``.
+        feedforward: S, or ones.
+        desired_wrench_tool0: F_d (6,).
+
+    Returns:
+        The matrix.
+    """
+    keys = ('z_dot', 's', 'v_eq_rel', 'a_eq_rel', 'e_f')
+
+    def evaluate(x: Array) -> Array:
+        out = hsmic_equations(gains, unit_scale, feedforward, desired_wrench_tool0,
+                              x[0:6], x[6:12], x[12:18], x[18:24], x[24:30], x[30:36])
+        return np.concatenate([out[k] for k in keys])
+
+    x0 = np.zeros(37)
+    const = evaluate(x0)
+    g = np.empty((30, 37))
+    for j in range(36):
+        xj = x0.copy()
+        xj[j] = 1.0
+        g[:, j] = evaluate(xj) - const
+    g[:, 36] = const
+    return g

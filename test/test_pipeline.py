@@ -1,0 +1,160 @@
+"""ForceControlPipeline (issue #3 items 5 and 7): reference + controller + IK + safety."""
+
+from __future__ import annotations
+
+import numpy as np
+import numpy.testing as npt
+import pytest
+
+from dobhsmic.core.config import ControllerConfig, SafetyConfig, StartupConfig
+from dobhsmic.core.dynamics import RobotDynamics
+from dobhsmic.core.errors import InputError
+from dobhsmic.core.hsmic import apply_offset_tool0, pose_error_tool0
+from dobhsmic.core.ik import IKSolver
+from dobhsmic.core.pipeline import ForceControlPipeline, make_controller
+from dobhsmic.core.trajectory import LinearSegment, hold
+
+URDF = 'description/rb03a1_like_nominal_paper_like.urdf'
+Q0 = np.deg2rad([0.0, 30.0, -30.0, 0.0, 90.0, 0.0])
+WRENCH = np.array([0.5, 0.2, -30.0, 0.0, 0.0, 0.0])
+
+
+@pytest.fixture(scope='module')
+def dyn() -> RobotDynamics:
+    return RobotDynamics.from_urdf(URDF)
+
+
+def make(dyn: RobotDynamics, traj=None, safety: SafetyConfig | None = None,
+         startup: StartupConfig | None = None, ctrl: str = 'hsmic') -> ForceControlPipeline:
+    cfg = ControllerConfig(type=ctrl, startup=startup or StartupConfig(),
+                           safety=safety or SafetyConfig())
+    if traj is None:
+        start = dyn.frame_pose(Q0)
+        end = start.copy()
+        end[0, 3] += 0.15
+        traj = LinearSegment(start, end, speed_m_s=0.01)
+    pipe = ForceControlPipeline(dyn, IKSolver(dyn), make_controller(cfg), traj, cfg)
+    pipe.reset(Q0)
+    return pipe
+
+
+def test_waiting_phase_tracks_the_reference(dyn: RobotDynamics) -> None:
+    pipe = make(dyn)
+    q, dq = Q0.copy(), np.zeros(6)
+    for k in range(200):
+        out = pipe.step(k * 1e-3, q, dq, WRENCH)
+        assert out.controller_step is not None and out.controller_step.phase == 'waiting'
+        assert out.ik_status == 'converged' and not out.flags
+        npt.assert_allclose(out.pose_command, out.reference.pose, atol=1e-12)
+        npt.assert_allclose(dyn.frame_pose(out.q_command), out.reference.pose, atol=1e-6)
+        dq = (out.q_command - q) / 1e-3
+        q = out.q_command
+
+
+def test_active_controller_offsets_the_command_along_tool_z(dyn: RobotDynamics) -> None:
+    st = StartupConfig(engage_delay_s=0.0, ramp_s=0.0)
+    pipe = make(dyn, traj=hold(dyn.frame_pose(Q0), 10.0), startup=st)
+    q = Q0.copy()
+    for k in range(300):
+        out = pipe.step(k * 1e-3, q, np.zeros(6), np.array([0, 0, -20.0, 0, 0, 0]))
+        q = out.q_command
+    off = out.offset_tool0
+    assert off[2] > 0.0                           # |F| too small: press further (+Z tool0)
+    npt.assert_allclose(pose_error_tool0(out.reference.pose, out.pose_command), off,
+                        atol=1e-12)
+    npt.assert_allclose(dyn.frame_pose(q), apply_offset_tool0(out.reference.pose, off),
+                        atol=1e-6)
+
+
+def test_nonfinite_input_holds_the_last_command(dyn: RobotDynamics) -> None:
+    pipe = make(dyn, startup=StartupConfig(engage_delay_s=0.0, ramp_s=0.0))
+    out = pipe.step(1.0, Q0, np.zeros(6), WRENCH)
+    z_before = pipe.controller.z.copy()  # type: ignore[attr-defined]
+    for bad in ((np.nan, Q0, WRENCH), (1.001, Q0 + np.nan, WRENCH),
+                (1.001, Q0, np.r_[WRENCH[:5], np.inf])):
+        t, q, w = bad
+        held = pipe.step(t, q, np.zeros(6), w)
+        assert held.flags == {'nonfinite_input'}
+        assert held.controller_step is None and held.ik_status == 'skipped'
+        npt.assert_array_equal(held.q_command, out.q_command)
+        npt.assert_array_equal(held.pose_command, out.pose_command)
+    npt.assert_array_equal(pipe.controller.z, z_before)  # type: ignore[attr-defined]
+    fresh = make(dyn)
+    fresh.reset()
+    with pytest.raises(InputError, match='expected a finite first measurement'):
+        fresh.step(0.0, Q0 + np.nan, np.zeros(6), WRENCH)
+    with pytest.raises(InputError, match=r'expected shapes \(6,\)'):
+        fresh.step(0.0, Q0[:5], np.zeros(6), WRENCH)
+
+
+def test_joint_speed_clamp(dyn: RobotDynamics) -> None:
+    target = dyn.frame_pose(Q0)
+    target[0, 3] += 0.003                                   # 3 mm jump of the reference
+    safety = SafetyConfig(joint_speed_scale=0.1)
+    pipe = make(dyn, traj=hold(target, 5.0), safety=safety)
+    out = pipe.step(0.0, Q0, np.zeros(6), WRENCH)
+    step_max = 0.1 * dyn.velocity_limit_rad_s * 1e-3
+    assert 'speed_clamped' in out.flags
+    assert np.all(np.abs(out.q_command - Q0) <= step_max + 1e-15)
+    npt.assert_allclose(np.max(np.abs(out.q_command - Q0) / step_max), 1.0)
+    q = out.q_command
+    for k in range(200):                                     # it gets there, step by step
+        out = pipe.step((k + 1) * 1e-3, q, np.zeros(6), WRENCH)
+        q = out.q_command
+    assert 'speed_clamped' not in out.flags
+    npt.assert_allclose(dyn.frame_pose(q), target, atol=1e-6)
+
+
+def test_joint_limit_clamp(dyn: RobotDynamics) -> None:
+    # joint_5 at 90 deg; the margin puts its upper bound 0.02 rad below that.
+    margin = dyn.upper_rad[4] - Q0[4] + 0.02
+    safety = SafetyConfig(joint_limit_margin_rad=margin)
+    pipe = make(dyn, traj=hold(dyn.frame_pose(Q0), 1.0), safety=safety)
+    q = Q0.copy()
+    upper = dyn.upper_rad - margin
+    for k in range(50):
+        out = pipe.step(k * 1e-3, q, np.zeros(6), WRENCH)
+        assert 'limit_clamped' in out.flags
+        assert np.all(out.q_command <= np.maximum(upper, Q0) + 1e-12)
+        q = out.q_command
+    npt.assert_allclose(q[4], upper[4], atol=1e-12)
+
+
+def test_ik_failure_holds_the_command(dyn: RobotDynamics) -> None:
+    far = dyn.frame_pose(Q0)
+    far[:3, 3] = [2.0, 0.0, 0.3]                             # out of reach
+    pipe = make(dyn, traj=hold(far, 1.0))
+    out = pipe.step(0.0, Q0, np.zeros(6), WRENCH)
+    assert 'ik_failed' in out.flags and out.ik_status != 'converged'
+    npt.assert_array_equal(out.q_command, Q0)
+    npt.assert_array_equal(out.offset_tool0, np.zeros(6))
+
+
+def test_force_limit_latches_backoff_until_reset(dyn: RobotDynamics) -> None:
+    safety = SafetyConfig(force_limit_n=100.0, backoff_speed_m_s=0.005)
+    pipe = make(dyn, traj=hold(dyn.frame_pose(Q0), 10.0), safety=safety,
+                startup=StartupConfig(engage_delay_s=0.0, ramp_s=0.0))
+    q = Q0.copy()
+    out = pipe.step(0.0, q, np.zeros(6), np.array([0, 0, -150.0, 0, 0, 0]))
+    assert 'backoff' in out.flags and out.controller_step is None
+    for k in range(1, 400):                                  # the force is fine again ...
+        out = pipe.step(k * 1e-3, out.q_command, np.zeros(6), WRENCH)
+        assert 'backoff' in out.flags                        # ... but the latch holds
+    npt.assert_allclose(out.offset_tool0[2], -0.005 * 1e-3 * 400, rtol=1e-9)
+    npt.assert_allclose(out.offset_tool0[[0, 1, 3, 4, 5]], 0.0, atol=1e-15)
+    # Retracting along -Z of tool0 (tool Z points down here, so the tool moves up in base).
+    npt.assert_allclose(dyn.frame_pose(out.q_command)[2, 3] - dyn.frame_pose(Q0)[2, 3],
+                        0.002, atol=1e-6)
+    pipe.reset(out.q_command)
+    out = pipe.step(0.5, out.q_command, np.zeros(6), WRENCH)
+    assert 'backoff' not in out.flags and out.controller_step is not None
+
+
+def test_pipeline_runs_every_controller_type(dyn: RobotDynamics) -> None:
+    for ctrl in ('hsmic', 'impedance', 'proportional'):
+        pipe = make(dyn, ctrl=ctrl, startup=StartupConfig(engage_delay_s=0.0, ramp_s=0.0))
+        q = Q0.copy()
+        for k in range(50):
+            out = pipe.step(k * 1e-3, q, np.zeros(6), np.array([0, 0, -20.0, 0, 0, 0]))
+            q = out.q_command
+        assert out.offset_tool0[2] > 0.0, ctrl
