@@ -1,0 +1,275 @@
+"""Per-joint cascade servo drive: position P -> velocity PI -> saturated torque.
+
+For joint ``i``, with the applied position command ``q_c`` (held over the control cycle),
+the velocity feed-forward ``v_ff`` and the true joint state ``q``, ``dq`` (a drive closes its
+loops on its own high-resolution motor encoder):
+
+    v_ref = Kp * (q_c - q) + v_ff
+    e_v   = v_ref - dq
+    I     = integral of e_v dt
+    tau   = clip(Kv * (e_v + I / Ti), -tau_max, tau_max)
+
+Gains (documented, computed once from the true model):
+
+    Kp   = 2*pi*f_p                  (1/s)        f_p = servo.position_bandwidth_hz (20 Hz)
+    Kv_i = J_i * 2*pi*f_v            (N m s/rad)  f_v = servo.velocity_bandwidth_hz (100 Hz)
+    Ti   = servo.velocity_integral_time_s         (20 ms)
+
+``J_i`` is the diagonal of the true mass matrix (armature included) at the reference working
+pose :data:`sim_bridge.world.REFERENCE_TOOL_DOWN_Q`. With ``Kv_i = J_i w_v`` the inner loop
+``J_i d(dq)/dt = Kv_i (v_ref - dq)`` is a first-order lag of bandwidth ``w_v``; the P loop
+around it gives the feedback transfer function
+
+    q / q_c = Kp w_v / (s^2 + w_v s + Kp w_v)       (real poles at 174 and 454 rad/s)
+
+whose -3 dB bandwidth is 24.6 Hz and 10-90 % rise time 13 ms (a first-order 20 Hz loop:
+17.5 ms), i.e. a ~20 Hz position loop; ``test/test_sim_servo.py`` checks the simulated drive
+against it (gain within 0.04 from 5 to 40 Hz, -3 dB in 18-32 Hz, rise time 10-22 ms). The
+integrator (corner ``1/Ti = 50 rad/s``) removes the static error under gravity, friction and
+contact load. The velocity feed-forward makes command tracking faster than the feedback
+bandwidth. ``tau_max`` are the URDF effort limits.
+
+Implementation at the physics rate. The proportional part ``Kv (Kp (q_c - q) + v_ff - dq)``
+is evaluated by MuJoCo itself at every physics step: each ``joint_i_motor`` actuator is
+turned into an affine actuator ``force = ctrl - Kv Kp q - Kv dq`` with ``forcerange =
++-tau_max`` (the saturation), and ``ctrl = Kv (Kp q_c + v_ff) + T_I`` is set once per
+control cycle, where ``T_I = (Kv / Ti) I`` is the integral torque. The integrator is
+advanced once per control cycle by the exact sum of the physics-rate errors: the unclipped
+actuator force of physics step ``n`` is ``T_I + Kv e_v[n]``, so with ``tau_avg`` the
+cycle-average applied torque and ``T`` the control period
+
+    sum_n e_v[n] dt_physics = T (tau_avg - T_I) / Kv   ->   T_I += (T / Ti) (tau_avg - T_I)
+
+(exact while the torque is not saturated; the integral term is held over the 1 ms cycle,
+20x shorter than ``Ti``). Anti-windup by back-calculation: when the drive saturates,
+``tau_avg`` is the *applied* (clipped) torque, so ``T_I`` converges to at most ``tau_max``
+instead of winding up.
+
+Command timing: :meth:`CascadeServo.command` is called once per control cycle; a command
+is applied ``command_delay_cycles`` cycles after it arrives (a FIFO). Within the cycle in
+which it is applied, the position set-point is interpolated linearly from the previous
+applied command to it (the fine interpolation of a drive), reaching it at the end of the
+cycle. ``v_ff`` is the
+difference quotient of consecutive *applied* commands over the control cycle (zero when
+``velocity_feedforward`` is false). Commands outside the joint limits are clamped to them;
+the clamp is reported.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+import math
+
+import mujoco
+import numpy as np
+from numpy.typing import NDArray
+
+from dobhsmic.core.errors import ConfigError, require
+from sim_bridge.profile import ServoConfig
+
+Array = NDArray[np.float64]
+
+
+class CascadeServo:
+    """Six cascade drives with shared timing (see module docstring).
+
+    The per-cycle arithmetic works on Python float lists (6 elements: faster than numpy).
+
+    Attributes:
+        kp_1_s: Position gain per joint (1/s).
+        kv_nm_s_rad: Velocity gain per joint.
+        ti_s: Integral time.
+        tau_max_nm: Torque saturation per joint.
+        clamp_count: Number of clamped commands since the last reset.
+    """
+
+    def __init__(self, config: ServoConfig, reference_inertia_kg_m2: Array,
+                 lower_rad: Array, upper_rad: Array, tau_max_nm: Array,
+                 physics_dt_s: float, control_dt_s: float) -> None:
+        """Create the drives.
+
+        Args:
+            config: Bandwidths, integral time, delay and feed-forward switch.
+            reference_inertia_kg_m2: ``J_i`` per joint (diagonal of M at the reference pose).
+            lower_rad: Joint lower limits (command clamp).
+            upper_rad: Joint upper limits (command clamp).
+            tau_max_nm: Torque saturation.
+            physics_dt_s: Physics step.
+            control_dt_s: Command period.
+
+        Raises:
+            ConfigError: On non-positive inertia or saturation.
+        """
+        inertia = np.asarray(reference_inertia_kg_m2, dtype=np.float64)
+        require(inertia.shape == (6,) and bool(np.all(inertia > 0.0)), ConfigError,
+                f'reference inertia: expected 6 values > 0, got {inertia.tolist()}')
+        self.tau_max_nm = np.asarray(tau_max_nm, dtype=np.float64).copy()
+        require(self.tau_max_nm.shape == (6,) and bool(np.all(self.tau_max_nm > 0.0)),
+                ConfigError, f'tau_max_nm: expected 6 values > 0, got {self.tau_max_nm}')
+        self.config = config
+        self.kp_1_s = np.full(6, 2.0 * math.pi * config.position_bandwidth_hz)
+        self.kv_nm_s_rad = inertia * 2.0 * math.pi * config.velocity_bandwidth_hz
+        self.ti_s = float(config.velocity_integral_time_s)
+        self.lower_rad = np.asarray(lower_rad, dtype=np.float64).copy()
+        self.upper_rad = np.asarray(upper_rad, dtype=np.float64).copy()
+        self.physics_dt_s = float(physics_dt_s)
+        self.control_dt_s = float(control_dt_s)
+        self._lower = self.lower_rad.tolist()
+        self._lim = self.tau_max_nm.tolist()
+        self._upper = self.upper_rad.tolist()
+        self._kv = self.kv_nm_s_rad.tolist()
+        self._kvkp = (self.kv_nm_s_rad * self.kp_1_s).tolist()
+        self._alpha = self.control_dt_s / self.ti_s
+        self._ff_gain = 1.0 / self.control_dt_s if config.velocity_feedforward else 0.0
+        self._substeps = max(1, int(round(self.control_dt_s / self.physics_dt_s)))
+        # v_ff * T recovers the command increment when feed-forward is on.
+        self._interp_gain = self.control_dt_s if config.velocity_feedforward else 0.0
+        self._ctrl_steps: list[list[float]] = [[0.0] * 6]
+        self._integral_nm = [0.0] * 6
+        self._q_applied = [0.0] * 6
+        self._v_ff = [0.0] * 6
+        self._ctrl = [0.0] * 6
+        self._queue: deque[list[float]] = deque()
+        self.clamp_count = 0
+
+    @property
+    def integral_torque_nm(self) -> Array:
+        """Integral torque ``T_I = (Kv / Ti) I`` per joint."""
+        return np.array(self._integral_nm)
+
+    @property
+    def q_applied(self) -> Array:
+        """Command applied in the current cycle."""
+        return np.array(self._q_applied)
+
+    @property
+    def v_ff(self) -> Array:
+        """Velocity feed-forward of the current cycle."""
+        return np.array(self._v_ff)
+
+    @property
+    def ctrl(self) -> list[float]:
+        """Actuator controls ``Kv (Kp q_c + v_ff) + T_I`` of the current cycle."""
+        return self._ctrl
+
+    def configure_actuators(self, model: mujoco.MjModel) -> None:
+        """Turn the six motor actuators into the affine P part with torque saturation.
+
+        Args:
+            model: The MuJoCo model with actuators ``joint_i_motor`` in joint order.
+
+        Raises:
+            ConfigError: When the model does not have 6 actuators.
+        """
+        require(model.nu == 6, ConfigError, f'actuators: expected 6, got {model.nu}')
+        model.actuator_gaintype[:] = mujoco.mjtGain.mjGAIN_FIXED
+        model.actuator_biastype[:] = mujoco.mjtBias.mjBIAS_AFFINE
+        model.actuator_gainprm[:] = 0.0
+        model.actuator_gainprm[:, 0] = 1.0
+        model.actuator_biasprm[:] = 0.0
+        model.actuator_biasprm[:, 1] = -np.array(self._kvkp)
+        model.actuator_biasprm[:, 2] = -self.kv_nm_s_rad
+        model.actuator_ctrllimited[:] = 0
+        model.actuator_forcelimited[:] = 1
+        model.actuator_forcerange[:, 0] = -self.tau_max_nm
+        model.actuator_forcerange[:, 1] = self.tau_max_nm
+
+    def reset(self, q_rad: Array, tau_hold_nm: Array | None = None) -> None:
+        """Hold ``q_rad``: fill the command FIFO with it and preload the integrator.
+
+        Args:
+            q_rad: Position to hold (6,).
+            tau_hold_nm: Torque the integrator should output at rest (gravity and contact
+                load); zero if omitted.
+        """
+        q = np.clip(np.asarray(q_rad, dtype=np.float64), self.lower_rad, self.upper_rad)
+        self._q_applied = q.tolist()
+        self._v_ff = [0.0] * 6
+        self._queue.clear()
+        for _ in range(self.config.command_delay_cycles):
+            self._queue.append(q.tolist())
+        hold = np.zeros(6) if tau_hold_nm is None else np.asarray(tau_hold_nm, dtype=float)
+        self._integral_nm = np.clip(hold, -self.tau_max_nm, self.tau_max_nm).tolist()
+        self.clamp_count = 0
+        self._update_ctrl()
+
+    def command(self, q_command_rad: list[float]) -> bool:
+        """Receive this cycle's command; select and apply the one due in this cycle.
+
+        Args:
+            q_command_rad: Commanded joint positions (6 finite floats).
+
+        Returns:
+            True when the command was outside the joint limits and was clamped.
+        """
+        q = [lo if v < lo else (hi if v > hi else v)
+             for v, lo, hi in zip(q_command_rad, self._lower, self._upper)]
+        clamped = q != q_command_rad
+        if clamped:
+            self.clamp_count += 1
+        if self.config.command_delay_cycles:
+            self._queue.append(q)
+            q = self._queue.popleft()
+        g = self._ff_gain
+        self._v_ff = [(a - b) * g for a, b in zip(q, self._q_applied)]
+        self._q_applied = q
+        self._update_ctrl()
+        return clamped
+
+    def _update_ctrl(self) -> None:
+        ctrl = [kvkp * q + kv * v + t for kvkp, q, kv, v, t in
+                zip(self._kvkp, self._q_applied, self._kv, self._v_ff, self._integral_nm)]
+        self._ctrl = ctrl
+        # Fine interpolation: physics step j of n (starting at t_prev + j * dt_physics) uses
+        # q_prev + j / n * (q_c - q_prev), i.e. ctrl - (n - j) / n * Kv Kp (q_c - q_prev)
+        # with q_c - q_prev = v_ff * T; the command reaches q_c at the end of the cycle.
+        n = self._substeps
+        if n > 1 and self._interp_gain:
+            g = self._interp_gain / n
+            inc = [kvkp * v * g for kvkp, v in zip(self._kvkp, self._v_ff)]
+            self._ctrl_steps = [[c - (n - j) * d for c, d in zip(ctrl, inc)]
+                                for j in range(n)]
+        else:
+            self._ctrl_steps = [ctrl] * n
+
+    @property
+    def ctrl_steps(self) -> list[list[float]]:
+        """Actuator controls of each physics step of the current cycle (interpolated)."""
+        return self._ctrl_steps
+
+    def integrate(self, tau_avg_nm: list[float]) -> None:
+        """Advance the integral torque with the cycle-average applied torque.
+
+        Args:
+            tau_avg_nm: Torque the drive applied, averaged over the cycle's physics steps.
+        """
+        a = self._alpha
+        self._integral_nm = [t + a * (u - t) for t, u in zip(self._integral_nm, tau_avg_nm)]
+
+    def torque_now(self, q_rad: list[float], dq_rad_s: list[float]) -> list[float]:
+        """Torque the drive applies at a state with the end value of this cycle's command.
+
+        Args:
+            q_rad: Joint positions (6 floats).
+            dq_rad_s: Joint velocities (6 floats).
+
+        Returns:
+            ``clip(ctrl - Kv Kp q - Kv dq, -tau_max, tau_max)`` (6 floats), N m, where
+            ``ctrl`` holds the command's end value ``q_c`` (reached at the end of the cycle).
+        """
+        return [min(max(c - kvkp * q - kv * v, -lim), lim) for c, kvkp, q, kv, v, lim in
+                zip(self._ctrl, self._kvkp, q_rad, self._kv, dq_rad_s, self._lim)]
+
+    def torque(self, q_rad: Array, dq_rad_s: Array) -> Array:
+        """Drive torque for a state with the current cycle's command (reference formula).
+
+        Args:
+            q_rad: Joint positions (6,).
+            dq_rad_s: Joint velocities (6,).
+
+        Returns:
+            ``clip(ctrl - Kv Kp q - Kv dq, -tau_max, tau_max)`` (6,), N m.
+        """
+        tau = (np.array(self._ctrl) - np.array(self._kvkp) * q_rad
+               - self.kv_nm_s_rad * dq_rad_s)
+        return np.asarray(np.clip(tau, -self.tau_max_nm, self.tau_max_nm))

@@ -1,0 +1,385 @@
+"""The simulated arm as a library (no ROS): one 1 ms control cycle per :meth:`step`.
+
+:class:`SimulatedRobot` couples the MuJoCo world (:mod:`sim_bridge.world`), the cascade drives
+(:mod:`sim_bridge.servo`), the true joint friction and the measurement models
+(:mod:`sim_bridge.signals`). Per control cycle it runs ``profile.substeps`` physics steps
+(0.5 ms each for the shipped profiles):
+
+1. the drives apply ``tau_drive`` through the ``joint_i_motor`` actuators, which evaluate
+   the cascade's proportional part natively at every physics step (:mod:`sim_bridge.servo`);
+2. the true friction ``tau_f(dq) = stribeck_friction(dq, ...)``
+   (:func:`dobhsmic.core.friction.stribeck_friction`; with ``stribeck_peak_ratio = 1`` it is
+   bit-identical to :meth:`dobhsmic.core.friction.FrictionModel.torque`) opposes the motion.
+   It is evaluated at the velocity ``dq0`` of the start of the cycle together with its slope
+   ``s = max(dtau_f/ddq, 0)`` and applied linearly-implicitly: ``s`` goes into
+   ``dof_damping`` (implicit in MuJoCo's semi-implicit Euler integrator) and
+   ``qfrc_applied = -tau_f(dq0) + s * dq0``, so the friction acting over each physics step is
+   ``-(tau_f(dq0) + s * (dq_end - dq0))``, the friction linearised about ``dq0`` and taken at
+   the end-of-step velocity. This keeps the steep smooth-sign slope at standstill
+   (``f_s / sign_velocity``, up to 1800 N m s/rad) stable at 0.5 ms.
+3. ``mj_step`` (semi-implicit Euler, ``profile.physics_dt_s``).
+
+Signals (:class:`StepSignals`), at the end of the cycle ``t_s``:
+
+* ``q_rad``, ``dq_rad_s``: encoder and velocity signal of the state at ``t_s``;
+* ``tau_nm``: effort = drive torque averaged over the cycle's physics steps + noise + ripple
+  (``tau_drive_nm`` is the noise-free average, the torque the drive applied). The average is
+  what a drive's current sample integrated over the cycle reports, and it is the torque whose
+  impulse over the cycle is exact; with it, a momentum observer on the true model sees no
+  disturbance in ``ideal`` (``test/test_sim_consistency.py``);
+* ``ft_wrench_sensor``: raw F/T reading, the wrench the tool side exerts on the robot side of
+  the sensor (= external wrench acting on the robot through the sensor, DESIGN.md section 4),
+  moment about the ``ft_sensor`` origin, ``ft_sensor`` axes, noise added. It includes the
+  weight and inertia of the flange shaft, like a real sensor.
+* ``ft_wrench_sensor_compensated``: the raw reading minus the known (true) shaft weight
+  ``[R^T m g; R^T (c - o) x m g]`` (R: sensor orientation, c: shaft CoM, o: sensor origin).
+  In static contact it equals the contact wrench moved to the sensor, so eq. 12 maps it to
+  ``contact_wrench_tool0``.
+* ``contact_wrench_tool0``: exact sum of the MuJoCo contact forces on the tool tip (a
+  ``contact`` sensor with ``reduce="netforce"``: the net force and torque of all tool-tip
+  contacts, the same numbers ``mj_contactForce`` gives), acting on the robot, moment about the
+  ``tool0`` origin, ``tool0`` axes. Evaluation only.
+* ``command_clamped`` / ``clamp_count``: the command of this cycle was outside the joint
+  limits (it was clamped) / clamped commands since the last reset.
+
+Friction note: the per-cycle linearisation is exact for the viscous part; in ``ideal`` a
+momentum observer with the true friction stays below 1e-2 N m over rest-to-rest motions.
+A velocity reversal at high acceleration crosses the smooth-sign band (``1e-3 rad/s``) in about
+a cycle, which no 1 kHz observer samples well; that is a property of the steep friction
+model, not of the bridge.
+
+MuJoCo evaluates sensors and contacts in the forward pass at the *start* of a physics step,
+so the F/T and contact wrenches describe the state at ``t_s - physics_dt_s`` (0.5 ms before
+the joint signals); both wrenches come from the same instant, so comparing them is exact.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import math
+
+import mujoco
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from dobhsmic.core.errors import InputError, as_vector
+from dobhsmic.core.friction import stribeck_friction
+from sim_bridge.profile import SimProfile
+from sim_bridge.servo import CascadeServo
+from sim_bridge.signals import SignalModel
+from sim_bridge.world import REFERENCE_TOOL_DOWN_Q, SimWorld, WorldConfig, build_world
+
+Array = NDArray[np.float64]
+
+FT_SENSOR_SIGN = -1.0
+"""MuJoCo's force/torque sensors report what the parent exerts on the sensor body (the
+shaft); the wrench on the robot side is its negative."""
+
+
+@dataclass(frozen=True, slots=True)
+class StepSignals:
+    """What the simulated hardware reports after one control cycle (module docstring).
+
+    Attributes:
+        t_s: Simulation time at the end of the cycle.
+        q_rad: Encoder joint positions.
+        dq_rad_s: Velocity signal.
+        tau_nm: Effort (measured joint torque).
+        ft_wrench_sensor: Raw F/T wrench, ``ft_sensor`` frame, on the robot.
+        ft_wrench_sensor_compensated: Raw minus the known shaft weight.
+        contact_wrench_tool0: Exact contact wrench on the robot, ``tool0`` frame.
+        q_true: True joint positions.
+        dq_true: True joint velocities.
+        tau_drive_nm: Noise-free torque the drive applied (cycle average).
+        ft_wrench_sensor_true: Noise-free raw F/T wrench.
+        command_clamped: The command of this cycle was outside the joint limits.
+        clamp_count: Number of clamped commands since the last reset.
+        in_contact: The tool tip touches the workpiece.
+    """
+
+    t_s: float
+    q_rad: Array
+    dq_rad_s: Array
+    tau_nm: Array
+    ft_wrench_sensor: Array
+    ft_wrench_sensor_compensated: Array
+    contact_wrench_tool0: Array
+    q_true: Array
+    dq_true: Array
+    tau_drive_nm: Array
+    ft_wrench_sensor_true: Array
+    command_clamped: bool
+    clamp_count: int
+    in_contact: bool
+
+
+class SimulatedRobot:
+    """The simulated position-controlled arm with drives, signals, F/T sensor and workpiece.
+
+    Not thread-safe. One instance owns one ``MjData`` (and tunes its own ``MjModel``: the
+    friction slope is written into ``dof_damping`` every cycle).
+    """
+
+    def __init__(self, world: WorldConfig | SimWorld, profile: SimProfile, seed: int,
+                 q_initial: ArrayLike) -> None:
+        """Build the world and hold ``q_initial``.
+
+        Args:
+            world: A world configuration (compiled here) or an already compiled world (it
+                must not be shared with another live simulator).
+            profile: The simulation profile.
+            seed: The one seed of every random draw.
+            q_initial: Initial joint positions (6,), rad; the drives hold them.
+
+        Raises:
+            InputError: When ``q_initial`` is not 6 finite numbers.
+        """
+        self.profile = profile
+        self.world = world if isinstance(world, SimWorld) else build_world(world, profile)
+        self.model = self.world.model
+        self.data = mujoco.MjData(self.model)
+        m = self.model
+        spec = self.world.spec
+        ref = mujoco.MjData(m)
+        ref.qpos[:] = REFERENCE_TOOL_DOWN_Q
+        mujoco.mj_forward(m, ref)
+        mass = np.zeros((m.nv, m.nv))
+        mujoco.mj_fullM(m, ref, mass)
+        self.servo = CascadeServo(profile.servo, np.diag(mass).copy(), self.world.lower_rad,
+                                  self.world.upper_rad, self.world.effort_limit_nm,
+                                  profile.physics_dt_s, profile.control_dt_s)
+        self.servo.configure_actuators(m)
+        self.reduction_ratio = np.array(spec.reduction_ratio)
+        self.signal_model = SignalModel(profile.signals, profile.ft_sensor,
+                                        self.reduction_ratio, seed)
+        fr = profile.friction
+        self._fc = np.array(fr.coulomb_nm)
+        self._fv = np.array(fr.viscous_nm_s_rad)
+        self._fs_minus_fc = (fr.stribeck_peak_ratio - 1.0) * self._fc
+        self._vs = fr.stribeck_velocity_rad_s
+        self._sign_scale = fr.sign_velocity_rad_s
+        self._substeps = profile.substeps
+        w = self.world
+        shaft_weight_n = float(m.body_mass[w.sensor_body]) * float(m.opt.gravity[2])
+        self._shaft_weight_n = shaft_weight_n
+        com = w.sensor_com_m
+        self._com = tuple(float(c) for c in com)
+        self._fc_l = self._fc.tolist()
+        self._fv_l = self._fv.tolist()
+        self._dfs_l = self._fs_minus_fc.tolist()
+        self._inv_sign_scale = 1.0 / self._sign_scale
+        self._inv_vs = 1.0 / self._vs
+        self._inv_substeps = 1.0 / self._substeps
+        self._zero6 = [0.0] * 6
+        self._tau_sum = np.zeros(6)
+        self._q_hold = np.zeros(6)
+        self._t_s = 0.0
+        self._last: StepSignals | None = None
+        self.reset(q_initial, seed)
+
+    # ----------------------------------------------------------------- public API
+
+    def reset(self, q_initial: ArrayLike | None = None, seed: int | None = None) -> StepSignals:
+        """Restart at rest at ``q_initial`` (default: the previous one), time zero.
+
+        The drive integrators are preloaded with the holding torque ``bias - constraint``
+        (gravity plus the contact load at ``q_initial``), so a held pose does not sag.
+
+        Args:
+            q_initial: Joint positions (6,), rad (clamped to the joint limits).
+            seed: New seed (default: keep the current one); every stream restarts.
+
+        Returns:
+            The signals at time zero.
+        """
+        if q_initial is not None:
+            self._q_hold = np.clip(as_vector('q_initial', q_initial, 6, error=InputError),
+                                   self.world.lower_rad, self.world.upper_rad)
+        m, d = self.model, self.data
+        mujoco.mj_resetData(m, d)
+        d.qpos[:] = self._q_hold
+        d.qvel[:] = 0.0
+        m.dof_damping[:] = 0.0
+        mujoco.mj_forward(m, d)
+        hold = np.asarray(d.qfrc_bias - d.qfrc_constraint)
+        self.servo.reset(self._q_hold, hold)
+        d.ctrl[:] = self.servo.ctrl
+        mujoco.mj_forward(m, d)
+        self.signal_model.reset(seed)
+        self._t_s = 0.0
+        self._last = self._measure(d.qpos.tolist(), d.qvel.tolist(),
+                                   d.actuator_force.tolist(), False)
+        return self._last
+
+    @property
+    def t_s(self) -> float:
+        """Simulation time at the end of the last cycle."""
+        return self._t_s
+
+    @property
+    def q_hold(self) -> Array:
+        """The pose held by :meth:`settle` (the initial pose)."""
+        return self._q_hold.copy()
+
+    def signals(self) -> StepSignals:
+        """The signals of the last cycle (or of the reset) without stepping."""
+        assert self._last is not None
+        return self._last
+
+    def step(self, q_command: ArrayLike) -> StepSignals:
+        """Advance one control cycle with a joint position command.
+
+        Args:
+            q_command: Joint positions (6,), rad; clamped to the joint limits (reported in
+                ``command_clamped``).
+
+        Returns:
+            The signals at the end of the cycle.
+
+        Raises:
+            InputError: When the command is not 6 finite numbers.
+        """
+        if isinstance(q_command, np.ndarray) and q_command.shape == (6,):
+            q_cmd = q_command.tolist()
+        else:
+            q_cmd = as_vector('q_command', q_command, 6, error=InputError).tolist()
+        if not math.isfinite(sum(q_cmd)):
+            as_vector('q_command', q_cmd, 6, error=InputError)
+        servo = self.servo
+        clamped = servo.command(q_cmd)
+        m, d = self.model, self.data
+        slope, applied = self._friction_lists(d.qvel.tolist())
+        m.dof_damping[:] = slope
+        d.qfrc_applied[:] = applied
+        force = d.actuator_force
+        ctrl = d.ctrl
+        step = mujoco.mj_step
+        ctrl_steps = servo.ctrl_steps
+        ctrl[:] = ctrl_steps[0]
+        step(m, d)
+        if self._substeps == 2:
+            f0 = force.tolist()
+            ctrl[:] = ctrl_steps[1]
+            step(m, d)
+            tau_avg = [0.5 * (a + b) for a, b in zip(f0, force.tolist())]
+        else:
+            tau_sum = self._tau_sum
+            tau_sum[:] = force
+            for j in range(1, self._substeps):
+                ctrl[:] = ctrl_steps[j]
+                step(m, d)
+                tau_sum += force
+            tau_avg = (tau_sum * self._inv_substeps).tolist()
+        servo.integrate(tau_avg)
+        self._t_s += self.profile.control_dt_s
+        self._last = self._measure(d.qpos.tolist(), d.qvel.tolist(), tau_avg, clamped)
+        return self._last
+
+    def settle(self, n_cycles: int = 500) -> StepSignals:
+        """Hold the initial pose for ``n_cycles`` to reach static equilibrium.
+
+        Args:
+            n_cycles: Control cycles to run (time advances).
+
+        Returns:
+            The signals after the last cycle.
+
+        Raises:
+            InputError: When ``n_cycles`` is negative.
+        """
+        if n_cycles < 0:
+            raise InputError(f'n_cycles: expected >= 0, got {n_cycles}')
+        hold = self._q_hold.copy()
+        for _ in range(n_cycles):
+            self.step(hold)
+        return self.signals()
+
+    def friction(self, dq_rad_s: ArrayLike) -> tuple[Array, Array]:
+        """True joint friction and its velocity slope (clamped at zero).
+
+        Args:
+            dq_rad_s: Joint velocities (6,).
+
+        Returns:
+            ``(tau_f, slope)``: friction torque (6,), N m (the joint receives ``-tau_f``),
+            and ``max(dtau_f/ddq, 0)`` (6,), N m s/rad.
+        """
+        v = np.asarray(dq_rad_s, dtype=np.float64).tolist()
+        slope, applied = self._friction_lists(v)
+        tau_f = [s * x - a for s, x, a in zip(slope, v, applied)]
+        return np.array(tau_f), np.array(slope)
+
+    def _friction_lists(self, v: list[float]) -> tuple[list[float], list[float]]:
+        """``(slope, qfrc_applied)`` with ``qfrc_applied = -tau_f(v) + slope * v``."""
+        inv_s = self._inv_sign_scale
+        inv_vs = self._inv_vs
+        tanh, exp = math.tanh, math.exp
+        slope = []
+        applied = []
+        for x, fc, fv, dfs in zip(v, self._fc_l, self._fv_l, self._dfs_l):
+            th = tanh(x * inv_s)
+            u = x * inv_vs
+            excess = dfs * exp(-u * u)
+            level = fc + excess
+            s = fv + level * (1.0 - th * th) * inv_s - 2.0 * u * inv_vs * excess * th
+            if s < 0.0:
+                s = 0.0
+            slope.append(s)
+            applied.append((s - fv) * x - level * th)
+        return slope, applied
+
+    def true_friction(self, dq_rad_s: ArrayLike) -> Array:
+        """The true friction through :func:`dobhsmic.core.friction.stribeck_friction`."""
+        fr = self.profile.friction
+        return stribeck_friction(dq_rad_s, self._fc, self._fv, fr.stribeck_peak_ratio,
+                                 self._vs, self._sign_scale)
+
+    def tool_down_pose(self, x_m: float, y_m: float, z_m: float) -> Array:
+        """Joint configuration with ``tool0`` at ``(x, y, z)`` pointing down (see world)."""
+        return self.world.tool_down_pose(x_m, y_m, z_m)
+
+    # ----------------------------------------------------------------- internals
+
+    def _measure(self, q_true: list[float], dq_true: list[float], tau_drive: list[float],
+                 clamped: bool) -> StepSignals:
+        d, w = self.data, self.world
+        sm = self.signal_model
+        sd = d.sensordata
+        fa = w.force_adr
+        sign = FT_SENSOR_SIGN
+        raw = [sign * x for x in sd[fa:fa + 6].tolist()]
+        # Row 2 of the sensor orientation = world Z in sensor axes (gravity is along -Z).
+        r0, r1, r2 = d.site_xmat[w.sensor_site, 6:9].tolist()
+        wt = self._shaft_weight_n
+        cx, cy, cz = self._com
+        gx, gy, gz = wt * r0, wt * r1, wt * r2
+        comp = [raw[0] - gx, raw[1] - gy, raw[2] - gz, raw[3] - (cy * gz - cz * gy),
+                raw[4] - (cz * gx - cx * gz), raw[5] - (cx * gy - cy * gx)]
+        noise = sm.ft_noise()
+        ft = [x + n for x, n in zip(raw, noise)]
+        comp = [x + n for x, n in zip(comp, noise)]
+        in_contact = w.contact_adr >= 0 and sd[w.contact_adr] > 0.0
+        contact = self._contact_wrench_tool0(sd) if in_contact else self._zero6
+        rows = np.array((sm.encoder(q_true), sm.velocity(dq_true), sm.effort(tau_drive, q_true),
+                         ft, comp, contact, q_true, dq_true, tau_drive, raw))
+        return StepSignals(self._t_s, rows[0], rows[1], rows[2], rows[3], rows[4], rows[5],
+                           rows[6], rows[7], rows[8], rows[9], clamped,
+                           self.servo.clamp_count, in_contact)
+
+    def _contact_wrench_tool0(self, sd: Array) -> list[float]:
+        """Net contact wrench on the tool from the netforce contact sensor, in tool0."""
+        d, w = self.data, self.world
+        a = w.contact_adr
+        # Sensor: force/torque that geom1 (tool tip) exerts on geom2, global axes, about pos.
+        _, sfx, sfy, sfz, stx, sty, stz, px, py, pz = sd[a:a + 10].tolist()
+        fx, fy, fz = -sfx, -sfy, -sfz
+        t0, t1, t2 = d.site_xpos[w.tool_site].tolist()
+        rx, ry, rz = px - t0, py - t1, pz - t2
+        mx = ry * fz - rz * fy - stx
+        my = rz * fx - rx * fz - sty
+        mz = rx * fy - ry * fx - stz
+        r = d.site_xmat[w.tool_site].tolist()
+        # tool0 axes = columns of R: component = column . vector.
+        return [r[0] * fx + r[3] * fy + r[6] * fz, r[1] * fx + r[4] * fy + r[7] * fz,
+                r[2] * fx + r[5] * fy + r[8] * fz, r[0] * mx + r[3] * my + r[6] * mz,
+                r[1] * mx + r[4] * my + r[7] * mz, r[2] * mx + r[5] * my + r[8] * mz]
