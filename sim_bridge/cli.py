@@ -1,0 +1,306 @@
+"""The ``dobhsmic`` command (DESIGN.md section 10).
+
+Subcommands::
+
+    dobhsmic experiment SCENARIO.yaml [--set k=v ...] [--profile NAME] [--seed N] [--ros] --out DIR
+    dobhsmic compensate SCENARIO.yaml [--set k=v ...] --iterations N --out FILE.npz
+    dobhsmic report [--seeds 0-4] [--quick] [--workers 2]
+    dobhsmic describe [--profile NAME]
+    dobhsmic echo|record|analyze|run ...      (dispatched to dobhsmic.tools.<name>.main)
+
+User errors (missing files, invalid scenario values) print one line and exit with code 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Sequence
+import importlib
+import json
+from pathlib import Path
+import sys
+
+from dobhsmic.core.errors import DobhsmicError
+
+TOOL_COMMANDS = {
+    'echo': 'print messages of a topic as `ros2 topic echo` does',
+    'record': 'record topics into a rosbag2 MCAP bag',
+    'analyze': 'metrics.json and plots from a recorded bag',
+    'run': 'start the three node processes (bring-up)',
+}
+USAGE_ERROR = 2
+
+
+def _add_scenario_args(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument('scenario', help='scenario YAML file, or a name under '
+                        'config/scenarios/ (exp1, exp2, exp3, exp4)')
+    parser.add_argument('--set', dest='overrides', action='append', default=[],
+                        metavar='KEY=VALUE',
+                        help='override a scenario value, e.g. controller.desired_force_n=-60 '
+                        '(repeatable; the value is parsed as YAML)')
+    parser.add_argument('--profile', help='simulation profile name or YAML path '
+                        '(same as --set profile=NAME)')
+    parser.add_argument('--seed', type=int, help='random seed (same as --set seed=N)')
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """Return the argument parser of the ``dobhsmic`` command."""
+    parser = argparse.ArgumentParser(
+        prog='dobhsmic',
+        description='Sensorless contact-force control: experiments, reports and ROS tools.')
+    sub = parser.add_subparsers(dest='command', metavar='COMMAND')
+
+    exp = sub.add_parser(
+        'experiment', help='run one scenario (in-process, or through the ROS nodes with --ros)',
+        description='Run a scenario in-process (default) or through the three ROS nodes in '
+        'lockstep (--ros). Writes DIR/metrics.json, DIR/run.mcap and the plots.')
+    _add_scenario_args(exp)
+    exp.add_argument('--ros', action='store_true',
+                     help='run through servo_bridge, disturbance_observer and hsmic_controller '
+                     'in lockstep, record the bag and analyse it')
+    exp.add_argument('--out', required=True, metavar='DIR', help='output directory')
+    exp.add_argument('--no-plots', action='store_true', help='skip the PNG plots')
+    exp.add_argument('--no-bag', action='store_true', help='skip writing run.mcap')
+
+    comp = sub.add_parser(
+        'compensate', help='iterative torque compensation of experiment 4 (paper steps 1-3)',
+        description='Run the planned trajectory with the observer-fed controller, compute '
+        'J^T (F_observer - F_sensor_filtered) offline, accumulate it into a compensation file '
+        'the observer loads, and repeat.')
+    _add_scenario_args(comp)
+    comp.add_argument('--iterations', type=int, default=None,
+                      help="number of iterations (default: the scenario's "
+                      'compensation.iterations)')
+    comp.add_argument('--out', required=True, metavar='FILE',
+                      help='compensation file to write (.npz)')
+    comp.add_argument('--work-dir', metavar='DIR',
+                      help="keep every iteration's run here (default: next to FILE)")
+
+    rep = sub.add_parser(
+        'report', help='run every experiment for several seeds and write docs/RESULTS.md',
+        description='Run experiments 1-4 in-process for the given seeds and write the results '
+        "tables beside the paper's Tables 3-6, with figures under docs/figures/.")
+    rep.add_argument('--seeds', default='0-4', help='seeds, e.g. 0-4 or 0,2,3 (default 0-4)')
+    rep.add_argument('--quick', action='store_true',
+                     help='short runs and fewer iterations (smoke test, not the contract)')
+    rep.add_argument('--workers', type=int, default=2, help='process pool size (default 2)')
+    rep.add_argument('--out', default=None, metavar='FILE',
+                     help='results file (default docs/RESULTS.md of the source tree)')
+    rep.add_argument('--work-dir', default=None, metavar='DIR',
+                     help='where the individual runs go (default results/report)')
+    rep.add_argument('--gain-sets', default=None,
+                     help='comma-separated gain sets to report (default: paper and, when it '
+                     'exists, sim_tuned)')
+
+    desc = sub.add_parser('describe', help='print a summary of the robot model',
+                          description='Masses, reach, joint limits and drive data of the '
+                          'shipped robot description, and the nominal model of a profile.')
+    desc.add_argument('--profile', default='paper_like', help='profile (nominal model)')
+
+    for name, text in TOOL_COMMANDS.items():
+        tool = sub.add_parser(name, help=text, add_help=False)
+        tool.add_argument('args', nargs=argparse.REMAINDER)
+    return parser
+
+
+def _scenario_overrides(args: argparse.Namespace) -> list[str]:
+    overrides = list(args.overrides)
+    if args.profile:
+        overrides.append(f'profile={args.profile}')
+    if args.seed is not None:
+        overrides.append(f'seed={args.seed}')
+    return overrides
+
+
+def _cmd_experiment(args: argparse.Namespace) -> int:
+    from sim_bridge import experiment
+
+    scenario = experiment.load_scenario(args.scenario, _scenario_overrides(args))
+    out = Path(args.out)
+    if args.ros:
+        metrics = experiment.run_experiment_ros(scenario, out)
+    else:
+        result = experiment.run_experiment(scenario, out, progress=True,
+                                           plots=not args.no_plots, bag=not args.no_bag)
+        metrics = result.metrics
+    print(experiment.format_metrics(metrics))
+    print(f'wrote {out / "metrics.json"}')
+    return 0
+
+
+def _cmd_compensate(args: argparse.Namespace) -> int:
+    from sim_bridge import compensation, experiment
+
+    scenario = experiment.load_scenario(args.scenario, _scenario_overrides(args))
+    iterations = (scenario.compensation.iterations if args.iterations is None
+                  else args.iterations)
+    if iterations < 0:
+        raise DobhsmicError(f'--iterations: expected >= 0, got {iterations}')
+    result = compensation.run_compensation(scenario, iterations, Path(args.out),
+                                           work_dir=Path(args.work_dir) if args.work_dir
+                                           else None, progress=True)
+    for row in result.history:
+        print(json.dumps(row))
+    print(f'wrote {args.out}')
+    return 0
+
+
+def _parse_seeds(text: str) -> list[int]:
+    seeds: list[int] = []
+    for part in text.split(','):
+        part = part.strip()
+        if not part:
+            continue
+        if '-' in part:
+            lo, hi = part.split('-', 1)
+            seeds.extend(range(int(lo), int(hi) + 1))
+        else:
+            seeds.append(int(part))
+    if not seeds or any(s < 0 for s in seeds):
+        raise DobhsmicError(f'--seeds: expected e.g. 0-4 or 0,2,3, got {text!r}')
+    return seeds
+
+
+def _cmd_report(args: argparse.Namespace) -> int:
+    from sim_bridge import report
+
+    try:
+        seeds = _parse_seeds(args.seeds)
+    except ValueError:
+        raise DobhsmicError(f'--seeds: expected e.g. 0-4 or 0,2,3, got {args.seeds!r}') \
+            from None
+    gain_sets = args.gain_sets.split(',') if args.gain_sets else None
+    path = report.run_report(seeds=seeds, quick=args.quick, workers=args.workers,
+                             out_file=Path(args.out) if args.out else None,
+                             work_dir=Path(args.work_dir) if args.work_dir else None,
+                             gain_sets=gain_sets, progress=True)
+    print(f'wrote {path}')
+    return 0
+
+
+def describe_robot(profile: str = 'paper_like') -> str:
+    """Return a human-readable summary of the robot model (true and nominal).
+
+    Args:
+        profile: Profile whose nominal model is summarised beside the true one.
+
+    Returns:
+        The summary text.
+    """
+    import math
+
+    from dobhsmic.core import description
+
+    spec = description.load_spec()
+    nominal = description.nominal_spec(spec,
+                                       description.load_profile_perturbation(profile))
+    lines = [f'robot: {spec.name}',
+             f'total mass: {spec.total_mass_kg:.2f} kg true, {nominal.total_mass_kg:.2f} kg '
+             f'nominal ({profile}); base {spec.base_mass_kg:.2f} kg, tool '
+             f'{spec.tool.mass_kg:.3f} kg true / {nominal.tool.mass_kg:.3f} kg nominal']
+    rows = ['link      mass true  mass nominal']
+    for link, nom in zip(spec.links, nominal.links):
+        rows.append(f'{link.name:8s} {link.mass_kg:9.3f} {nom.mass_kg:13.3f}')
+    lines.extend(rows)
+    lines.append('joint     range (deg)          max speed (deg/s)  reduction  armature '
+                 '(kg m^2)  max torque (N m)')
+    armature = spec.armature_kg_m2
+    for i in range(6):
+        lines.append(
+            f'joint_{i + 1}  [{math.degrees(spec.lower_rad[i]):7.1f}, '
+            f'{math.degrees(spec.upper_rad[i]):7.1f}]  '
+            f'{math.degrees(spec.max_speed_rad_s[i]):17.1f}'
+            f'  {spec.reduction_ratio[i]:9.4f}  {float(armature[i]):17.5f}'
+            f'  {spec.max_torque_nm[i]:16.1f}')
+    reach = _reach_m(spec)
+    if reach is not None:
+        lines.append(f'reach: wrist centre {reach[0] * 1000:.1f} mm, flange {reach[1] * 1000:.1f}'
+                     f' mm from the joint-1 axis (sampled over the joint ranges)')
+    lines.append(f'tool: F/T sensor {spec.tool.housing_mass_kg:.3f} kg, flange shaft '
+                 f"{spec.tool.shaft_mass_kg:.3f} kg, D' = {spec.tool.shaft_length_m:.3f} m")
+    return '\n'.join(lines)
+
+
+def _reach_m(spec: object) -> tuple[float, float] | None:
+    """Largest distance of the wrist centre and the flange from the joint-1 axis."""
+    try:
+        import numpy as np
+        import pinocchio as pin
+
+        from dobhsmic.core.paths import share_file
+    except ImportError:  # pragma: no cover
+        return None
+    model = pin.buildModelFromUrdf(str(share_file('description/rb03a1_like.urdf')))
+    data = model.createData()
+    rng = np.random.default_rng(0)
+    wrist = model.getFrameId('link_5') if model.existFrame('link_5') else None
+    flange = model.getFrameId('flange')
+    best = [0.0, 0.0]
+    lower = np.maximum(model.lowerPositionLimit, -math_pi())
+    upper = np.minimum(model.upperPositionLimit, math_pi())
+    for _ in range(4000):
+        q = rng.uniform(lower, upper)
+        pin.framesForwardKinematics(model, data, q)
+        for j, fid in enumerate((wrist, flange)):
+            if fid is None:
+                continue
+            p = data.oMf[fid].translation
+            best[j] = max(best[j], float(np.hypot(p[0], p[1])))
+    return best[0], best[1]
+
+
+def math_pi() -> float:
+    """Pi (kept separate so numpy arrays broadcast against it)."""
+    import math
+    return math.pi
+
+
+def _cmd_describe(args: argparse.Namespace) -> int:
+    print(describe_robot(args.profile))
+    return 0
+
+
+def _cmd_tool(name: str, argv: Sequence[str]) -> int:
+    try:
+        module = importlib.import_module(f'dobhsmic.tools.{name}')
+    except ImportError as exc:
+        raise DobhsmicError(f'{name}: expected the module dobhsmic.tools.{name}, got {exc}') \
+            from exc
+    return int(module.main(list(argv)) or 0)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``dobhsmic`` console script.
+
+    Args:
+        argv: Arguments without the program name (default ``sys.argv[1:]``).
+
+    Returns:
+        The process exit code (0 success, 2 usage or configuration error).
+    """
+    args_list = list(sys.argv[1:] if argv is None else argv)
+    if args_list and args_list[0] in TOOL_COMMANDS:
+        try:
+            return _cmd_tool(args_list[0], args_list[1:])
+        except DobhsmicError as exc:
+            print(f'dobhsmic {args_list[0]}: error: {exc}', file=sys.stderr)
+            return USAGE_ERROR
+    parser = build_parser()
+    args = parser.parse_args(args_list)
+    if args.command is None:
+        parser.print_help()
+        return USAGE_ERROR
+    handlers = {'experiment': _cmd_experiment, 'compensate': _cmd_compensate,
+                'report': _cmd_report, 'describe': _cmd_describe}
+    try:
+        return handlers[args.command](args)
+    except (DobhsmicError, FileNotFoundError) as exc:
+        print(f'dobhsmic {args.command}: error: {exc}', file=sys.stderr)
+        return USAGE_ERROR
+    except KeyboardInterrupt:
+        print(f'dobhsmic {args.command}: interrupted', file=sys.stderr)
+        return 130
+
+
+if __name__ == '__main__':  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,157 @@
+"""Short versions of experiments 1-4 (paper_like) checking the direction of every claim.
+
+These are NOT the contract runs: to keep the file short the motion is 30-50 mm instead of
+150 mm, the controller engages after 1.0 s (not 2 s), is ramped for 1.5 s (not 4 s) and the
+metrics window starts at 1.5-3 s (not 6 s). The profile, the filter and the metric definitions
+are the contract's. The numbers of the issue's targets come from ``dobhsmic report``.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from sim_bridge.compensation import run_compensation
+from sim_bridge.experiment import RunResult, load_scenario, run_experiment
+
+SHORT_CONTROL = ('motion.length_m=0.05', 'timing.engage_delay_s=1.0', 'timing.ramp_s=1.5',
+                 'timing.window_start_s=3.0')
+SHORT_OBSERVER = ('motion.length_m=0.03', 'timing.window_start_s=1.5')
+
+
+@pytest.fixture(scope='module')
+def exp1_run(tmp_path_factory: pytest.TempPathFactory) -> RunResult:
+    scn = load_scenario('exp1', SHORT_OBSERVER)
+    return run_experiment(scn, tmp_path_factory.mktemp('exp1'), progress=False)
+
+
+@pytest.fixture(scope='module')
+def exp3_runs() -> dict[str, RunResult]:
+    out = {}
+    for kind in ('hsmic', 'impedance'):
+        scn = load_scenario('exp3', SHORT_CONTROL + ('controller.desired_force_n=-40',
+                                                     f'controller.type={kind}'))
+        out[kind] = run_experiment(scn, None, progress=False)
+    return out
+
+
+def _pair(run: RunResult, name: str) -> dict[str, float]:
+    pair = run.metrics['pairs'][name]
+    assert pair is not None, name
+    return pair
+
+
+def test_exp1_writes_the_contract_outputs(exp1_run: RunResult) -> None:
+    out = exp1_run.out_dir
+    assert out is not None
+    metrics = json.loads((out / 'metrics.json').read_text())
+    for key in ('scenario', 'profile', 'gain_set', 'controller', 'force_source',
+                'desired_force_n', 'seed', 'window_s', 'compensation_iterations', 'pairs',
+                'axes', 'observer_settle_time_s', 'sim_time_s', 'wall_time_s',
+                'realtime_factor'):
+        assert key in metrics, key
+    assert set(metrics['pairs']) == {'sensor_filtered_vs_desired', 'observer_vs_desired',
+                                     'observer_vs_sensor_filtered', 'truth_vs_desired',
+                                     'naive_vs_sensor_filtered'}
+    assert metrics['pairs']['sensor_filtered_vs_desired'] is None   # no controller
+    assert metrics['controller'] == 'none' and metrics['profile'] == 'paper_like'
+    assert metrics['window_s'][0] == 1.5
+    np.testing.assert_allclose(metrics['window_s'][1], exp1_run.motion_end_s, atol=1e-9)
+    assert metrics['realtime_factor'] > 0.0
+    assert (out / 'wrench_axes.png').stat().st_size > 10_000
+    assert (out / 'force_z.png').stat().st_size > 10_000
+
+
+def test_exp1_bag_has_the_ros_topics(exp1_run: RunResult) -> None:
+    from rosbags.rosbag2 import Reader
+    from rosbags.typesys import Stores, get_typestore
+
+    assert exp1_run.out_dir is not None
+    n = len(exp1_run.series['t_s'])
+    store = get_typestore(Stores.ROS2_JAZZY)
+    with Reader(exp1_run.out_dir / 'run.mcap') as reader:
+        topics = {c.topic: c.msgtype for c in reader.connections}
+        assert topics == {
+            '/joint_states': 'sensor_msgs/msg/JointState',
+            '/disturbance_observer/wrench': 'geometry_msgs/msg/WrenchStamped',
+            '/ft_sensor/wrench': 'geometry_msgs/msg/WrenchStamped',
+            '/servo_bridge/contact_wrench': 'geometry_msgs/msg/WrenchStamped',
+            '/forward_position_controller/commands': 'std_msgs/msg/Float64MultiArray',
+            '/hsmic_controller/state': 'std_msgs/msg/Float64MultiArray'}
+        counts = {c.topic: c.msgcount for c in reader.connections}
+        assert set(counts.values()) == {n}
+        conn = [c for c in reader.connections if c.topic == '/disturbance_observer/wrench']
+        for k, (_, stamp, raw) in enumerate(reader.messages(connections=conn)):
+            if k == 1000:
+                msg: Any = store.deserialize_cdr(raw, conn[0].msgtype)
+                assert stamp == 1_000_000_000
+                assert msg.header.frame_id == 'tool0'
+                np.testing.assert_allclose(msg.wrench.force.z,
+                                           exp1_run.series['observer_wrench'][k, 2], atol=1e-12)
+                break
+
+
+def test_exp1_starts_near_minus_30_n(exp1_run: RunResult) -> None:
+    # 1.5 mm initial penetration at 20 kN/m: about -30 N (within 10 %).
+    np.testing.assert_allclose(exp1_run.metrics['initial_contact_force_n'], -30.0, atol=3.0)
+
+
+def test_exp1_observer_beats_the_naive_estimate(exp1_run: RunResult) -> None:
+    axes = exp1_run.metrics['axes']
+    naive = exp1_run.metrics['naive_axes']
+    for axis in ('fx', 'fy', 'fz'):
+        # Claim: the observer is better than J^-T tau; required margin 10 %.
+        assert axes[axis]['rmse'] < 0.9 * naive[axis]['rmse'], axis
+        assert axes[axis]['max_dev'] < naive[axis]['max_dev'], axis
+    assert _pair(exp1_run, 'observer_vs_sensor_filtered')['rmse_n'] < 0.9 * _pair(
+        exp1_run, 'naive_vs_sensor_filtered')['rmse_n']
+    settle = exp1_run.metrics['observer_settle_time_s']
+    assert settle is not None and settle < 1.5     # fz within 3 N of the filtered sensor
+
+
+def test_exp2_sensor_fed_hsmic_moves_the_force_to_the_desired_value() -> None:
+    scn = load_scenario('exp2', SHORT_CONTROL + ('controller.desired_force_n=-40',))
+    run = run_experiment(scn, None, progress=False)
+    fz = run.series['sensor_filtered_tool0'][:, 2]
+    t = run.series['t_s']
+    start_error = abs(float(np.mean(fz[t < 0.5])) + 40.0)
+    end_error = abs(float(np.mean(fz[t > run.motion_end_s - 1.0])) + 40.0)
+    assert start_error > 8.0                    # it starts near -30 N
+    assert end_error < 0.5 * start_error       # and closes at least half the gap
+    assert run.metrics['force_source'] == 'sensor'
+
+
+def test_exp3_hsmic_at_least_as_good_as_impedance(exp3_runs: dict[str, RunResult]) -> None:
+    hsmic = _pair(exp3_runs['hsmic'], 'sensor_filtered_vs_desired')['rmse_n']
+    imp = _pair(exp3_runs['impedance'], 'sensor_filtered_vs_desired')['rmse_n']
+    # Claim direction with a 10 % + 0.1 N tolerance (the short run has not settled).
+    assert hsmic <= 1.1 * imp + 0.1
+    for run in exp3_runs.values():
+        assert run.metrics['force_source'] == 'observer'
+        assert run.metrics['controller'] in ('hsmic', 'impedance')
+
+
+def test_exp4_compensation_helps(tmp_path: Path) -> None:
+    scn = load_scenario('exp4', SHORT_CONTROL)
+    result = run_compensation(scn, 1, tmp_path / 'comp.npz', progress=False)
+    assert (tmp_path / 'comp.npz').exists()
+    before: Any = result.history[0]['observer_vs_sensor_filtered']
+    after: Any = result.history[1]['observer_vs_sensor_filtered']
+    # One iteration must cut the observer's error against the sensor by at least 30 %.
+    assert after['rmse_n'] < 0.7 * before['rmse_n']
+    first, second = result.runs[0], result.runs[1]
+    assert second.metrics['compensation_iterations'] == 1
+    assert np.abs(first.series['tau_compensation']).max() == 0.0
+    assert np.abs(second.series['tau_compensation']).max() > 0.0
+    # The planned path is linear in X and Y and follows the curved surface in Z.
+    assert result.planned_path_file is not None
+    planned = np.load(result.planned_path_file)['positions_m']
+    xy = planned[:, :2] - planned[0, :2]
+    direction = np.array([1.0, 0.3]) / np.hypot(1.0, 0.3)
+    lateral = xy[:, 0] * direction[1] - xy[:, 1] * direction[0]
+    assert np.abs(lateral).max() < 1e-3
+    assert np.ptp(planned[:, 2]) > 5e-4
