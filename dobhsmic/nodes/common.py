@@ -1,0 +1,486 @@
+"""Shared helpers of the dobhsmic nodes (the servo bridge uses them too).
+
+- :class:`ParamSpec` / :class:`ParameterTable`: every parameter is declared with a
+  ``ParameterDescriptor`` (description, ``FloatingPointRange`` / ``IntegerRange``, read-only
+  flag) and validated in one ``on_set_parameters`` callback: type, vector length, element
+  range, choices and finally the node's typed, frozen configuration built from all values
+  (so cross-field rules of the core dataclasses apply too). An invalid value is rejected with
+  a reason (``SetParametersResult.reason``), both at start-up (the node refuses to start) and
+  at run time (``ros2 param set`` reports it).
+- :class:`JointStateFilter`: maps a ``sensor_msgs/JointState`` to the order of the
+  ``joint_names`` parameter (never message order) and drops messages with wrong names or
+  count, NaN/Inf, or a stamp not newer than the last accepted one, counting each reason and
+  logging a throttled error.
+- :func:`run_node`: the Jazzy ``main()`` pattern (``spin_once`` loop, clean shutdown on
+  SIGINT/SIGTERM, exit code).
+
+Numeric parameters are declared with ``dynamic_typing`` so that ``-p desired_force_n:=-40``
+(an integer on the command line) is accepted and converted; the callback still rejects any
+non-numeric value with a reason.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+import math
+import sys
+from typing import Any, Generic, TypeVar
+
+import numpy as np
+from numpy.typing import NDArray
+
+from dobhsmic.core.errors import DobhsmicError
+
+try:  # rclpy is optional for the pure helpers below (stamp conversion, validation).
+    from rcl_interfaces.msg import (
+        FloatingPointRange,
+        IntegerRange,
+        ParameterDescriptor,
+        SetParametersResult,
+    )
+    import rclpy
+    from rclpy.exceptions import ParameterException
+    from rclpy.executors import ExternalShutdownException
+    from rclpy.node import Node
+    from rclpy.parameter import Parameter
+except ImportError:  # pragma: no cover - exercised only without ROS
+    rclpy = None  # type: ignore[assignment]
+
+Array = NDArray[np.float64]
+ConfigT = TypeVar('ConfigT')
+
+THROTTLE_S = 1.0
+KINDS = ('float', 'int', 'bool', 'str', 'float_array', 'str_array')
+
+
+# --------------------------------------------------------------------------- parameters
+
+
+@dataclass(frozen=True)
+class ParamSpec:
+    """Declaration and validation rules of one parameter.
+
+    Attributes:
+        name: Parameter name.
+        default: Default value (its Python type must match ``kind``).
+        description: Human-readable description with the unit.
+        kind: One of ``float``, ``int``, ``bool``, ``str``, ``float_array``, ``str_array``.
+        low: Inclusive lower bound (scalars and every array element), or None.
+        high: Inclusive upper bound, or None.
+        length: Required array length, or None for any length.
+        choices: Allowed string values, or empty for any.
+        read_only: Settable only at start-up.
+        allow_empty: For arrays with ``length``: an empty array is accepted too (meaning
+            "not set").
+    """
+
+    name: str
+    default: Any
+    description: str
+    kind: str = 'float'
+    low: float | None = None
+    high: float | None = None
+    length: int | None = None
+    choices: tuple[str, ...] = ()
+    read_only: bool = False
+    allow_empty: bool = False
+
+    def __post_init__(self) -> None:
+        if self.kind not in KINDS:
+            raise ValueError(f'{self.name}: expected kind in {KINDS}, got {self.kind!r}')
+
+    def descriptor(self) -> ParameterDescriptor:
+        """Return the ROS parameter descriptor (description, range, constraints)."""
+        constraints: list[str] = []
+        if self.length is not None:
+            constraints.append(f'length {self.length}' + (' or empty' if self.allow_empty
+                                                            else ''))
+        if self.low is not None or self.high is not None:
+            constraints.append(f'each value in [{self.low}, {self.high}]')
+        if self.choices:
+            constraints.append('one of ' + ', '.join(self.choices))
+        desc = ParameterDescriptor(
+            name=self.name, description=self.description,
+            additional_constraints='; '.join(constraints), read_only=self.read_only)
+        numeric = self.kind in ('float', 'int', 'float_array')
+        desc.dynamic_typing = numeric
+        if self.kind in ('float', 'float_array') and (self.low is not None
+                                                       or self.high is not None):
+            desc.floating_point_range = [FloatingPointRange(
+                from_value=float(-sys.float_info.max if self.low is None else self.low),
+                to_value=float(sys.float_info.max if self.high is None else self.high),
+                step=0.0)]
+        if self.kind == 'int' and (self.low is not None or self.high is not None):
+            desc.integer_range = [IntegerRange(
+                from_value=int(-2**62 if self.low is None else self.low),
+                to_value=int(2**62 if self.high is None else self.high), step=1)]
+        return desc
+
+    def coerce(self, value: Any) -> Any:
+        """Return ``value`` converted to this parameter's Python type, or raise ValueError.
+
+        Args:
+            value: The raw parameter value (int, float, bool, str, list or array).
+
+        Returns:
+            float, int, bool, str, tuple of floats or tuple of str.
+
+        Raises:
+            ValueError: With an "expected X, got Y" reason.
+        """
+        kind = self.kind
+        if kind == 'float':
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ValueError(f'{self.name}: expected a number, got {value!r}')
+            out: Any = float(value)
+            self._check_range([out])
+            return out
+        if kind == 'int':
+            if isinstance(value, bool) or not isinstance(value, int):
+                raise ValueError(f'{self.name}: expected an integer, got {value!r}')
+            self._check_range([float(value)])
+            return int(value)
+        if kind == 'bool':
+            if not isinstance(value, bool):
+                raise ValueError(f'{self.name}: expected true or false, got {value!r}')
+            return value
+        if kind == 'str':
+            if not isinstance(value, str):
+                raise ValueError(f'{self.name}: expected a string, got {value!r}')
+            if self.choices and value not in self.choices:
+                raise ValueError(f'{self.name}: expected one of {list(self.choices)}, '
+                                 f'got {value!r}')
+            return value
+        if value is None and self.allow_empty:
+            value = []  # an empty YAML list arrives as an unset value
+        items = list(value) if isinstance(value, (list, tuple, np.ndarray)) else None
+        if items is None:
+            raise ValueError(f'{self.name}: expected a list, got {value!r}')
+        if self.length is not None and len(items) != self.length and not (
+                self.allow_empty and not items):
+            raise ValueError(f'{self.name}: expected {self.length} values, got {len(items)}')
+        if kind == 'str_array':
+            if not all(isinstance(v, str) for v in items):
+                raise ValueError(f'{self.name}: expected strings, got {items!r}')
+            return tuple(items)
+        floats: list[float] = []
+        for v in items:
+            if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, float, np.number)):
+                raise ValueError(f'{self.name}: expected numbers, got {items!r}')
+            floats.append(float(v))
+        self._check_range(floats)
+        return tuple(floats)
+
+    def _check_range(self, values: Sequence[float]) -> None:
+        for v in values:
+            if not math.isfinite(v):
+                raise ValueError(f'{self.name}: expected finite values, got {v!r}')
+            if self.low is not None and v < self.low:
+                raise ValueError(f'{self.name}: expected values >= {self.low}, got {v!r}')
+            if self.high is not None and v > self.high:
+                raise ValueError(f'{self.name}: expected values <= {self.high}, got {v!r}')
+
+
+def to_ros_value(spec: ParamSpec, value: Any) -> Any:
+    """Return ``value`` in the Python type rclpy uses to declare ``spec``'s parameter."""
+    if spec.kind == 'float':
+        return float(value)
+    if spec.kind == 'float_array':
+        return [float(v) for v in value]
+    if spec.kind == 'str_array':
+        return [str(v) for v in value]
+    return value
+
+
+class ParameterTable(Generic[ConfigT]):
+    """Declares a node's parameters, validates every change and keeps a typed config.
+
+    ``build(values)`` turns a dict ``{name: coerced value}`` into the node's frozen
+    configuration, raising ``DobhsmicError``/``ValueError`` for cross-field problems. A change
+    is accepted only if every value coerces and ``build`` succeeds; then ``on_change(config,
+    changed_names)`` runs (after the parameters are stored).
+
+    Args:
+        node: The node to declare on.
+        specs: The parameter declarations.
+        build: Builds the typed configuration from all coerced values.
+        on_change: Called with the new config and the names that changed at run time.
+    """
+
+    def __init__(self, node: Node, specs: Sequence[ParamSpec],
+                 build: Callable[[dict[str, Any]], ConfigT],
+                 on_change: Callable[[ConfigT, set[str]], None] | None = None) -> None:
+        self._node = node
+        self._specs = {s.name: s for s in specs}
+        self._build = build
+        self._on_change = on_change
+        self._values: dict[str, Any] = {s.name: s.coerce(to_ros_value(s, s.default))
+                                        for s in specs}
+        self._declaring = True
+        self._pending: tuple[ConfigT, set[str]] | None = None
+        node.add_on_set_parameters_callback(self._on_set)
+        node.add_post_set_parameters_callback(self._on_post_set)
+        # Declare one by one so a bad value names its parameter; the cross-field build runs
+        # once all are declared.
+        for spec in specs:
+            node.declare_parameter(spec.name, to_ros_value(spec, spec.default),
+                                   spec.descriptor())
+        self._declaring = False
+        self.config: ConfigT = self._build(dict(self._values))
+
+    @property
+    def values(self) -> dict[str, Any]:
+        """A copy of the current coerced parameter values."""
+        return dict(self._values)
+
+    def _on_set(self, params: list[Parameter]) -> SetParametersResult:
+        new_values = dict(self._values)
+        changed: set[str] = set()
+        for p in params:
+            spec = self._specs.get(p.name)
+            if spec is None:
+                continue  # e.g. use_sim_time, handled by rclpy
+            try:
+                new_values[p.name] = spec.coerce(p.value)
+            except ValueError as exc:
+                return SetParametersResult(successful=False, reason=str(exc))
+            changed.add(p.name)
+        if not self._declaring and changed:
+            try:
+                config = self._build(dict(new_values))
+            except (DobhsmicError, ValueError) as exc:
+                return SetParametersResult(successful=False, reason=str(exc))
+            self._pending = (config, changed)
+        self._values = new_values
+        return SetParametersResult(successful=True)
+
+    def _on_post_set(self, params: list[Parameter]) -> None:
+        if self._pending is None:
+            return
+        config, changed = self._pending
+        self._pending = None
+        self.config = config
+        if self._on_change is not None:
+            self._on_change(config, changed)
+
+
+# --------------------------------------------------------------------------- joint states
+
+
+def stamp_to_ns(stamp: Any) -> int:
+    """Return a ``builtin_interfaces/Time`` as integer nanoseconds."""
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+
+
+def ns_to_stamp(t_ns: int, stamp: Any) -> Any:
+    """Write integer nanoseconds into a ``builtin_interfaces/Time`` and return it."""
+    stamp.sec, stamp.nanosec = divmod(int(t_ns), 1_000_000_000)
+    return stamp
+
+
+def seconds_to_ns(t_s: float) -> int:
+    """Round seconds to integer nanoseconds (sim time is a whole number of ns per cycle)."""
+    return int(round(t_s * 1e9))
+
+
+@dataclass(frozen=True)
+class JointSample:
+    """One accepted joint state in ``joint_names`` order.
+
+    Attributes:
+        stamp_ns: Header stamp in nanoseconds.
+        q_rad: Positions (6,).
+        dq_rad_s: Velocities (6,).
+        tau_nm: Efforts (6,).
+    """
+
+    stamp_ns: int
+    q_rad: Array
+    dq_rad_s: Array
+    tau_nm: Array
+
+
+REJECT_REASONS = ('wrong_names', 'wrong_count', 'non_finite', 'out_of_order', 'duplicate')
+
+
+@dataclass
+class RejectCounter:
+    """Counts of dropped messages by reason."""
+
+    counts: dict[str, int] = field(default_factory=lambda: {r: 0 for r in REJECT_REASONS})
+
+    def add(self, reason: str) -> None:
+        """Count one drop for ``reason``."""
+        self.counts[reason] = self.counts.get(reason, 0) + 1
+
+    @property
+    def total(self) -> int:
+        """Number of dropped messages."""
+        return sum(self.counts.values())
+
+
+class JointStateFilter:
+    """Validates ``sensor_msgs/JointState`` messages and reorders them by joint name.
+
+    Args:
+        joint_names: The expected joint names in the order the core uses.
+        logger: An rclpy logger (throttled errors), or None to stay silent.
+        require_velocity: Reject messages without velocities.
+        require_effort: Reject messages without efforts.
+    """
+
+    def __init__(self, joint_names: Sequence[str], logger: Any = None, *,
+                 require_velocity: bool = True, require_effort: bool = True) -> None:
+        self.joint_names = tuple(joint_names)
+        self._logger = logger
+        self._require_velocity = require_velocity
+        self._require_effort = require_effort
+        self._index_cache: dict[tuple[str, ...], NDArray[np.intp] | None] = {}
+        self.last_stamp_ns: int | None = None
+        self.rejected = RejectCounter()
+        self.accepted = 0
+
+    def reset(self) -> None:
+        """Forget the last stamp (accept any stamp next)."""
+        self.last_stamp_ns = None
+
+    def _index(self, names: tuple[str, ...]) -> NDArray[np.intp] | None:
+        if names not in self._index_cache:
+            idx: NDArray[np.intp] | None = None
+            if len(set(names)) == len(names) and set(names) == set(self.joint_names):
+                idx = np.array([names.index(n) for n in self.joint_names], dtype=np.intp)
+            self._index_cache[names] = idx
+        return self._index_cache[names]
+
+    def _reject(self, reason: str, detail: str) -> None:
+        self.rejected.add(reason)
+        if self._logger is not None:
+            self._logger.error(
+                f'dropped joint state ({reason}): {detail}; '
+                f'{self.rejected.counts[reason]} dropped for this reason so far',
+                throttle_duration_sec=THROTTLE_S)
+
+    def classify(self, msg: Any) -> tuple[JointSample | None, str]:
+        """Validate ``msg``; return ``(sample, '')`` or ``(None, reason)`` (not counted).
+
+        A message whose stamp equals the last accepted one gives reason ``duplicate``; an
+        older one ``out_of_order``.
+        """
+        n = len(self.joint_names)
+        names = tuple(msg.name)
+        sizes = (len(msg.position), len(msg.velocity), len(msg.effort))
+        if len(names) != n or sizes[0] != n or (self._require_velocity and sizes[1] != n) or (
+                self._require_effort and sizes[2] != n):
+            return None, 'wrong_count'
+        idx = self._index(names)
+        if idx is None:
+            return None, 'wrong_names'
+        q = np.asarray(msg.position, dtype=np.float64)[idx]
+        dq = (np.asarray(msg.velocity, dtype=np.float64)[idx] if sizes[1] == n
+              else np.zeros(n))
+        tau = (np.asarray(msg.effort, dtype=np.float64)[idx] if sizes[2] == n
+               else np.zeros(n))
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(dq))
+                and np.all(np.isfinite(tau))):
+            return None, 'non_finite'
+        stamp_ns = stamp_to_ns(msg.header.stamp)
+        if self.last_stamp_ns is not None:
+            if stamp_ns == self.last_stamp_ns:
+                return None, 'duplicate'
+            if stamp_ns < self.last_stamp_ns:
+                return None, 'out_of_order'
+        return JointSample(stamp_ns, q, dq, tau), ''
+
+    def accept(self, msg: Any) -> JointSample | None:
+        """Validate ``msg`` and return the sample, or None (the drop is counted and logged)."""
+        sample, reason = self.classify(msg)
+        if sample is None:
+            self._reject(reason, self._detail(msg, reason))
+            return None
+        self.last_stamp_ns = sample.stamp_ns
+        self.accepted += 1
+        return sample
+
+    def _detail(self, msg: Any, reason: str) -> str:
+        if reason == 'wrong_count':
+            return (f'expected {len(self.joint_names)} names/positions/velocities/efforts, '
+                    f'got {len(msg.name)}/{len(msg.position)}/{len(msg.velocity)}/'
+                    f'{len(msg.effort)}')
+        if reason == 'wrong_names':
+            return f'expected joints {list(self.joint_names)}, got {list(msg.name)}'
+        if reason == 'non_finite':
+            return 'expected finite position/velocity/effort, got NaN or Inf'
+        return (f'expected a stamp newer than {self.last_stamp_ns} ns, got '
+                f'{stamp_to_ns(msg.header.stamp)} ns')
+
+
+def wrench_from_msg(msg: Any) -> Array:
+    """Return a ``geometry_msgs/WrenchStamped`` as ``[fx, fy, fz, mx, my, mz]``."""
+    f, m = msg.wrench.force, msg.wrench.torque
+    return np.array([f.x, f.y, f.z, m.x, m.y, m.z], dtype=np.float64)
+
+
+def wrench_to_msg(wrench: Array, msg: Any) -> Any:
+    """Write ``[fx, fy, fz, mx, my, mz]`` into a ``geometry_msgs/WrenchStamped``."""
+    w = [float(v) for v in wrench]
+    f, m = msg.wrench.force, msg.wrench.torque
+    f.x, f.y, f.z, m.x, m.y, m.z = w
+    return msg
+
+
+# --------------------------------------------------------------------------- main()
+
+
+def make_executor(kind: str = 'events') -> Any:
+    """Return an executor: ``events`` (EventsExecutor, falls back) or ``single``."""
+    if kind == 'events':
+        try:
+            from rclpy.experimental import EventsExecutor
+            return EventsExecutor()
+        except ImportError:  # pragma: no cover - older rclpy
+            pass
+    return rclpy.executors.SingleThreadedExecutor()
+
+
+def run_node(factory: Callable[[], Node], args: list[str] | None = None, *,
+             executor: str = 'events', spin_timeout_s: float = 0.1) -> int:
+    """Run one node with the Jazzy main() pattern and return the process exit code.
+
+    ``spin_once`` in a loop (``EventsExecutor.spin()`` ignores SIGINT/SIGTERM); the loop ends
+    on Ctrl-C, SIGTERM (external shutdown) or when the node sets ``exit_requested``. A
+    configuration error during construction is logged with its reason and gives exit code 2.
+
+    Args:
+        factory: Builds the node (after ``rclpy.init``).
+        args: Command-line arguments (``--ros-args ...``); ``sys.argv`` when None.
+        executor: ``events`` or ``single``.
+        spin_timeout_s: Timeout of each ``spin_once``.
+
+    Returns:
+        0 on a clean exit, 2 on a configuration error, 1 on another exception.
+    """
+    rclpy.init(args=args)
+    node: Node | None = None
+    ex = None
+    code = 0
+    try:
+        try:
+            node = factory()
+        except (DobhsmicError, ValueError, ParameterException) as exc:
+            rclpy.logging.get_logger('dobhsmic').fatal(f'cannot start: {exc}')
+            return 2
+        ex = make_executor(executor)
+        ex.add_node(node)
+        while rclpy.ok() and not getattr(node, 'exit_requested', False):
+            ex.spin_once(timeout_sec=spin_timeout_s)
+        code = int(getattr(node, 'exit_code', 0))
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if ex is not None:
+            ex.shutdown()
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code

@@ -1,0 +1,502 @@
+"""The ``hsmic_controller`` node: joint states + wrench -> joint position commands.
+
+A thin adapter around :class:`dobhsmic.core.pipeline.ForceControlPipeline` (reference
+trajectory, HSMIC / impedance / proportional controller, IK, joint-limit and joint-speed
+clamps, force-limit back-off).
+
+Subscriptions:
+    ``/joint_states`` (sensor_msgs/JointState, order by ``joint_names``);
+    the wrench topic ``wrench_topic`` (geometry_msgs/WrenchStamped): by default
+    ``/disturbance_observer/wrench`` (``wrench_source: observer``, already in tool0) or
+    ``/ft_sensor/wrench`` (``wrench_source: sensor``: raw ``ft_sensor`` reading, converted
+    to tool0 by :class:`dobhsmic.core.ft_sensor.FtSensorAdapter`, eq. 12).
+
+Publications:
+    ``/forward_position_controller/commands`` (std_msgs/Float64MultiArray, 6 positions in
+    ``joint_names`` order, layout dim ``joints``);
+    ``~/state`` (std_msgs/Float64MultiArray, 14 values, labels in ``layout.dim[0].label``):
+    ``[force_error_n, s_0..s_5, z_0..z_5, phase]`` with phase codes ``waiting 0, ramp 1,
+    active 2, backoff 3, none -1, hold 4, disabled 5`` (``hold``: inputs stale or invalid,
+    the last command is re-sent). ``force_error_n`` = desired minus estimated tool0 fz.
+
+Services: ``~/enable`` (std_srvs/SetBool; disabled = the last command is held),
+``~/reset`` (std_srvs/Trigger; clears the back-off latch, the controller state and the
+trajectory start, which is re-taken from the next joint state).
+
+Timing: ``input_sync: exact`` (lockstep): the command for joint state ``k`` is computed once
+the wrench with the same stamp ``k`` has arrived (never an older one).
+``input_sync: latest`` (real time): each joint state is processed with the latest wrench.
+In both, when the joint state or the wrench is older than ``max_input_age_s`` in the node
+clock (sim time under ``use_sim_time``), the last command is held (never extrapolated).
+
+The planned trajectory: a straight line from the tool0 pose at the first accepted joint state
+(nominal FK), along ``trajectory.direction`` (base frame) for ``trajectory.length_m`` at
+``trajectory.speed_m_s``, orientation kept; ``t`` = stamp - ``motion_start_s``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import sys
+from typing import Any
+
+from geometry_msgs.msg import WrenchStamped
+import numpy as np
+from numpy.typing import NDArray
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+from std_srvs.srv import SetBool, Trigger
+
+from dobhsmic.core.config import ControllerConfig, load_gain_set
+from dobhsmic.core.description import JOINT_NAMES
+from dobhsmic.core.dynamics import RobotDynamics
+from dobhsmic.core.errors import ConfigError
+from dobhsmic.core.ft_sensor import FtSensorAdapter
+from dobhsmic.core.ik import IKConfig, IKSolver
+from dobhsmic.core.pipeline import ForceControlPipeline, PipelineOutput, make_controller
+from dobhsmic.core.trajectory import LinearSegment
+from dobhsmic.nodes.common import (
+    THROTTLE_S,
+    JointSample,
+    JointStateFilter,
+    ParameterTable,
+    ParamSpec,
+    run_node,
+    stamp_to_ns,
+    wrench_from_msg,
+)
+
+Array = NDArray[np.float64]
+NODE_NAME = 'hsmic_controller'
+DEFAULT_MODEL_FILE = 'description/rb03a1_like_nominal_paper_like.urdf'
+SENSOR_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+LATEST_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
+WRENCH_TOPICS = {'observer': '/disturbance_observer/wrench', 'sensor': '/ft_sensor/wrench'}
+PHASE_CODES = {'waiting': 0, 'ramp': 1, 'active': 2, 'backoff': 3, 'none': -1, 'hold': 4,
+               'disabled': 5}
+STATE_LABELS = ('force_error_n', 's_0', 's_1', 's_2', 's_3', 's_4', 's_5',
+                'z_0', 'z_1', 'z_2', 'z_3', 'z_4', 'z_5', 'phase')
+GAIN_KEYS = {  # parameter -> key in the gain-set mapping
+    'gains.selection': 'selection', 'gains.m_d': 'impedance.m_d',
+    'gains.c_d': 'impedance.c_d', 'gains.k_d': 'impedance.k_d',
+    'gains.c1': 'sliding_mode.c1', 'gains.c2': 'sliding_mode.c2',
+    'gains.a': 'sliding_mode.a', 'gains.d': 'sliding_mode.d',
+    'gains.boundary_layer': 'sliding_mode.boundary_layer', 'gains.kp': 'proportional.kp',
+}
+RUNTIME_PARAMS = {'desired_force_n', 'max_input_age_s'}
+
+PARAMS = (
+    ParamSpec('joint_names', list(JOINT_NAMES), 'joint order of states and commands',
+              kind='str_array', length=6, read_only=True),
+    ParamSpec('model_file', DEFAULT_MODEL_FILE, 'nominal robot URDF (share-relative or '
+              'absolute)', kind='str', read_only=True),
+    ParamSpec('tool_frame', 'tool0', 'controlled frame', kind='str', read_only=True),
+    ParamSpec('controller_type', 'hsmic', 'hsmic, impedance, proportional or none (follow '
+              'the planned trajectory only)', kind='str',
+              choices=('hsmic', 'impedance', 'proportional', 'none')),
+    ParamSpec('q_start', [], 'joints whose tool0 pose starts the trajectory and whose command '
+              'is held first, rad ([] = the first joint state)', kind='float_array', length=6,
+              allow_empty=True, low=-10.0, high=10.0),
+    ParamSpec('gain_set', 'paper', 'gain set name (config/gain_sets/NAME.yaml) or file',
+              kind='str'),
+    *(ParamSpec(name, [], f'override of the gain set entry {key} (6 values; [] = the set)',
+                kind='float_array', length=6, allow_empty=True) for name, key in
+      GAIN_KEYS.items()),
+    ParamSpec('gains.epsilon', 0.0, 'override of the switching gain epsilon (0 = the set)',
+              low=0.0),
+    ParamSpec('desired_force_n', -40.0, 'desired tool0 fz, N (on the robot: pressing < 0); '
+              'settable at run time', low=-200.0, high=200.0),
+    ParamSpec('dt_s', 0.001, 'control cycle, s', low=1e-5, high=1.0),
+    ParamSpec('motion_start_s', 0.0, 'stamp (node clock) of the motion start, s', low=0.0),
+    ParamSpec('trajectory.direction', [1.0, 0.0, 0.0], 'motion direction in base_link '
+              '(normalised)', kind='float_array', length=3, low=-1e3, high=1e3),
+    ParamSpec('trajectory.length_m', 0.15, 'motion length, m (0 = hold the start pose)',
+              low=0.0, high=10.0),
+    ParamSpec('trajectory.speed_m_s', 0.01, 'cruise speed, m/s', low=1e-6, high=2.0),
+    ParamSpec('trajectory.duration_s', 30.0, 'duration when length_m is 0, s', low=1e-3),
+    ParamSpec('trajectory.profile', 'trapezoid', 'time scaling: trapezoid or quintic',
+              kind='str', choices=('trapezoid', 'quintic')),
+    ParamSpec('trajectory.blend_s', 0.5, 'trapezoid blend duration, s', low=1e-3, high=100.0),
+    ParamSpec('startup.engage_delay_s', 2.0, 'controller engages this long after the motion '
+              'start, s', low=0.0),
+    ParamSpec('startup.ramp_s', 4.0, 'ramped (limited) phase after engaging, s', low=0.0),
+    ParamSpec('startup.max_adjust_speed_m_s', 0.01, 'translational adjustment limit, m/s',
+              low=0.0),
+    ParamSpec('startup.max_adjust_rot_rad_s', 0.1, 'rotational adjustment limit, rad/s',
+              low=0.0),
+    ParamSpec('safety.force_limit_n', 150.0, '|fz| above this backs off (latched until '
+              '~/reset), N', low=0.0),
+    ParamSpec('safety.backoff_speed_m_s', 0.005, 'retraction speed while backing off, m/s',
+              low=0.0),
+    ParamSpec('safety.joint_speed_scale', 1.0, 'fraction of the Table 1 joint speed limits',
+              low=0.0, high=1.0),
+    ParamSpec('safety.joint_limit_margin_rad', 0.0, 'margin inside the joint limits, rad',
+              low=0.0),
+    ParamSpec('wrench_source', 'observer', 'observer (tool0 estimate) or sensor (raw F/T, '
+              'eq. 12)', kind='str', choices=('observer', 'sensor'), read_only=True),
+    ParamSpec('wrench_topic', '', "wrench topic ('' = by wrench_source)", kind='str',
+              read_only=True),
+    ParamSpec('ft_sensor.theta_rad', 2.0 * np.pi / 3.0, "eq. 12 theta', rad", low=-7.0,
+              high=7.0, read_only=True),
+    ParamSpec('ft_sensor.distance_m', 0.126, "eq. 12 D', m", low=0.0, high=2.0,
+              read_only=True),
+    ParamSpec('ft_sensor.payload_mass_kg', 0.15, 'mass beyond the sensor (flange shaft), kg',
+              low=0.0, high=100.0, read_only=True),
+    ParamSpec('ft_sensor.payload_com_m', [0.0, 0.0, 0.063], 'its centre of mass in '
+              'ft_sensor, m', kind='float_array', length=3, low=-2.0, high=2.0,
+              read_only=True),
+    ParamSpec('input_sync', 'latest', 'exact (lockstep: wrench stamp = joint state stamp) or '
+              'latest', kind='str', choices=('exact', 'latest'), read_only=True),
+    ParamSpec('max_input_age_s', 0.020, 'hold the last command when inputs are older, s',
+              low=0.0, high=10.0),
+    ParamSpec('enabled', True, 'start enabled (see ~/enable)', kind='bool', read_only=True),
+)
+
+
+@dataclass(frozen=True)
+class ControllerNodeConfig:
+    """Typed configuration of the controller node."""
+
+    values: dict[str, Any]
+    controller: ControllerConfig
+    ft: FtSensorAdapter | None
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        """Joint order."""
+        return tuple(self.values['joint_names'])
+
+
+def controller_config_from_values(values: dict[str, Any]) -> ControllerConfig:
+    """Build the core :class:`ControllerConfig` from (coerced) node parameter values."""
+    import yaml
+
+    from dobhsmic.core.config import GainSet
+    from dobhsmic.core.paths import share_file
+
+    base = load_gain_set(values['gain_set'])
+    name = str(values['gain_set'])
+    path = share_file(name if name.endswith(('.yaml', '.yml')) or '/' in name
+                      else f'config/gain_sets/{name}.yaml')
+    raw = yaml.safe_load(path.read_text())
+    overridden = False
+    for param, key in GAIN_KEYS.items():
+        if values.get(param):
+            section, _, leaf = key.rpartition('.')
+            target = raw.setdefault(section, {}) if section else raw
+            target[leaf] = list(values[param])
+            overridden = True
+    if values.get('gains.epsilon', 0.0) > 0.0:
+        raw.setdefault('sliding_mode', {})['epsilon'] = values['gains.epsilon']
+        overridden = True
+    gain_set = GainSet.from_mapping(raw, name=base.name) if overridden else base
+    kind = values['controller_type']
+    return ControllerConfig.from_mapping({
+        'type': 'hsmic' if kind == 'none' else kind, 'gain_set': gain_set,
+        'desired_force_n': values['desired_force_n'], 'dt_s': values['dt_s'],
+        'startup': {k.split('.', 1)[1]: values[k] for k in values if k.startswith('startup.')},
+        'safety': {k.split('.', 1)[1]: values[k] for k in values if k.startswith('safety.')},
+    })
+
+
+def build_trajectory(values: dict[str, Any], start_pose: Array) -> LinearSegment:
+    """The planned straight line from ``start_pose`` (see the module docstring)."""
+    direction = np.array(values['trajectory.direction'], dtype=float)
+    norm = float(np.linalg.norm(direction))
+    length = float(values['trajectory.length_m'])
+    if length > 0.0 and norm < 1e-12:
+        raise ConfigError('trajectory.direction: expected a non-zero vector, got zero')
+    end = np.array(start_pose, dtype=float).copy()
+    if length > 0.0:
+        end[:3, 3] += direction / norm * length
+        return LinearSegment(start_pose, end, speed_m_s=values['trajectory.speed_m_s'],
+                             profile=values['trajectory.profile'],
+                             blend_s=values['trajectory.blend_s'])
+    return LinearSegment(start_pose, end, duration_s=values['trajectory.duration_s'],
+                         profile=values['trajectory.profile'],
+                         blend_s=values['trajectory.blend_s'])
+
+
+class NoController:
+    """``controller_type: none`` (experiment 1): never adjusts the planned trajectory."""
+
+    def __init__(self, config: ControllerConfig) -> None:
+        self.config = config
+
+    def reset(self) -> None:
+        """Nothing to reset."""
+
+    def update(self, t_s: float, measured: Any, reference: Any, wrench_tool0: Array,
+               dyn: Any) -> Any:
+        """Return a zero adjustment."""
+        from dobhsmic.core.hsmic import ControllerStep
+
+        zero = np.zeros(6)
+        return ControllerStep(zero, zero, zero, zero, 'waiting')
+
+
+def build_pipeline(dynamics: RobotDynamics, config: ControllerConfig, values: dict[str, Any],
+                   q_start: Array) -> ForceControlPipeline:
+    """The pipeline the node runs, with its trajectory starting at FK(``q_start``).
+
+    The in-process runner builds the same: trajectory from ``frame_pose(q0)``,
+    ``IKSolver(dynamics)`` with default settings, ``pipeline.reset(q0)``.
+    """
+    start_pose = dynamics.frame_pose(q_start)
+    controller: Any = (NoController(config) if values['controller_type'] == 'none'
+                       else make_controller(config))
+    pipeline = ForceControlPipeline(dynamics, IKSolver(dynamics, IKConfig()), controller,
+                                build_trajectory(values, start_pose), config)
+    pipeline.reset(q_start)
+    return pipeline
+
+
+def _build(values: dict[str, Any]) -> ControllerNodeConfig:
+    names = tuple(values['joint_names'])
+    if len(set(names)) != len(names):
+        raise ConfigError(f'joint_names: expected distinct names, got {list(names)}')
+    if values['trajectory.length_m'] > 0.0 and not any(values['trajectory.direction']):
+        raise ConfigError('trajectory.direction: expected a non-zero vector, got zero')
+    ft = None
+    if values['wrench_source'] == 'sensor':
+        ft = FtSensorAdapter(values['ft_sensor.theta_rad'], values['ft_sensor.distance_m'],
+                             values['ft_sensor.payload_mass_kg'],
+                             tuple(values['ft_sensor.payload_com_m']))
+    return ControllerNodeConfig(dict(values), controller_config_from_values(values), ft)
+
+
+def replace_desired_force(pipeline: ForceControlPipeline, config: ControllerConfig,
+                          kind: str) -> None:
+    """Change F_d of a running pipeline without resetting the controller state.
+
+    A new controller is built from ``config`` and the running controller's public state
+    arrays (``z``, ``w``, ...) are carried over, so the change acts from the next cycle with
+    no restart transient. (Uses ``set_desired_wrench`` when the core provides it.)
+    """
+    old = pipeline.controller
+    setter = getattr(old, 'set_desired_wrench', None)
+    if setter is not None:
+        setter(np.array(config.desired_wrench_tool0))
+        pipeline.config = config
+        return
+    new: Any = NoController(config) if kind == 'none' else make_controller(config)
+    for name, value in vars(old).items():
+        if name.startswith('_') or not isinstance(value, np.ndarray):
+            continue
+        current = getattr(new, name, None)
+        if isinstance(current, np.ndarray) and current.shape == value.shape:
+            setattr(new, name, value.copy())
+    pipeline.controller = new
+    pipeline.config = config
+
+
+class HsmicControllerNode(Node):
+    """rclpy adapter around :class:`ForceControlPipeline`."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(NODE_NAME, **kwargs)
+        self.params = ParameterTable(self, PARAMS, _build, self._on_config)
+        cfg = self.params.config
+        v = cfg.values
+        self.dynamics = RobotDynamics.from_urdf(v['model_file'], tool_frame=v['tool_frame'],
+                                                joint_names=cfg.joint_names)
+        self.filter = JointStateFilter(cfg.joint_names, self.get_logger())
+        self.pipeline: ForceControlPipeline | None = None
+        self.enabled = bool(v['enabled'])
+        self.exact = v['input_sync'] == 'exact'
+        self.last_command: Array | None = None
+        self.last_output: PipelineOutput | None = None
+        self.last_processed_ns: int | None = None
+        self.pending: JointSample | None = None
+        self.wrench: Array | None = None
+        self.wrench_stamp_ns: int | None = None
+        self.wrench_rejected = 0
+        self.holds = 0
+        self.commands_sent = 0
+        topic = v['wrench_topic'] or WRENCH_TOPICS[v['wrench_source']]
+        self.pub_cmd = self.create_publisher(
+            Float64MultiArray, '/forward_position_controller/commands', SENSOR_QOS)
+        self.pub_state = self.create_publisher(Float64MultiArray, '~/state', SENSOR_QOS)
+        # Lockstep: every sample (deep reliable queue). Real time: only the newest sample
+        # (depth 1), so a slow cycle never builds a backlog of old inputs.
+        in_qos = SENSOR_QOS if self.exact else LATEST_QOS
+        self.create_subscription(JointState, '/joint_states', self._on_joint_state, in_qos)
+        self.create_subscription(WrenchStamped, topic, self._on_wrench, in_qos)
+        self.create_service(SetBool, '~/enable', self._on_enable)
+        self.create_service(Trigger, '~/reset', self._on_reset)
+        self._cmd = Float64MultiArray()
+        self._cmd.layout.dim = [MultiArrayDimension(label='joints', size=6, stride=6)]
+        self._state = Float64MultiArray()
+        self._state.layout.dim = [MultiArrayDimension(label=','.join(STATE_LABELS),
+                                                      size=len(STATE_LABELS),
+                                                      stride=len(STATE_LABELS))]
+        self.get_logger().info(
+            f'{cfg.controller.type} with gain set {cfg.controller.gain_set.name!r}, '
+            f'desired fz {cfg.controller.desired_force_n} N, wrench from {topic} '
+            f'({v["wrench_source"]}), input_sync {v["input_sync"]}')
+
+    # ------------------------------------------------------------------ parameters/services
+
+    def _on_config(self, cfg: ControllerNodeConfig, changed: set[str]) -> None:
+        if changed <= RUNTIME_PARAMS:
+            if self.pipeline is not None and 'desired_force_n' in changed:
+                replace_desired_force(self.pipeline, cfg.controller,
+                                      cfg.values['controller_type'])
+            self.get_logger().info(f'parameters {sorted(changed)} changed: desired fz '
+                                   f'{cfg.controller.desired_force_n} N')
+            return
+        # Gains, limits or trajectory: rebuild the pipeline from the current command.
+        if self.pipeline is not None:
+            q = self.last_command if self.last_command is not None else None
+            self.pipeline = (build_pipeline(self.dynamics, cfg.controller, cfg.values, q)
+                             if q is not None else None)
+        self.get_logger().info(f'parameters {sorted(changed)} changed: controller rebuilt')
+
+    def _on_enable(self, request: SetBool.Request, response: SetBool.Response,
+                   ) -> SetBool.Response:
+        self.enabled = bool(request.data)
+        response.success = True
+        response.message = 'enabled' if self.enabled else 'disabled: holding the last command'
+        self.get_logger().info(response.message)
+        return response
+
+    def _on_reset(self, request: Trigger.Request, response: Trigger.Response,
+                  ) -> Trigger.Response:
+        self.pipeline = None  # re-created (trajectory start, latch cleared) at the next sample
+        response.success = True
+        response.message = 'controller reset: back-off latch cleared, trajectory restarts'
+        return response
+
+    # ------------------------------------------------------------------ inputs
+
+    def _on_wrench(self, msg: WrenchStamped) -> None:
+        w = wrench_from_msg(msg)
+        stamp = stamp_to_ns(msg.header.stamp)
+        if not np.all(np.isfinite(w)):
+            self._reject_wrench('expected finite values, got NaN or Inf')
+            return
+        if self.wrench_stamp_ns is not None and stamp < self.wrench_stamp_ns:
+            self._reject_wrench(f'expected a stamp >= {self.wrench_stamp_ns} ns, got {stamp}')
+            return
+        self.wrench = w  # raw sensor readings are converted in _process with that cycle's q
+        self.wrench_stamp_ns = stamp
+        if self.exact:
+            self._try_exact()
+
+    def _reject_wrench(self, why: str) -> None:
+        self.wrench_rejected += 1
+        self.get_logger().error(f'dropped wrench: {why} ({self.wrench_rejected} so far)',
+                                throttle_duration_sec=THROTTLE_S)
+
+    def _on_joint_state(self, msg: JointState) -> None:
+        sample, reason = self.filter.classify(msg)
+        if sample is None:
+            if reason == 'duplicate' and self.last_command is not None:
+                self._publish_command(self.last_command)  # lockstep start-up resend
+                return
+            self.filter.accept(msg)  # count + throttled error
+            return
+        self.filter.accept(msg)
+        if self.exact:
+            self.pending = sample
+            self._try_exact()
+        else:
+            self._process(sample)
+
+    def _try_exact(self) -> None:
+        s = self.pending
+        if s is None:
+            return
+        if self.wrench_stamp_ns == s.stamp_ns:
+            self.pending = None
+            self._process(s)
+        elif self.wrench_stamp_ns is not None and self._too_old(self.wrench_stamp_ns,
+                                                                s.stamp_ns):
+            self.pending = None
+            self._process(s)  # holds: the wrench is stale
+
+    def _too_old(self, stamp_ns: int | None, reference_ns: int | None = None) -> bool:
+        if stamp_ns is None:
+            return True
+        now = self.get_clock().now().nanoseconds
+        if reference_ns is not None:
+            now = max(now, reference_ns)
+        return (now - stamp_ns) * 1e-9 > self.params.config.values['max_input_age_s']
+
+    # ------------------------------------------------------------------ control
+
+    def _process(self, s: JointSample) -> None:
+        cfg = self.params.config
+        self.last_processed_ns = s.stamp_ns
+        if self.pipeline is None:
+            q_start = cfg.values['q_start']
+            q0 = (self.last_command if self.last_command is not None
+                  else np.array(q_start, dtype=float) if q_start else s.q_rad)
+            self.pipeline = build_pipeline(self.dynamics, cfg.controller, cfg.values, q0)
+            if self.last_command is None:
+                self.last_command = q0.copy()
+        stale = self._too_old(s.stamp_ns) or self._too_old(self.wrench_stamp_ns, s.stamp_ns)
+        if not self.enabled or stale or self.wrench is None:
+            self.holds += 1
+            if stale and self.enabled:
+                self.get_logger().warning(
+                    'inputs older than max_input_age_s: holding the last command '
+                    f'({self.holds} holds)', throttle_duration_sec=THROTTLE_S)
+            if self.last_command is not None:
+                self._publish_command(self.last_command)
+            self._publish_state(None, 'disabled' if not self.enabled else 'hold')
+            return
+        t_s = self.time_since_start(s.stamp_ns)
+        wrench = self.wrench
+        if cfg.ft is not None:  # experiment 2: raw F/T reading -> tool0 (eq. 12)
+            rot = self.dynamics.frame_pose(s.q_rad, 'ft_sensor')[:3, :3]
+            wrench = cfg.ft.to_tool0(wrench, rot)
+        out = self.pipeline.step(t_s, s.q_rad, s.dq_rad_s, wrench)
+        self.last_output = out
+        self.last_command = out.q_command
+        self._publish_command(out.q_command)
+        phase = 'backoff' if 'backoff' in out.flags else (
+            out.controller_step.phase if out.controller_step is not None else 'hold')
+        self._publish_state(out, phase)
+
+    def time_since_start(self, stamp_ns: int) -> float:
+        """Seconds since ``motion_start_s``; snapped to ``k * dt_s`` within 1 us of the grid.
+
+        The bridge stamps cycle ``k`` with ``k * dt`` exactly, so the controller sees the same
+        ``t = k * dt`` as the in-process runner (start-up phase switches on the same cycle).
+        """
+        values = self.params.config.values
+        elapsed_ns = stamp_ns - int(round(values['motion_start_s'] * 1e9))
+        dt_ns = values['dt_s'] * 1e9
+        k = round(elapsed_ns / dt_ns)
+        if abs(elapsed_ns - k * dt_ns) < 1000.0:
+            return float(k * values['dt_s'])
+        return elapsed_ns * 1e-9
+
+    def _publish_command(self, q: Array) -> None:
+        self._cmd.data = [float(x) for x in q]
+        self.pub_cmd.publish(self._cmd)
+        self.commands_sent += 1
+
+    def _publish_state(self, out: PipelineOutput | None, phase: str) -> None:
+        values = np.zeros(len(STATE_LABELS))
+        if out is not None and out.controller_step is not None:
+            step = out.controller_step
+            values[0] = float(np.asarray(step.force_error_n).reshape(-1)[2 if np.size(
+                step.force_error_n) == 6 else 0])
+            values[1:7] = step.s
+            values[7:13] = step.z
+        values[13] = PHASE_CODES.get(phase, -1)
+        self._state.data = values.tolist()
+        self.pub_state.publish(self._state)
+
+
+def main(args: list[str] | None = None) -> int:
+    """Entry point of the ``hsmic_controller`` executable."""
+    return run_node(HsmicControllerNode, args)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,349 @@
+"""``dobhsmic run``: start ``servo_bridge``, ``disturbance_observer`` and ``hsmic_controller``.
+
+Each node runs as its own process, started like ``ros2 run dobhsmic <exe>`` would
+(``$AMENT_PREFIX_PATH/lib/dobhsmic/<exe>``, else ``<exe>`` on ``PATH``, else
+``python -m <module>``) with ``--ros-args --params-file config/<node>.yaml`` plus a generated
+overrides file for ``-p``/scenario/mode settings. Their output is forwarded line by line with
+a ``[node]`` prefix. Ctrl-C (or SIGTERM) stops all of them: SIGINT first, then SIGTERM and
+SIGKILL after a grace period. The exit code is non-zero when a node crashed.
+
+``ROS_AUTOMATIC_DISCOVERY_RANGE`` defaults to ``LOCALHOST`` and ``ROS_DOMAIN_ID`` to a random
+domain in 1..101 when the user has not set them (printed, so another shell can join).
+
+Library use (tests, ``dobhsmic experiment --ros``)::
+
+    with BringUp(mode='lockstep', overrides={'servo_bridge': {'duration_s': 2.0}}) as up:
+        up.wait(timeout_s=60)        # the bridge exits at duration_s
+    up.returncodes                   # {'servo_bridge': 0, ...}
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Callable, Mapping, Sequence
+import os
+from pathlib import Path
+import random
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from typing import Any, TextIO
+
+import yaml
+
+from dobhsmic.core.errors import ConfigError
+from dobhsmic.core.paths import share_dir
+
+PACKAGE = 'dobhsmic'
+NODES: dict[str, tuple[str, str, str]] = {
+    # node name: (executable, python module, parameter file under config/)
+    'servo_bridge': ('servo_bridge', 'sim_bridge.servo_bridge_node', 'servo_bridge.yaml'),
+    'disturbance_observer': ('disturbance_observer', 'dobhsmic.nodes.disturbance_observer_node',
+                             'observer.yaml'),
+    'hsmic_controller': ('hsmic_controller', 'dobhsmic.nodes.hsmic_controller_node',
+                         'controller.yaml'),
+}
+MODES = ('lockstep', 'realtime')
+
+
+def ensure_ros_environment(env: dict[str, str] | None = None, *,
+                           announce: TextIO | None = None) -> dict[str, str]:
+    """Set ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` and a ``ROS_DOMAIN_ID`` unless set.
+
+    Args:
+        env: The environment to update (``os.environ`` when None).
+        announce: Where to print the chosen domain, or None.
+
+    Returns:
+        The updated environment.
+    """
+    target: Any = os.environ if env is None else env
+    target.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    if not target.get('ROS_DOMAIN_ID'):
+        target['ROS_DOMAIN_ID'] = str(random.randint(1, 101))
+        if announce is not None:
+            print(f'ROS_DOMAIN_ID={target["ROS_DOMAIN_ID"]} (export it to reach these nodes '
+                  'from another shell)', file=announce)
+    return dict(target)
+
+
+def resolve_command(executable: str, module: str) -> list[str]:
+    """Return the command that starts a node like ``ros2 run dobhsmic <executable>``.
+
+    Args:
+        executable: Console-script name.
+        module: Python module with a ``main()`` (fallback ``python -m module``).
+
+    Returns:
+        The argv prefix (before ``--ros-args``).
+    """
+    for prefix in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep):
+        if prefix:
+            cand = Path(prefix) / 'lib' / PACKAGE / executable
+            if cand.is_file() and os.access(cand, os.X_OK):
+                return [str(cand)]
+    found = shutil.which(executable)
+    if found:
+        return [found]
+    return [sys.executable, '-m', module]
+
+
+def _yaml_value(value: Any) -> Any:
+    if isinstance(value, tuple):
+        return [_yaml_value(v) for v in value]
+    if isinstance(value, list):
+        return [_yaml_value(v) for v in value]
+    if hasattr(value, 'tolist'):
+        return value.tolist()
+    return value
+
+
+class BringUp:
+    """Starts the three node processes and stops them cleanly.
+
+    Args:
+        mode: ``lockstep`` or ``realtime`` (sets the bridge's ``mode`` and the controller's
+            ``input_sync``; every node gets ``use_sim_time`` since the bridge stamps sim time).
+        overrides: ``{node: {parameter: value}}`` applied after the parameter files.
+        config_dir: Directory holding ``servo_bridge.yaml``, ``observer.yaml`` and
+            ``controller.yaml`` (default: the package's ``config/``).
+        params_files: ``{node: path}`` replacing a node's parameter file.
+        nodes: Node names to start (default all three).
+        output: Where forwarded logs go (None: discarded).
+        log_filter: Optional predicate on ``(node, line)``; lines it rejects are not printed.
+        env: Extra environment variables for the children.
+        ros_args: ``{node: [extra --ros-args items]}`` (e.g. remaps ``-r a:=b``).
+    """
+
+    def __init__(self, *, mode: str = 'lockstep',
+                 overrides: Mapping[str, Mapping[str, Any]] | None = None,
+                 config_dir: str | Path | None = None,
+                 params_files: Mapping[str, str | Path] | None = None,
+                 nodes: Sequence[str] = tuple(NODES),
+                 output: TextIO | None = sys.stdout,
+                 log_filter: Callable[[str, str], bool] | None = None,
+                 env: Mapping[str, str] | None = None,
+                 ros_args: Mapping[str, Sequence[str]] | None = None) -> None:
+        if mode not in MODES:
+            raise ConfigError(f'mode: expected one of {list(MODES)}, got {mode!r}')
+        unknown = sorted(set(nodes) - set(NODES))
+        if unknown:
+            raise ConfigError(f'nodes: expected names among {list(NODES)}, got {unknown}')
+        self.mode = mode
+        self.nodes = list(nodes)
+        self.config_dir = Path(config_dir) if config_dir else share_dir() / 'config'
+        self.params_files = {k: Path(v) for k, v in (params_files or {}).items()}
+        self.overrides = {k: dict(v) for k, v in (overrides or {}).items()}
+        self.output = output
+        self.log_filter = log_filter
+        self.extra_env = dict(env or {})
+        self.ros_args = {k: list(v) for k, v in (ros_args or {}).items()}
+        self.processes: dict[str, subprocess.Popen[str]] = {}
+        self.returncodes: dict[str, int | None] = {}
+        self.lines: dict[str, list[str]] = {n: [] for n in self.nodes}
+        self._threads: list[threading.Thread] = []
+        self._tmp: tempfile.TemporaryDirectory[str] | None = None
+        self._stopping = False
+        self._lock = threading.Lock()
+
+    # ------------------------------------------------------------------ parameters
+
+    def node_parameters(self, node: str) -> dict[str, Any]:
+        """Return the override parameters given to ``node`` (mode settings included)."""
+        # The bridge's stamps and /clock are sim time in both modes (real time: sim time
+        # tracks the wall clock), so every node runs on /clock.
+        params: dict[str, Any] = {'use_sim_time': True}
+        if node == 'servo_bridge':
+            params['mode'] = self.mode
+        if node == 'hsmic_controller':
+            params['input_sync'] = 'exact' if self.mode == 'lockstep' else 'latest'
+        params.update(self.overrides.get(node, {}))
+        return {k: _yaml_value(v) for k, v in params.items()}
+
+    def command(self, node: str, overrides_file: Path) -> list[str]:
+        """Return the full argv that starts ``node``."""
+        exe, module, default_file = NODES[node]
+        params_file = self.params_files.get(node, self.config_dir / default_file)
+        if not params_file.is_file():
+            raise ConfigError(f'{node}: expected a parameter file, got missing {params_file}')
+        return (resolve_command(exe, module)
+                + ['--ros-args', '-r', f'__node:={node}', '--params-file', str(params_file),
+                   '--params-file', str(overrides_file)] + self.ros_args.get(node, []))
+
+    # ------------------------------------------------------------------ processes
+
+    def start(self) -> None:
+        """Start every node process (returns immediately)."""
+        env = dict(os.environ)
+        ensure_ros_environment(env, announce=self.output)
+        os.environ.setdefault('ROS_DOMAIN_ID', env['ROS_DOMAIN_ID'])
+        os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE',
+                              env['ROS_AUTOMATIC_DISCOVERY_RANGE'])
+        env.update(self.extra_env)
+        env['PYTHONUNBUFFERED'] = '1'
+        env.setdefault('RCUTILS_COLORIZED_OUTPUT', '0')
+        self._tmp = tempfile.TemporaryDirectory(prefix='dobhsmic_run_')
+        for node in self.nodes:
+            overrides_file = Path(self._tmp.name) / f'{node}_overrides.yaml'
+            overrides_file.write_text(yaml.safe_dump(
+                {node: {'ros__parameters': self.node_parameters(node)}}, sort_keys=True))
+            argv = self.command(node, overrides_file)
+            proc = subprocess.Popen(argv, env=env, stdout=subprocess.PIPE,
+                                    stderr=subprocess.STDOUT, text=True, bufsize=1,
+                                    start_new_session=True)
+            self.processes[node] = proc
+            thread = threading.Thread(target=self._forward, args=(node, proc), daemon=True)
+            thread.start()
+            self._threads.append(thread)
+
+    def _forward(self, node: str, proc: subprocess.Popen[str]) -> None:
+        assert proc.stdout is not None  # noqa: S101 - set by Popen(stdout=PIPE)
+        for line in proc.stdout:
+            line = line.rstrip('\n')
+            with self._lock:
+                self.lines[node].append(line)
+                if self.output is not None and (self.log_filter is None
+                                                or self.log_filter(node, line)):
+                    print(f'[{node}] {line}', file=self.output, flush=True)
+
+    def poll(self) -> dict[str, int | None]:
+        """Return each node's exit code (None while it runs)."""
+        for node, proc in self.processes.items():
+            self.returncodes[node] = proc.poll()
+        return dict(self.returncodes)
+
+    def crashed(self) -> list[str]:
+        """Names of nodes that exited with a non-zero code before :meth:`stop` was called."""
+        return [n for n, rc in self.poll().items() if rc not in (None, 0) and not self._stopping]
+
+    def wait(self, timeout_s: float | None = None, *, node: str | None = 'servo_bridge',
+             stop_on_crash: bool = True) -> bool:
+        """Wait until ``node`` exits (all nodes when None), a node crashes, or the timeout.
+
+        Returns:
+            True when the awaited node(s) exited, False on a timeout or a crash.
+        """
+        deadline = None if timeout_s is None else time.monotonic() + timeout_s
+        while True:
+            codes = self.poll()
+            if stop_on_crash and any(rc not in (None, 0) for rc in codes.values()):
+                return False
+            if node is not None and node in codes and codes[node] is not None:
+                return True
+            if node is None and all(rc is not None for rc in codes.values()):
+                return True
+            if deadline is not None and time.monotonic() > deadline:
+                return False
+            time.sleep(0.05)
+
+    def stop(self, grace_s: float = 5.0) -> dict[str, int | None]:
+        """Stop every node: SIGINT, then SIGTERM and SIGKILL after ``grace_s`` each.
+
+        Returns:
+            The exit codes.
+        """
+        crashed_before = {n: rc for n, rc in self.poll().items() if rc not in (None, 0)}
+        self._stopping = True
+        for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
+            alive = [p for p in self.processes.values() if p.poll() is None]
+            if not alive:
+                break
+            for proc in alive:
+                try:
+                    proc.send_signal(sig)
+                except ProcessLookupError:
+                    pass
+            deadline = time.monotonic() + grace_s
+            for proc in alive:
+                try:
+                    proc.wait(max(0.0, deadline - time.monotonic()))
+                except subprocess.TimeoutExpired:
+                    pass
+        for thread in self._threads:
+            thread.join(2.0)
+        self.poll()
+        self.returncodes.update(crashed_before)
+        if self._tmp is not None:
+            self._tmp.cleanup()
+            self._tmp = None
+        return dict(self.returncodes)
+
+    @property
+    def ok(self) -> bool:
+        """True when no node exited with a non-zero code (SIGINT exits count as clean)."""
+        return all(rc in (None, 0, -signal.SIGINT, 130) for rc in self.returncodes.values())
+
+    def __enter__(self) -> BringUp:
+        self.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop()
+
+
+def _parse_set(items: Sequence[str]) -> dict[str, dict[str, Any]]:
+    out: dict[str, dict[str, Any]] = {}
+    for item in items:
+        key, sep, text = item.partition(':=')
+        node, dot, name = key.partition('.')
+        if not sep or not dot or node not in NODES or not name:
+            raise ConfigError(f'-p: expected NODE.PARAM:=VALUE with NODE in {list(NODES)}, '
+                              f'got {item!r}')
+        out.setdefault(node, {})[name] = yaml.safe_load(text)
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of ``dobhsmic run``."""
+    parser = argparse.ArgumentParser(
+        prog='dobhsmic run', description='Start servo_bridge, disturbance_observer and '
+        'hsmic_controller as separate processes (Ctrl-C stops all).')
+    parser.add_argument('--config', help='directory with servo_bridge.yaml, observer.yaml and '
+                        'controller.yaml (default: the package config/)')
+    parser.add_argument('--scenario', help='scenario name or file for the servo bridge')
+    parser.add_argument('--mode', choices=MODES, default='lockstep')
+    parser.add_argument('--duration', type=float, default=None,
+                        help='servo bridge duration_s (0: run until Ctrl-C)')
+    parser.add_argument('-p', dest='params', action='append', default=[],
+                        metavar='NODE.PARAM:=VALUE', help='parameter override (repeatable)')
+    args = parser.parse_args(sys.argv[1:] if argv is None else argv)
+    try:
+        overrides = _parse_set(args.params)
+        if args.scenario:
+            overrides.setdefault('servo_bridge', {})['scenario'] = args.scenario
+        if args.duration is not None:
+            overrides.setdefault('servo_bridge', {})['duration_s'] = args.duration
+        up = BringUp(mode=args.mode, overrides=overrides, config_dir=args.config)
+    except ConfigError as exc:
+        print(f'dobhsmic run: error: {exc}', file=sys.stderr)
+        return 2
+    stop = threading.Event()
+
+    def on_signal(signum: int, frame: Any) -> None:
+        stop.set()
+
+    old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        up.start()
+        while not stop.is_set():
+            codes = up.poll()
+            if any(rc is not None for rc in codes.values()):
+                break  # the bridge finished its duration, or a node crashed
+            stop.wait(0.1)
+    finally:
+        codes = up.stop()
+        for s, h in old.items():
+            signal.signal(s, h)
+    bad = {n: rc for n, rc in codes.items() if rc not in (0, -signal.SIGINT, 130)}
+    if bad:
+        print(f'dobhsmic run: nodes failed: {bad}', file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,69 @@
+"""Launch the simulated cell: servo_bridge + disturbance_observer + hsmic_controller.
+
+Usage on a Jazzy install (``colcon build`` then ``source install/setup.bash``)::
+
+    ros2 launch dobhsmic sim.launch.py
+    ros2 launch dobhsmic sim.launch.py mode:=realtime scenario:=exp3 wrench_source:=sensor
+
+Each node loads ``config/<node>.yaml`` from the package share directory, as ``dobhsmic run``
+does. Every node uses the bridge's ``/clock`` (``use_sim_time``); in lockstep the controller
+matches the observer wrench to the joint state of the same stamp. With
+``wrench_source:=sensor`` the controller subscribes ``/ft_sensor/wrench`` and transforms it to
+``tool0`` by eq. 12 (experiment 2); its ``wrench_topic`` parameter overrides the topic.
+
+``launch`` is imported only inside :func:`generate_launch_description`, so this file can be
+imported (and checked) on machines without ``launch`` installed.
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Any
+
+PACKAGE = 'dobhsmic'
+PARAM_FILES = {
+    'servo_bridge': 'servo_bridge.yaml',
+    'disturbance_observer': 'observer.yaml',
+    'hsmic_controller': 'controller.yaml',
+}
+
+
+def generate_launch_description() -> Any:
+    """Return the LaunchDescription of the three nodes."""
+    from ament_index_python.packages import get_package_share_directory
+    from launch.actions import DeclareLaunchArgument
+    from launch.conditions import IfCondition
+    from launch.substitutions import LaunchConfiguration, PythonExpression
+    from launch_ros.actions import Node
+
+    from launch import LaunchDescription  # type: ignore[attr-defined]
+
+    share = get_package_share_directory(PACKAGE)
+    config = {name: os.path.join(share, 'config', f) for name, f in PARAM_FILES.items()}
+    mode = LaunchConfiguration('mode')
+    input_sync = PythonExpression(["'exact' if '", mode, "' == 'lockstep' else 'latest'"])
+    wrench_source = LaunchConfiguration('wrench_source')
+    # The bridge stamps sim time and publishes /clock in both modes.
+    sim_time = {'use_sim_time': True}
+    return LaunchDescription([
+        DeclareLaunchArgument('mode', default_value='lockstep',
+                              description='servo bridge mode: lockstep or realtime'),
+        DeclareLaunchArgument('scenario', default_value='exp3',
+                              description='scenario name or file for the servo bridge'),
+        DeclareLaunchArgument('wrench_source', default_value='observer',
+                              description='controller force input: observer or sensor'),
+        DeclareLaunchArgument('start_observer', default_value='true',
+                              description='start the disturbance_observer node'),
+        Node(package=PACKAGE, executable='servo_bridge', name='servo_bridge',
+             output='screen', emulate_tty=True,
+             parameters=[config['servo_bridge'], sim_time,
+                         {'mode': mode, 'scenario': LaunchConfiguration('scenario')}]),
+        Node(package=PACKAGE, executable='disturbance_observer', name='disturbance_observer',
+             output='screen', emulate_tty=True,
+             condition=IfCondition(LaunchConfiguration('start_observer')),
+             parameters=[config['disturbance_observer'], sim_time]),
+        Node(package=PACKAGE, executable='hsmic_controller', name='hsmic_controller',
+             output='screen', emulate_tty=True,
+             parameters=[config['hsmic_controller'], sim_time,
+                         {'input_sync': input_sync, 'wrench_source': wrench_source}]),
+    ])

@@ -1,0 +1,23 @@
+"""Shared pytest set-up: DDS isolation for multi-process ROS tests.
+
+Every test run gets a fresh ``ROS_DOMAIN_ID`` (random in 1..101 unless already set) and
+``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` (unless set), so concurrent runs on one host do
+not see each other's nodes. Tests that start node processes are marked ``ros``
+(``pytest -m 'not ros'`` skips them).
+"""
+
+from __future__ import annotations
+
+import os
+import random
+
+import pytest
+
+os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+if not os.environ.get('ROS_DOMAIN_ID'):
+    os.environ['ROS_DOMAIN_ID'] = str(random.SystemRandom().randint(1, 101))
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    """Register the markers used by the test suite."""
+    config.addinivalue_line('markers', 'ros: starts ROS 2 node processes (multi-process, DDS)')

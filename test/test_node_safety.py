@@ -1,0 +1,227 @@
+"""Safety of the nodes: bad inputs dropped and counted, stale inputs hold, force back-off.
+
+The controller and observer run in this process; a test node publishes over DDS (one
+executor for all), or callbacks are fed directly where timing must be controlled.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+import time
+from typing import Any
+
+import numpy as np
+import pytest
+
+rclpy = pytest.importorskip('rclpy')
+from geometry_msgs.msg import WrenchStamped  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
+from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
+from sensor_msgs.msg import JointState  # noqa: E402
+from std_msgs.msg import Float64MultiArray  # noqa: E402
+from std_srvs.srv import Trigger  # noqa: E402
+
+Q_TEST = np.array([0.0, 0.3, 0.5, 0.0, 0.8, 0.0])
+NAMES = [f'joint_{i}' for i in range(1, 7)]
+QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+
+
+@pytest.fixture(scope='module')
+def context() -> Iterator[Any]:
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    yield ctx
+    ctx.try_shutdown()
+
+
+@pytest.fixture
+def controller(context: Any) -> Iterator[Any]:
+    from dobhsmic.nodes.hsmic_controller_node import HsmicControllerNode
+
+    node = HsmicControllerNode(context=context, parameter_overrides=[
+        Parameter('startup.engage_delay_s', value=0.0),
+        Parameter('startup.ramp_s', value=0.0),
+        Parameter('trajectory.length_m', value=0.0)])
+    yield node
+    node.destroy_node()
+
+
+def joint_state(stamp_ns: int, q: np.ndarray = Q_TEST, names: list[str] | None = None,
+                ) -> JointState:
+    msg = JointState()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(int(stamp_ns), 10**9)
+    msg.name = list(NAMES if names is None else names)
+    msg.position = [float(v) for v in q]
+    msg.velocity = [0.0] * len(q)
+    msg.effort = [0.0] * len(q)
+    return msg
+
+
+def wrench(stamp_ns: int, fz: float = -30.0) -> WrenchStamped:
+    msg = WrenchStamped()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(int(stamp_ns), 10**9)
+    msg.header.frame_id = 'tool0'
+    msg.wrench.force.z = fz
+    return msg
+
+
+def spin_until(ex: Any, cond: Any, timeout_s: float = 5.0) -> bool:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        ex.spin_once(timeout_sec=0.01)
+        if cond():
+            return True
+    return cond()
+
+
+def test_bad_joint_states_from_a_publisher_are_dropped(context: Any, controller: Any) -> None:
+    from rclpy.executors import SingleThreadedExecutor
+
+    test = rclpy.create_node('safety_test_pub', context=context)
+    ex = SingleThreadedExecutor(context=context)
+    ex.add_node(controller)
+    ex.add_node(test)
+    commands: list[list[float]] = []
+    test.create_subscription(Float64MultiArray, '/forward_position_controller/commands',
+                             lambda m: commands.append(list(m.data)), QOS)
+    pub_js = test.create_publisher(JointState, '/joint_states', QOS)
+    pub_w = test.create_publisher(WrenchStamped, '/disturbance_observer/wrench', QOS)
+    try:
+        assert spin_until(ex, lambda: pub_js.get_subscription_count() >= 1
+                          and pub_w.get_subscription_count() >= 1
+                          and controller.pub_cmd.get_subscription_count() >= 1)
+        now = controller.get_clock().now().nanoseconds
+        for k in range(3):  # valid inputs first: three commands
+            pub_w.publish(wrench(now + k * 10**6))
+            stamp = now + k * 10**6
+            spin_until(ex, lambda s=stamp: controller.wrench_stamp_ns == s, 2.0)
+            pub_js.publish(joint_state(now + k * 10**6))
+        assert spin_until(ex, lambda: len(commands) >= 3)
+        good = list(commands)
+        t_bad = now + 2 * 10**6
+        bad = [
+            joint_state(t_bad + 10**6, Q_TEST[:5], NAMES[:5]),                # wrong count
+            joint_state(t_bad + 10**6, Q_TEST, NAMES[:5] + ['elbow']),         # wrong names
+            joint_state(t_bad + 10**6, np.where(np.arange(6) == 1, np.nan, Q_TEST)),  # NaN
+            joint_state(t_bad + 10**6, np.where(np.arange(6) == 2, np.inf, Q_TEST)),  # Inf
+            joint_state(now),                                                 # out of order
+        ]
+        dup_names = joint_state(t_bad + 10**6)
+        dup_names.name = NAMES[:5] + ['joint_1']                             # duplicate name
+        bad.append(dup_names)
+        counts = controller.filter.rejected.counts
+        for i, msg in enumerate(bad):  # one at a time: real-time input queues are depth 1
+            pub_js.publish(msg)
+            assert spin_until(ex, lambda n=i + 1: controller.filter.rejected.total >= n)
+        spin_until(ex, lambda: False, 0.2)
+        assert counts['wrong_count'] == 1
+        assert counts['wrong_names'] == 2
+        assert counts['non_finite'] == 2
+        assert counts['out_of_order'] == 1
+        assert commands == good  # nothing was published for the bad messages
+        assert all(len(c) == 6 and np.all(np.isfinite(c)) for c in commands)
+        # Joint order comes from the names, not the message order.
+        rev = joint_state(t_bad + 2 * 10**6, Q_TEST[::-1], NAMES[::-1])
+        sample = controller.filter.accept(rev)
+        assert sample is not None
+        np.testing.assert_array_equal(sample.q_rad, Q_TEST)
+    finally:
+        ex.shutdown()
+        test.destroy_node()
+
+
+def test_nonfinite_wrench_is_dropped(controller: Any) -> None:
+    sent: list[list[float]] = []
+    controller.pub_cmd.publish = lambda m: sent.append(list(m.data))
+    now = controller.get_clock().now().nanoseconds
+    controller._on_wrench(wrench(now))
+    controller._on_joint_state(joint_state(now))
+    bad = wrench(now + 10**6, float('nan'))
+    controller._on_wrench(bad)
+    assert controller.wrench_rejected == 1
+    assert controller.wrench_stamp_ns == now  # the NaN sample did not replace the last one
+    assert all(np.all(np.isfinite(c)) for c in sent)
+
+
+def test_stale_wrench_holds_within_25_ms(controller: Any) -> None:
+    """Joint states keep coming every 1 ms, the wrench stream stops: hold <= 25 ms later."""
+    sent: list[tuple[float, list[float]]] = []
+    phases: list[tuple[float, float]] = []
+    controller.pub_cmd.publish = lambda m: sent.append((time.monotonic(), list(m.data)))
+    controller.pub_state.publish = lambda m: phases.append((time.monotonic(), m.data[13]))
+    clock = controller.get_clock()
+    t_stop = None
+    start = time.monotonic()
+    k = 0
+    while time.monotonic() - start < 0.25:
+        stamp = clock.now().nanoseconds
+        if time.monotonic() - start < 0.1:
+            controller._on_wrench(wrench(stamp, -30.0 - 0.01 * k))
+        elif t_stop is None:
+            t_stop = time.monotonic()
+        controller._on_joint_state(joint_state(stamp))
+        k += 1
+        time.sleep(0.001)
+    assert t_stop is not None
+    hold_code = 4.0
+    first_hold = next(t for t, p in phases if p == hold_code)
+    assert first_hold >= t_stop - 0.002  # no hold while the wrench was fresh
+    assert first_hold - t_stop <= 0.025
+    held = [c for t, c in sent if t >= first_hold]
+    assert len(held) > 10
+    for cmd in held:  # the last command, unchanged (never extrapolated)
+        np.testing.assert_array_equal(cmd, held[0])
+    assert all(p == hold_code for t, p in phases if t >= first_hold + 1e-4)
+
+
+def test_force_above_limit_backs_off_until_reset(controller: Any) -> None:
+    states: list[list[float]] = []
+    sent: list[np.ndarray] = []
+    controller.pub_state.publish = lambda m: states.append(list(m.data))
+    controller.pub_cmd.publish = lambda m: sent.append(np.array(m.data))
+    clock = controller.get_clock()
+
+    def cycle(k: int, fz: float) -> None:  # fresh stamps (k only labels the cycle)
+        stamp = clock.now().nanoseconds
+        controller._on_wrench(wrench(stamp, fz))
+        controller._on_joint_state(joint_state(stamp))
+
+    cycle(0, -30.0)
+    assert states[-1][13] == 2.0  # active
+    cycle(1, -400.0)  # above safety.force_limit_n = 150 N
+    assert states[-1][13] == 3.0  # backoff
+    for k in range(2, 6):
+        cycle(k, -30.0)  # back to normal: still latched
+        assert states[-1][13] == 3.0
+    # Backing off moves the tool away along -Z of tool0 (up, away from the workpiece).
+    dyn = controller.dynamics
+    z_before = dyn.frame_pose(sent[0])[2, 3]
+    z_after = dyn.frame_pose(sent[-1])[2, 3]
+    assert z_after > z_before
+    controller._on_reset(Trigger.Request(), Trigger.Response())
+    cycle(6, -30.0)
+    assert states[-1][13] == 2.0
+
+
+def test_observer_drops_bad_states_and_resends_duplicates(context: Any) -> None:
+    from dobhsmic.nodes.disturbance_observer_node import DisturbanceObserverNode
+
+    node = DisturbanceObserverNode(context=context)
+    published: list[float] = []
+
+    def record(msg: Any) -> None:
+        published.append(msg.header.stamp.nanosec)
+
+    node.pub_wrench.publish = record  # type: ignore[method-assign]
+    try:
+        node._on_joint_state(joint_state(5 * 10**6))
+        node._on_joint_state(joint_state(6 * 10**6))
+        node._on_joint_state(joint_state(6 * 10**6))  # lockstep resend: re-published
+        node._on_joint_state(joint_state(4 * 10**6))  # out of order: dropped
+        node._on_joint_state(joint_state(7 * 10**6, np.full(6, np.nan)))
+        assert published == [5 * 10**6, 6 * 10**6, 6 * 10**6]
+        assert node.observer.samples == 2  # the resend was not integrated again
+        assert node.filter.rejected.counts['out_of_order'] == 1
+        assert node.filter.rejected.counts['non_finite'] == 1
+    finally:
+        node.destroy_node()
