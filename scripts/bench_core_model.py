@@ -105,10 +105,10 @@ def main(argv: list[str] | None = None) -> int:
     target_se3 = pin.SE3(targets[1])
 
     def raw_ik(i: int) -> object:
-        # One DLS iteration + the convergence check: 2 kinematic passes, 1 Jacobian.
+        # One DLS iteration + the convergence check from a warm start: the seed's kinematics
+        # are kept from the previous solve, so 1 kinematic pass, 2 errors, 1 Jacobian.
         q = qs[i]
-        pin.computeJointJacobians(model, data, q)
-        current = pin.updateFramePlacement(model, data, fid)
+        current = data.oMf[fid]
         pin.log6(current.actInv(target_se3))
         pin.getFrameJacobian(model, data, fid, pin.LOCAL)
         pin.computeJointJacobians(model, data, q)
@@ -117,6 +117,9 @@ def main(argv: list[str] | None = None) -> int:
 
     def cartesian(i: int) -> object:
         return dyn.cartesian(qs[i], dqs[i])
+
+    def cartesian_control(i: int) -> object:
+        return dyn.cartesian_for_control(qs[i], dqs[i])
 
     def raw_cartesian(i: int) -> object:
         q, dq = qs[i], dqs[i]
@@ -132,6 +135,7 @@ def main(argv: list[str] | None = None) -> int:
         (f'observer update + compensation ({len(path)} pts)', observer_comp_update, raw_observer),
         ('IK warm start (10 um steps)', ik_solve, raw_ik),
         ('RobotDynamics.cartesian (eq. 6)', cartesian, raw_cartesian),
+        ('RobotDynamics.cartesian_for_control (eq. 6)', cartesian_control, raw_cartesian),
     ]
     print(f'{"call":<50} {"median us":>10} {"p99 us":>9} {"raw med":>8} {"raw p99":>8} '
           f'{"ratio":>6}')
@@ -147,7 +151,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f'IK iterations per solve: mean {its.mean():.2f}, max {its.max()}')
     total = medians['observer update'] + medians['IK warm start (10 um steps)']
     print(f'observer + IK median: {total:.2f} us (targets: 20 + 20 us; issue: observer + '
-          f'controller + IK <= 60 us)')
+          f'controller + IK <= 60 us, timed as one cycle by scripts/bench_controller.py)')
     return 0
 
 

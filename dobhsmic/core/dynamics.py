@@ -25,7 +25,11 @@ from the eigenvalues of the symmetric ``J J^T`` (one LAPACK call).
 
 Speed: one :meth:`RobotDynamics.terms` call runs CRBA, the Coriolis pass (which also fills
 the joint Jacobians and their time variation), the gravity pass and the frame placement on
-one reused ``pin.Data``; every public method returns fresh arrays.
+one reused ``pin.Data``; every public method returns fresh arrays. The control loop uses
+:meth:`RobotDynamics.cartesian_for_control`: away from singularities (proved by the bound
+``sigma_min >= 1 / ||J^-1||_F`` >= threshold, so ``lambda = 0`` and ``J^+ = J^-1`` exactly)
+it takes ``J^-1`` from one LU factorisation and leaves the singular values, which nothing in
+the loop reads, to first access; near a singularity it is :meth:`RobotDynamics.cartesian`.
 """
 
 from __future__ import annotations
@@ -227,6 +231,82 @@ class CartesianDynamics(NamedTuple):
 
     def wrench_from_joint_torque(self, tau_nm: ArrayLike) -> Array:
         """Map a joint torque to a tool0 wrench, ``J^-T tau`` (damped inverse).
+
+        Args:
+            tau_nm: Joint torques (6,), N m.
+
+        Returns:
+            Wrench (6,) about the tool0 origin in tool0 axes.
+        """
+        return np.asarray(self.J_inv.T.dot(check_vector('tau_nm', tau_nm)))
+
+
+class ControlCartesianDynamics:
+    """The eq. 6 terms of :class:`CartesianDynamics` away from singularities (same attributes).
+
+    Built by :meth:`RobotDynamics.cartesian_for_control` when ``J^+ = J^-1`` (no damping):
+    ``pose, J, J_dot, J_inv, M_x, C_x, M, C_r, G`` are computed on construction;
+    ``sigma_min``, ``condition_number`` (from the eigenvalues of ``J J^T``, as in
+    :func:`damped_pseudo_inverse_transpose`) and ``G_x = J^-T G`` on first access;
+    ``damping_applied`` is 0 and ``F_f`` zeros (no friction model is passed). Read-only by
+    convention, like the named tuple.
+    """
+
+    __slots__ = ('pose', 'J', 'J_dot', 'J_inv', 'M_x', 'C_x', 'M', 'C_r', 'G', '_G_x',
+                 '_sv', '_threshold')
+
+    def __init__(self, pose: Array, J: Array, J_dot: Array, J_inv: Array,  # noqa: N803
+                 M_x: Array, C_x: Array, M: Array, C_r: Array, G: Array,  # noqa: N803
+                 threshold: float) -> None:
+        self.pose = pose
+        self.J = J
+        self.J_dot = J_dot
+        self.J_inv = J_inv
+        self.M_x = M_x
+        self.C_x = C_x
+        self.M = M
+        self.C_r = C_r
+        self.G = G
+        self._G_x: Array | None = None
+        self._sv: tuple[float, float] | None = None
+        self._threshold = threshold
+
+    def _singular_values(self) -> tuple[float, float]:
+        if self._sv is None:
+            sigma_min, sigma_max, _ = _damping(self.J.dot(self.J.T), 0.0, self._threshold)
+            self._sv = (sigma_min, sigma_max)
+        return self._sv
+
+    @property
+    def sigma_min(self) -> float:
+        """Smallest singular value of ``J``."""
+        return self._singular_values()[0]
+
+    @property
+    def condition_number(self) -> float:
+        """``sigma_max / sigma_min`` of ``J`` (``inf`` if singular)."""
+        sigma_min, sigma_max = self._singular_values()
+        return sigma_max / sigma_min if sigma_min > 0.0 else math.inf
+
+    @property
+    def damping_applied(self) -> float:
+        """The ``lambda^2`` used: always 0 for this object (far from singular)."""
+        return 0.0
+
+    @property
+    def G_x(self) -> Array:  # noqa: N802
+        """``J^-T G`` (6,), N and N m."""
+        if self._G_x is None:
+            self._G_x = self.J_inv.T.dot(self.G)
+        return self._G_x
+
+    @property
+    def F_f(self) -> Array:  # noqa: N802
+        """Friction wrench: zeros (no friction model in the control path)."""
+        return np.zeros(6)
+
+    def wrench_from_joint_torque(self, tau_nm: ArrayLike) -> Array:
+        """Map a joint torque to a tool0 wrench, ``J^-T tau``.
 
         Args:
             tau_nm: Joint torques (6,), N m.
@@ -479,6 +559,56 @@ class RobotDynamics:
             pose=t.pose, J=t.J, J_dot=jac_dot, J_inv=np.ascontiguousarray(j_inv), M_x=m_x,
             C_x=c_x, G_x=g_x, condition_number=cond, F_f=f_f, M=t.M, C_r=t.C_r, G=t.G,
             sigma_min=sigma_min, damping_applied=lam_sq)
+
+    def cartesian_for_control(self, q: ArrayLike, dq: ArrayLike, damping: float = 1e-4, *,
+                              validate: bool = True,
+                              ) -> CartesianDynamics | ControlCartesianDynamics:
+        """Eq. 6 terms for the control loop: :meth:`cartesian` without the per-cycle SVD.
+
+        Away from singularities (``1 / ||J^-1||_F >= singular_value_threshold``, which proves
+        ``sigma_min`` clears the threshold, so the damping is 0 and ``J^+ = J^-1``) the
+        inverse comes from one LU factorisation and a :class:`ControlCartesianDynamics` is
+        returned (its values agree with :meth:`cartesian` to rounding); otherwise the result
+        of :meth:`cartesian` itself.
+
+        Args:
+            q: Joint positions (6,), rad.
+            dq: Joint velocities (6,), rad/s.
+            damping: Maximum ``lambda^2`` (>= 0) used near a singularity.
+            validate: Check shapes and finiteness (leave true unless already checked).
+
+        Returns:
+            An object with the attributes of :class:`CartesianDynamics`.
+
+        Raises:
+            InputError: On invalid inputs or a negative damping.
+            ModelError: At an exact singularity with ``damping == 0``.
+        """
+        if not (damping >= 0.0 and math.isfinite(damping)):
+            raise InputError(f'damping: expected a finite number >= 0, got {damping!r}')
+        if validate:
+            q, dq = check_vector('q', q, self.n), check_vector('dq', dq, self.n)
+        model, data, fid = self.model, self.data, self.tool_frame_id
+        mass = pin.crba(model, data, q)
+        coriolis = pin.computeCoriolisMatrix(model, data, q, dq)   # also fills J and dJ
+        jac = pin.getFrameJacobian(model, data, fid, pin.LOCAL)
+        lu, piv, info = lapack.dgetrf(jac)
+        if info == 0:
+            inv, info = lapack.dgetri(lu, piv)
+            flat = inv.ravel()
+            threshold = self.singular_value_threshold
+            if info == 0 and flat.dot(flat) * threshold * threshold <= 1.0:
+                jac_dot = pin.getFrameJacobianTimeVariation(model, data, fid, pin.LOCAL)
+                pose = pin.updateFramePlacement(model, data, fid).homogeneous
+                grav = pin.computeGeneralizedGravity(model, data, q)
+                # M_x = J^-T M J^-1, C_x = J^-T (C_r - M J^-1 J_dot) J^-1 (eq. 6).
+                inv_t = inv.T
+                m_j_inv = mass.dot(inv)
+                m_x = inv_t.dot(m_j_inv)
+                c_x = inv_t.dot(coriolis - m_j_inv.dot(jac_dot)).dot(inv)
+                return ControlCartesianDynamics(pose, jac, jac_dot, inv, m_x, c_x, mass,
+                                                coriolis, grav, threshold)
+        return self.cartesian(q, dq, damping)
 
     def friction_wrench(self, q: ArrayLike, dq: ArrayLike, friction: FrictionModel,
                         damping: float = 1e-4) -> Array:

@@ -182,10 +182,11 @@ def apply_offset_tool0(pose: Array, offset_tool0: Array) -> Array:
     Returns:
         The displaced pose; ``pose_error_tool0(pose, result) == offset_tool0``.
     """
-    out = np.array(pose, dtype=float)
+    out = np.empty((4, 4))
     r = pose[:3, :3]
     out[:3, 3] = pose[:3, 3] + r.dot(offset_tool0[:3])
     out[:3, :3] = r.dot(pin.exp3(np.ascontiguousarray(offset_tool0[3:])))
+    out[3] = pose[3]
     return out
 
 
@@ -285,12 +286,16 @@ class HsmicController:
         self._ff = np.ones(6) if config.force_dims_feedforward else self._S
         self._has_phi = bool(np.any(self._phi > 0.0))
         self._G = linear_stage_matrix(g, self._u, self._ff, np.array(config.desired_wrench_tool0))
-        self._x = np.zeros(37)
-        self._x[36] = 1.0
+        self._one = np.ones(1)
         self._rhs = np.empty((6, 7), order='F')
         self._dt_over_u = config.dt_s / self._u
         self._limit = config.startup.speed_limit_si() * self._u
         self._dt = config.dt_s
+        self._half_dt = 0.5 * config.dt_s
+        self._startup = config.startup
+        self._delay_s = config.startup.engage_delay_s
+        self._ramp_s = config.startup.ramp_s
+        self._neg_limit = -self._limit
         self.z = np.zeros(6)
         self.w = np.zeros(6)
 
@@ -322,17 +327,20 @@ class HsmicController:
             InputError: On a non-finite or wrongly sized wrench.
         """
         f_hat = check_wrench(wrench_tool0)
-        phase, ramp = self.config.startup.phase(t_s)
-        x = self._x
-        x[0:6] = pose_error_tool0(reference.pose, measured.pose)
-        x[6:12] = measured.twist_tool0
-        x[12:18] = reference.twist_tool0
-        x[18:24] = reference.accel_tool0
-        x[24:30] = f_hat
+        if t_s >= self._delay_s and t_s - self._delay_s >= self._ramp_s:
+            phase, ramp = 'active', 1.0          # StartupConfig.phase, inlined for this case
+        else:
+            phase, ramp = self._startup.phase(t_s)
         if phase == 'waiting':
             self.reset()
         z = self.z
-        x[30:36] = z
+        # Step 1 input x = [err, xdot, xdot_d, xddot_d, F_hat, z, 1] (SI), with the pose error
+        # of pose_error_tool0: [R_d^T (p - p_d), log3(R_d^T R)].
+        pose_d, pose = reference.pose, measured.pose
+        rdt = pose_d[:3, :3].T
+        x = np.concatenate((rdt.dot(pose[:3, 3] - pose_d[:3, 3]),
+                            pin.log3(rdt.dot(pose[:3, :3])), measured.twist_tool0,
+                            reference.twist_tool0, reference.accel_tool0, f_hat, z, self._one))
         y = self._G.dot(x)
         z_dot, s, v_eq_rel, a_eq_rel, e_f = y[0:6], y[6:12], y[12:18], y[18:24], y[24:30]
         if phase == 'waiting':
@@ -343,16 +351,21 @@ class HsmicController:
         rhs = self._rhs
         rhs[:, 0] = self._d * s + self._eps * sw
         rhs[:, 1:] = dyn.C_x
-        sol = solve_spd(dyn.M_x, rhs)
+        _, sol, info = _dposv(dyn.M_x, rhs)                 # [M_x^-1 rhs_0, K = M_x^-1 C_x]
+        if info != 0:
+            solve_spd(dyn.M_x, rhs)                         # raises the InputError
         kmat = sol[:, 1:]
         w = self.w
         f0 = a_eq_rel + kmat.dot(v_eq_rel - w) - sol[:, 0]
         # Heun on the linear ODE: w+ = w + dT (f0 + f1) / 2 with f1 = f0 - dT K f0.
         dt = self._dt
-        w_new = w + dt * (f0 - (0.5 * dt) * kmat.dot(f0))
+        w_new = w + dt * (f0 - self._half_dt * kmat.dot(f0))
         # Step 7: start-up / safety limit on the adjustment velocity (the state itself).
-        limit = ramp * self._limit
-        w_new = np.minimum(np.maximum(w_new, -limit), limit)
+        if ramp == 1.0:
+            w_new = np.minimum(np.maximum(w_new, self._neg_limit), self._limit)
+        else:
+            limit = ramp * self._limit
+            w_new = np.minimum(np.maximum(w_new, -limit), limit)
         self.w = w_new
         # Step 8.
         self.z = z + dt * z_dot

@@ -12,6 +12,12 @@ total change from the seed is scaled so ``|q - q_seed|_inf <= max_step_rad``; wh
 binds the solver stops with :attr:`IKStatus.STEP_LIMITED`. The solution returned never jumps
 more than ``max_step_rad`` from the seed, converged or not. Convergence is
 ``|p_t - p| <= tolerance_m`` and rotation angle ``<= tolerance_rad``.
+
+Speed: the kinematics of the last evaluated ``q`` (joint Jacobians and the tool placement in
+the solver's own ``pin.Data``) are remembered. In the 1 ms loop the seed is the previous
+solution, at which the previous solve ended with its convergence check, so the first
+iteration of a warm start needs no kinematic pass at all: one pass per converged
+one-iteration solve. The results are bit-identical to recomputing.
 """
 
 from __future__ import annotations
@@ -19,6 +25,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 import enum
 import math
+import operator
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -142,6 +149,13 @@ class IKSolver:
                               f'got {margin!r}')
         self._singular_threshold = dynamics.singular_value_threshold
         self._damp_eye = (self.config.damping * np.eye(6)) if self.config.damping > 0.0 else None
+        # Joint positions (as a list) at which self.data holds computeJointJacobians and the
+        # tool placement, or None when unknown.
+        self._fk_q: list[float] | None = None
+        self._lower_list: list[float] = self.lower_rad.tolist()
+        # data.oMf[frame_id] as a view into self.data (it follows every kinematic pass).
+        self._current = self.data.oMf[self.frame_id]
+        self._upper_list: list[float] = self.upper_rad.tolist()
 
     def solve(self, target_pose: ArrayLike, q_seed: ArrayLike) -> IKResult:
         """Solve for ``base_T_tool(q) = target_pose`` starting from ``q_seed``.
@@ -157,24 +171,36 @@ class IKSolver:
             InputError: On a malformed target or seed.
         """
         target_arr = _check_target(target_pose)
-        seed = check_vector('q_seed', q_seed)
+        if (type(q_seed) is np.ndarray and q_seed.shape == (6,) and q_seed.dtype == np.float64
+                and math.isfinite(sum(seed_list := q_seed.tolist()))):
+            seed = q_seed                                     # fast path of check_vector
+        else:
+            seed = check_vector('q_seed', q_seed)
+            seed_list = seed.tolist()
         target = pin.SE3(target_arr)
         cfg = self.config
         model, data, fid = self.model, self.data, self.frame_id
         lower, upper = self.lower_rad, self.upper_rad
+        lower_list, upper_list = self._lower_list, self._upper_list
         max_step = cfg.max_step_rad
         tol_m, tol_rad = cfg.tolerance_m, cfg.tolerance_rad
-        target_inv = target.inverse()
         damp_eye = self._damp_eye
 
-        q = np.minimum(np.maximum(seed, lower), upper)
-        if max(map(abs, (q - seed).tolist())) > max_step:
-            q = _limit_step(seed, q, max_step)
+        if _within(seed_list, lower_list, upper_list):      # usual: the seed is admissible
+            q, q_list = seed.copy(), seed_list
+        else:
+            q = np.minimum(np.maximum(seed, lower), upper)
+            if max(map(abs, (q - seed).tolist())) > max_step:
+                q = _limit_step(seed, q, max_step)
+            q_list = q.tolist()
         status = IKStatus.MAX_ITERATIONS
         iterations = 0
-        while True:
+        if q_list != self._fk_q:
             pin.computeJointJacobians(model, data, q)
-            current = pin.updateFramePlacement(model, data, fid)
+            pin.updateFramePlacement(model, data, fid)
+            self._fk_q = q_list
+        current = self._current                               # tracks data: T = T(q)
+        while True:
             delta = current.actInv(target)                    # T^-1 T_t
             err = pin.log6(delta).vector
             e = err.tolist()
@@ -189,7 +215,7 @@ class IKSolver:
                 break
             jac = pin.getFrameJacobian(model, data, fid, pin.LOCAL)
             if math.hypot(*e) > _SMALL_ERROR:
-                jac = pin.Jlog6(target_inv * current).dot(jac)
+                jac = pin.Jlog6(target.inverse() * current).dot(jac)
             jjt = jac.dot(jac.T)
             if damp_eye is not None:
                 jjt += damp_eye
@@ -197,18 +223,31 @@ class IKSolver:
             if info != 0:
                 status = IKStatus.SINGULAR
                 break
-            q_new = np.minimum(np.maximum(q + jac.T.dot(y), lower), upper)
+            # dq = Je^T (Je Je^T + damping I)^-1 e, then the joint limits (checked on floats;
+            # the array clamp runs only when one binds).
+            q_new = q + jac.T.dot(y)
+            new_list = q_new.tolist()
+            if not _within(new_list, lower_list, upper_list):
+                q_new = np.minimum(np.maximum(q_new, lower), upper)
+                new_list = q_new.tolist()
             iterations += 1
-            if max(map(abs, (q_new - seed).tolist())) > max_step:
+            if max(map(abs, map(operator.sub, new_list, seed_list))) > max_step:
                 q = _limit_step(seed, q_new, max_step)
+                q_list = q.tolist()
                 status = IKStatus.STEP_LIMITED
             else:
-                q = q_new
+                q, q_list = q_new, new_list
+            # Kinematics at the new q: convergence check here, Jacobian of the next
+            # iteration (or of the next warm start from this solution).
+            pin.computeJointJacobians(model, data, q)
+            pin.updateFramePlacement(model, data, fid)
+            self._fk_q = q_list
         if status is IKStatus.MAX_ITERATIONS and self._near_singular(q):
             status = IKStatus.SINGULAR
         return IKResult(q, status is IKStatus.CONVERGED, status, pos_err, rot_err, iterations)
 
     def _near_singular(self, q: Array) -> bool:
+        self._fk_q = None                 # computeFrameJacobian leaves data partly updated
         jac = pin.computeFrameJacobian(self.model, self.data, q, self.frame_id, pin.LOCAL)
         w = np.linalg.eigvalsh(jac.dot(jac.T))
         return bool(w[0] < self._singular_threshold ** 2)
@@ -229,6 +268,14 @@ def _check_target(target_pose: ArrayLike) -> Array:
         raise InputError(f'target_pose: expected a finite homogeneous transform with a rotation '
                          f'block, got {describe(arr.tolist())}')
     return arr
+
+
+def _within(values: list[float], lower: list[float], upper: list[float]) -> bool:
+    """True when ``lower[i] <= values[i] <= upper[i]`` for every i (False on NaN)."""
+    for v, lo, hi in zip(values, lower, upper):
+        if not lo <= v <= hi:
+            return False
+    return True
 
 
 def _limit_step(seed: Array, q: Array, max_step: float) -> Array:

@@ -47,6 +47,7 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 import pinocchio as pin
+from scipy.linalg import lapack
 import yaml
 
 from dobhsmic.core.dynamics import (
@@ -59,6 +60,8 @@ from dobhsmic.core.errors import ConfigError, InputError, as_vector, describe, r
 from dobhsmic.core.friction import FrictionModel
 
 Array = NDArray[np.float64]
+_dgetrf = lapack.dgetrf
+_dgetri = lapack.dgetri
 
 N_JOINTS = 6
 
@@ -446,6 +449,7 @@ class MomentumObserver:
         self._b_over_dt = one_minus_a / config.dt_s
         self._half_b = 0.5 * one_minus_a
         self._zero = np.zeros(N_JOINTS)
+        self._friction = config.friction
         self._initialized = False
         self._r = np.zeros(N_JOINTS)
         self._p_prev = np.zeros(N_JOINTS)
@@ -526,7 +530,7 @@ class MomentumObserver:
         coriolis = pin.computeCoriolisMatrix(model, data, q, dq)
         jac = pin.getFrameJacobian(model, data, dyn.tool_frame_id, pin.LOCAL)
         grav = pin.computeGeneralizedGravity(model, data, q)
-        quasi = tau - grav - self.config.friction.torque(dq)
+        quasi = tau - grav - self._friction.torque(dq)
         beta = quasi + coriolis.T.dot(dq)
         if self.compensation is not None:
             comp = self.compensation.torque(q)
@@ -545,10 +549,20 @@ class MomentumObserver:
         self._beta_prev = beta
         self._beta_valid = True
         self.samples += 1
-        j_inv_t = damped_inverse_transpose(jac, self.config.jacobian_damping,
-                                           dyn.singular_value_threshold)
-        return ObserverEstimate(self._r.copy(), j_inv_t.dot(self._r),
-                                j_inv_t.dot(coriolis.dot(dq) - quasi),
+        # Eq. 11, F_hat = J^-T r: the fast path of damped_inverse_transpose inlined (LU inverse
+        # when 1 / ||J^-1||_F proves sigma_min >= threshold, i.e. no damping applies).
+        threshold = dyn.singular_value_threshold
+        j_inv_t: Array | None = None
+        lu, piv, info = _dgetrf(jac)
+        if info == 0:
+            inv, info = _dgetri(lu, piv)
+            flat = inv.ravel()
+            if info == 0 and flat.dot(flat) * threshold * threshold <= 1.0:
+                j_inv_t = inv.T
+        if j_inv_t is None:
+            j_inv_t = damped_inverse_transpose(jac, self.config.jacobian_damping, threshold)
+        r = self._r
+        return ObserverEstimate(r.copy(), j_inv_t.dot(r), j_inv_t.dot(coriolis.dot(dq) - quasi),
                                 comp if comp is not self._zero else self._zero.copy())
 
 

@@ -4,8 +4,9 @@ Per cycle :meth:`ForceControlPipeline.step` (``t_s`` = time since motion start):
 
 1. Inputs not finite (t, q, dq or wrench) -> hold the last command (flag
    ``nonfinite_input``); nothing is updated, nothing is extrapolated.
-2. ``CartesianDynamics`` once (``dynamics.cartesian(q, dq)``), the measured tool0 state
-   ``(pose, J_local dq)`` and the reference ``trajectory.sample(t_s)``.
+2. The eq. 6 terms once (``dynamics.cartesian_for_control(q, dq)``: the attributes of
+   ``CartesianDynamics``, the inverse by LU away from singularities), the measured tool0
+   state ``(pose, J_local dq)`` and the reference ``trajectory.sample(t_s)``.
 3. Force limit: ``|F_hat_z| > safety.force_limit_n`` latches ``backoff`` (until
    :meth:`reset`): the controller is no longer run and the commanded offset retracts along
    -Z of tool0 at ``safety.backoff_speed_m_s``.
@@ -38,12 +39,22 @@ from dobhsmic.core.hsmic import (
     HsmicController,
     apply_offset_tool0,
 )
-from dobhsmic.core.ik import IKSolver
+from dobhsmic.core.ik import IKSolver, IKStatus
 from dobhsmic.core.trajectory import CartesianReference
 
 Array = NDArray[np.float64]
 FLAGS: tuple[str, ...] = ('nonfinite_input', 'ik_failed', 'limit_clamped', 'speed_clamped',
                           'backoff')
+_STATUS_TEXT: dict[IKStatus, str] = {s: str(s.value) for s in IKStatus}
+_NO_FLAGS: frozenset[str] = frozenset()
+
+
+def _within(values: list[float], lower: list[float], upper: list[float]) -> bool:
+    """True when ``lower[i] <= values[i] <= upper[i]`` for every i (False on NaN)."""
+    for v, lo, hi in zip(values, lower, upper):
+        if not lo <= v <= hi:
+            return False
+    return True
 
 
 class TrajectoryLike(Protocol):
@@ -120,6 +131,10 @@ class ForceControlPipeline:
         vmax = np.asarray(dynamics.velocity_limit_rad_s, dtype=float)
         self._max_step = safety.joint_speed_scale * vmax * config.dt_s
         self._neg_max_step = -self._max_step
+        self._lower_list: list[float] = self._lower.tolist()
+        self._upper_list: list[float] = self._upper.tolist()
+        self._max_step_list: list[float] = self._max_step.tolist()
+        self._neg_max_step_list: list[float] = self._neg_max_step.tolist()
         self._dt = config.dt_s
         self._force_limit = safety.force_limit_n
         self._backoff_step = safety.backoff_speed_m_s * config.dt_s
@@ -196,37 +211,46 @@ class ForceControlPipeline:
         if not finite:
             return self._hold({'nonfinite_input'}, None, None, 'skipped')
         flags: set[str] = set()
-        dyn = self.dynamics.cartesian(q_arr, dq_arr)
+        dyn = self.dynamics.cartesian_for_control(q_arr, dq_arr, validate=False)
         reference = self.trajectory.sample(float(t_s))
         step: ControllerStep | None = None
-        offset = self.offset_tool0.copy()
         if not self.backoff and abs(float(w_arr[2])) > self._force_limit:
             self.backoff = True
         if self.backoff:
             flags.add('backoff')
+            offset = self.offset_tool0.copy()
             offset[2] -= self._backoff_step
         else:
             measured = CartesianState(dyn.pose, dyn.J.dot(dq_arr))
             step = self.controller.update(float(t_s), measured, reference, w_arr, dyn)
-            offset += step.delta_tool0
+            offset = self.offset_tool0 + step.delta_tool0
         pose_cmd = apply_offset_tool0(reference.pose, offset)
         last = self.last_q_command
         result = self.ik.solve(pose_cmd, last)
-        status = str(result.status.value)
+        status = _STATUS_TEXT[result.status]
         if not result.converged:
             flags.add('ik_failed')
             return self._hold(flags, step, reference, status)
         self.offset_tool0 = offset
         q_cmd = np.asarray(result.q, dtype=float)
-        clipped = np.minimum(np.maximum(q_cmd, self._lower), self._upper)
-        if (clipped != q_cmd).any():
-            flags.add('limit_clamped')
+        # Step 6. Common case: nothing binds, checked on Python floats (same results as the
+        # array clamps below, which run only when a limit binds or a value is NaN).
+        if _within(q_cmd.tolist(), self._lower_list, self._upper_list):
+            clipped = q_cmd
+        else:
+            clipped = np.minimum(np.maximum(q_cmd, self._lower), self._upper)
+            if (clipped != q_cmd).any():
+                flags.add('limit_clamped')
         dq_cmd = clipped - last
-        limited = np.minimum(np.maximum(dq_cmd, self._neg_max_step), self._max_step)
-        if (limited != dq_cmd).any():
-            flags.add('speed_clamped')
+        if _within(dq_cmd.tolist(), self._neg_max_step_list, self._max_step_list):
+            limited = dq_cmd
+        else:
+            limited = np.minimum(np.maximum(dq_cmd, self._neg_max_step), self._max_step)
+            if (limited != dq_cmd).any():
+                flags.add('speed_clamped')
         q_out = last + limited
         self.last_q_command = q_out
         self.last_pose_command = pose_cmd
-        return PipelineOutput(q_out.copy(), pose_cmd, step, status, frozenset(flags),
-                              offset.copy(), reference)
+        return PipelineOutput(q_out.copy(), pose_cmd, step, status,
+                              frozenset(flags) if flags else _NO_FLAGS, offset.copy(),
+                              reference)

@@ -28,7 +28,9 @@ pure rotation or :func:`hold` needs ``duration_s``.
 
 from __future__ import annotations
 
+from bisect import bisect_right
 from collections.abc import Sequence
+import math
 from typing import NamedTuple, Protocol
 
 import numpy as np
@@ -154,13 +156,29 @@ class TimeScaling:
 
 
 def _interp(p0: Array, p1: Array, r0: Array, rot_vec: Array, sigma: float, sd: float,
-            sdd: float) -> CartesianReference:
-    """Pose, local twist and its derivative for position ``p0 + sigma (p1 - p0)``."""
+            sdd: float, dp: Array | None = None, dp_local: Array | None = None,
+            ) -> CartesianReference:
+    """Pose, local twist and its derivative for position ``p0 + sigma (p1 - p0)``.
+
+    ``dp = p1 - p0`` and, for a leg without rotation, ``dp_local = r0^T dp`` may be passed
+    precomputed (same values, fewer operations per sample).
+    """
+    if dp is None:
+        dp = p1 - p0
     if rot_vec[0] == 0.0 and rot_vec[1] == 0.0 and rot_vec[2] == 0.0:
-        r = r0
-    else:
-        r = r0.dot(pin.exp3(sigma * rot_vec))
-    dp = p1 - p0
+        # Constant orientation: R = R0, omega = 0, and the local twist is R0^T dp sigma_dot.
+        if dp_local is None:
+            dp_local = r0.T.dot(dp)
+        pose = np.empty((4, 4))
+        pose[:3, :3] = r0
+        pose[:3, 3] = p0 + sigma * dp
+        pose[3] = (0.0, 0.0, 0.0, 1.0)
+        twist = np.zeros(6)
+        twist[:3] = dp_local * sd
+        accel = np.zeros(6)
+        accel[:3] = dp_local * sdd
+        return CartesianReference(pose, twist, accel)
+    r = r0.dot(pin.exp3(sigma * rot_vec))
     pose = np.empty((4, 4))
     pose[:3, :3] = r
     pose[:3, 3] = p0 + sigma * dp
@@ -207,6 +225,16 @@ class LinearSegment:
         self.length_m = float(np.linalg.norm(self._p1 - self._p0))
         self.timing = TimeScaling(self.length_m, speed_m_s, duration_s, profile, blend_s)
         self.duration_s = self.timing.duration_s
+        self._dp = self._p1 - self._p0
+        self._dp_local = self._r0.T.dot(self._dp)
+        # Constant orientation: pose template (R0, last row) and the twist / acceleration of
+        # the last (sigma_dot, sigma_ddot), which stay the same during the cruise.
+        self._const_rot = not self._rot.any()
+        self._template = np.eye(4)
+        self._template[:3, :3] = self._r0
+        self._rates = (math.nan, math.nan)
+        self._twist = np.zeros(6)
+        self._accel = np.zeros(6)
 
     def sample(self, t_s: float) -> CartesianReference:
         """Return the reference at ``t_s`` after motion start.
@@ -217,10 +245,27 @@ class LinearSegment:
         Returns:
             The desired pose, twist and acceleration in tool0.
         """
-        if not np.isfinite(t_s):
-            raise InputError(f't_s: expected a finite time, got {t_s}')
-        s, sd, sdd = self.timing(float(t_s))
-        return _interp(self._p0, self._p1, self._r0, self._rot, s, sd, sdd)
+        t = _finite_time(t_s)
+        s, sd, sdd = self.timing(t)
+        if not self._const_rot:
+            return _interp(self._p0, self._p1, self._r0, self._rot, s, sd, sdd, self._dp,
+                           self._dp_local)
+        # The constant-orientation branch of _interp with the rate-dependent parts cached.
+        if (sd, sdd) != self._rates:
+            self._twist[:3] = self._dp_local * sd
+            self._accel[:3] = self._dp_local * sdd
+            self._rates = (sd, sdd)
+        pose = self._template.copy()
+        pose[:3, 3] = self._p0 + s * self._dp
+        return CartesianReference(pose, self._twist.copy(), self._accel.copy())
+
+
+def _finite_time(t_s: float) -> float:
+    """``float(t_s)``, raising :class:`InputError` unless it is finite."""
+    t = float(t_s)
+    if not math.isfinite(t):
+        raise InputError(f't_s: expected a finite time, got {t_s}')
+    return t
 
 
 def hold(pose: ArrayLike, duration_s: float) -> LinearSegment:
@@ -269,6 +314,9 @@ class WaypointPath:
         self.length_m = float(self._cum[-1])
         self._rots = [_rotation_vector(a[:3, :3], b[:3, :3])
                       for a, b in zip(self.poses[:-1], self.poses[1:])]
+        self._cum_list: list[float] = self._cum.tolist()
+        self._legs_list: list[float] = legs.tolist()
+        self._dps = [pos[i + 1] - pos[i] for i in range(len(legs))]
         self.timing = TimeScaling(self.length_m, speed_m_s, duration_s, profile, blend_s)
         self.duration_s = self.timing.duration_s
 
@@ -281,14 +329,12 @@ class WaypointPath:
         Returns:
             The desired pose, twist and acceleration in tool0.
         """
-        if not np.isfinite(t_s):
-            raise InputError(f't_s: expected a finite time, got {t_s}')
-        s, sd, sdd = self.timing(float(t_s))
+        s, sd, sdd = self.timing(_finite_time(t_s))
         arc = s * self.length_m
-        i = int(np.clip(np.searchsorted(self._cum, arc, side='right') - 1, 0,
-                        len(self._legs) - 1))
-        leg = self._legs[i]
-        frac = (arc - self._cum[i]) / leg
+        # Leg index as np.searchsorted(cum, arc, 'right') - 1, clipped to the legs.
+        i = min(max(bisect_right(self._cum_list, arc) - 1, 0), len(self._legs_list) - 1)
+        leg = self._legs_list[i]
+        frac = (arc - self._cum_list[i]) / leg
         scale = self.length_m / leg
         return _interp(self._pos[i], self._pos[i + 1], self.poses[i][:3, :3], self._rots[i],
-                       frac, sd * scale, sdd * scale)
+                       frac, sd * scale, sdd * scale, self._dps[i])
