@@ -213,8 +213,16 @@ def test_lyapunov_function_decreases_along_the_reaching_phase() -> None:
     # 6-D, ideal position servo (the pose follows the command exactly, the measured twist is
     # the commanded adjustment velocity). An initial pose error along the impedance axes
     # makes s(0) != 0; V = s^T M_x s / 2 (eq. 26) must then decrease monotonically.
-    cfg = config('mm', fd=-40.0)
+    # V is taken in SI (s converted back to m/s and rad/s, the units of M_x): eq. 30 runs in
+    # controller units with M_u = U M_x U^-1, whose reaching dynamics are those of SI. The
+    # pure sgn(s) chatters at the 1 ms rate with a V-level of ~(eps dT)^2 / (2 M_rot), the size
+    # of this test's V; a boundary layer (0.1 mm/s, 1e-3 rad/s) makes the law continuous.
+    base = config('mm', fd=-40.0)
+    gains = dataclasses.replace(base.gain_set.hsmic,
+                                boundary_layer=(0.1, 0.1, 0.1, 1e-3, 1e-3, 1e-3))
+    cfg = dataclasses.replace(base, gain_set=dataclasses.replace(base.gain_set, hsmic=gains))
     ctrl = HsmicController(cfg)
+    u = cfg.gain_set.unit_scale()
     dyn = SimpleNamespace(M_x=M_X + 0.3 * np.ones((6, 6)) * 0.01, C_x=np.zeros((6, 6)))
     ref = SimpleNamespace(pose=np.eye(4), twist_tool0=np.zeros(6), accel_tool0=np.zeros(6))
     offset = np.array([0.002, -0.001, 0.0, 0.01, -0.02, 0.0])
@@ -225,12 +233,13 @@ def test_lyapunov_function_decreases_along_the_reaching_phase() -> None:
         pose = apply_offset_tool0(ref.pose, offset)
         f = np.array([0, 0, -40.0, 0, 0, 0])  # force already at the desired value
         st = ctrl.update(k * 1e-3, CartesianState(pose, twist), ref, f, dyn)
-        v_hist.append(0.5 * st.s @ dyn.M_x @ st.s)
-        s_hist.append(st.s.copy())
+        s_si = st.s / u
+        v_hist.append(0.5 * s_si @ dyn.M_x @ s_si)
+        s_hist.append(s_si)
         offset = offset + st.delta_tool0
         twist = st.delta_tool0 / 1e-3
     v = np.array(v_hist)
-    assert v[0] > 1e-3
+    assert v[0] > 1e-8
     dv = np.diff(v)
     assert np.all(dv < 0.0)
     # Eq. 27: V_dot = -s^T D s - eps |s|_1 <= -s^T D s, so V is at most the D-only solution

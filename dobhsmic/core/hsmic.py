@@ -22,14 +22,24 @@ C2 = 0.1 the sliding surface gives ``z_dot = -z + 2 e_f`` and ``xdot_eq = -0.1 z
 +Z tool0, into the workpiece) the tool moves in when |F| is too small: stable.
 
 Units. See :mod:`dobhsmic.core.config`: translations are scaled to the gain set's unit (mm
-for the paper set) at this boundary; ``M_x`` and ``C_x`` stay in SI. This mixing is
-harmless: they appear on both sides of eq. 30, and the reaching dynamics ``M_x s_dot =
--(C_x + D) s - eps sgn(s)`` in mixed units are a similarity transform (by the diagonal unit
-scaling) of the same dynamics in SI, so their eigenvalues (stability) are unchanged.
+for the paper set) at this boundary by ``U = diag(u, u, u, 1, 1, 1)``. Eq. 30/31 is evaluated
+in controller units with ``M_u = U M_x U^-1`` and ``C_u = U C_x U^-1`` (``M_x``, ``C_x`` in
+SI from the dynamics): the diagonal blocks are unchanged, the translation-rotation blocks
+are scaled by ``u`` and ``1/u``, so the reaching dynamics ``M_u s_dot = -(C_u + D) s - ...``
+are the similarity transform (by ``U``) of the SI dynamics and ``V = s_SI^T M_x s_SI / 2``
+(eq. 26, ``s_SI = U^-1 s``) is their Lyapunov function. Consequently ``D s`` and
+``epsilon`` are generalised forces in U-scaled units: mN on translational rows for mm
+(``D``: mN/(mm/s) = N/(m/s)), N m on rotational rows. (Until this fix ``M_x`` multiplied the
+mm-valued vectors directly: the translational sliding term reached the rotational adjustment
+1000 times too strongly, which drove the paper set's rotations to their speed limit and
+tilted the tool by 65 mrad along experiment 2; ``test_regressions_control.py``.)
 
 Algorithm of one cycle (``u`` = unit scale, all vectors in controller units):
 
-1. ``e = S u err(T_d, T)``, ``e_dot = S (xdot - xdot_d)``, ``e_I_dot = xdot - v_ff`` with
+1. ``xdot = R_rel J_local dq`` (the measured twist rotated from the actual into the desired
+   tool0 axes, ``R_rel = R_d^T R``: the axes of e, of the reference and of the offset; without
+   it a tilt theta leaks ``theta |xdot_d|`` of the path speed into the force axis),
+   ``e = S u err(T_d, T)``, ``e_dot = S (xdot - xdot_d)``, ``e_I_dot = xdot - v_ff`` with
    ``v_ff = S xdot_d`` (paper) or ``xdot_d`` (``force_dims_feedforward``), ``e_f`` as above.
 2. ``z_dot = A z + K_pz e - C2^-1 C1 e_dot + K_vz e_I_dot + K_fz e_f`` (eq. 17, eq. 21 gains).
 3. ``s = e_I_dot + C1 e + C2 z`` (eq. 18).
@@ -37,11 +47,11 @@ Algorithm of one cycle (``u`` = unit scale, all vectors in controller units):
    analytic from step 2, nothing is differentiated numerically).
 5. ``T_A' = M_x xddot_eq + C_x xdot_eq - D s - eps sgn(s)`` (eq. 30), optionally
    ``sat(s / phi)`` instead of ``sgn(s)`` (boundary layer, per axis, off in the paper set).
-6. ``M_x Xddot_A + C_x Xdot_A = T_A'`` is integrated over one cycle with the modified Euler
-   (Heun) method for the persistent state ``Xdot_A``. The state is kept relative to the
-   reference (``w = Xdot_A - xdot_d``, so the reference motion is not counted twice when the
-   pipeline adds the adjustment to ``T_d``): ``M_x w_dot + C_x w = T_A' - M_x xddot_d -
-   C_x xdot_d``.
+6. ``M_u Xddot_A + C_u Xdot_A = T_A'`` (controller units, see Units) is integrated over
+   one cycle with the modified Euler (Heun) method for the persistent state ``Xdot_A``.
+   The state is kept relative to the reference (``w = Xdot_A - xdot_d``, so the reference
+   motion is not counted twice when the pipeline adds the adjustment to ``T_d``):
+   ``M_u w_dot + C_u w = T_A' - M_u xddot_d - C_u xdot_d``.
 7. Start-up limits (:class:`dobhsmic.core.config.StartupConfig`) clamp ``w`` per axis
    (anti-windup: the clamped value is the state), ``X_A = w dT`` (eq. 31), converted to SI.
 8. ``z <- z + dT z_dot`` (explicit Euler).
@@ -289,6 +299,8 @@ class HsmicController:
         self._one = np.ones(1)
         self._rhs = np.empty((6, 7), order='F')
         self._dt_over_u = config.dt_s / self._u
+        self._inv_u = 1.0 / self._u
+        self._u_col = self._u[:, None].copy()
         self._limit = config.startup.speed_limit_si() * self._u
         self._dt = config.dt_s
         self._half_dt = 0.5 * config.dt_s
@@ -336,24 +348,30 @@ class HsmicController:
         z = self.z
         # Step 1 input x = [err, xdot, xdot_d, xddot_d, F_hat, z, 1] (SI), with the pose error
         # of pose_error_tool0: [R_d^T (p - p_d), log3(R_d^T R)].
+        # The measured twist (actual tool0 axes) is rotated into the desired tool0 axes by
+        # R_rel = R_d^T R, the axes of e, of the reference twist and of the offset (fix 2).
         pose_d, pose = reference.pose, measured.pose
         rdt = pose_d[:3, :3].T
-        x = np.concatenate((rdt.dot(pose[:3, 3] - pose_d[:3, 3]),
-                            pin.log3(rdt.dot(pose[:3, :3])), measured.twist_tool0,
+        r_rel = rdt.dot(pose[:3, :3])
+        twist = measured.twist_tool0
+        x = np.concatenate((rdt.dot(pose[:3, 3] - pose_d[:3, 3]), pin.log3(r_rel),
+                            r_rel.dot(twist[:3]), r_rel.dot(twist[3:]),
                             reference.twist_tool0, reference.accel_tool0, f_hat, z, self._one))
         y = self._G.dot(x)
         z_dot, s, v_eq_rel, a_eq_rel, e_f = y[0:6], y[6:12], y[12:18], y[18:24], y[24:30]
         if phase == 'waiting':
             return ControllerStep(np.zeros(6), e_f, s, z.copy(), phase)
-        # Step 5/6: f0 = M_x^-1 (T_A' - M_x xddot_d - C_x xdot_d - C_x w)
-        #             = a_eq_rel + K (v_eq_rel - w) - M_x^-1 (D s + eps sgn(s)), K = M_x^-1 C_x.
+        # Step 5/6 in controller units (M_u = U M_x U^-1, C_u = U C_x U^-1, fix 1):
+        #   f0 = a_eq_rel + K (v_eq_rel - w) - M_u^-1 (D s + eps sgn(s)), K = M_u^-1 C_u,
+        # with M_u^-1 b = U M_x^-1 (U^-1 b): one SPD solve of M_x, rows scaled by U after.
         sw = np.sign(s) if not self._has_phi else switching(s, self._phi)
         rhs = self._rhs
-        rhs[:, 0] = self._d * s + self._eps * sw
-        rhs[:, 1:] = dyn.C_x
-        _, sol, info = _dposv(dyn.M_x, rhs)                 # [M_x^-1 rhs_0, K = M_x^-1 C_x]
+        rhs[:, 0] = (self._d * s + self._eps * sw) * self._inv_u
+        rhs[:, 1:] = dyn.C_x * self._inv_u
+        _, sol, info = _dposv(dyn.M_x, rhs)                 # M_x^-1 [U^-1 drive, C_x U^-1]
         if info != 0:
             solve_spd(dyn.M_x, rhs)                         # raises the InputError
+        sol = sol * self._u_col
         kmat = sol[:, 1:]
         w = self.w
         f0 = a_eq_rel + kmat.dot(v_eq_rel - w) - sol[:, 0]
