@@ -4,6 +4,7 @@ Subcommands::
 
     dobhsmic experiment SCENARIO.yaml [--set k=v ...] [--profile NAME] [--seed N] [--ros] --out DIR
     dobhsmic compensate SCENARIO.yaml [--set k=v ...] --iterations N --out FILE.npz
+    dobhsmic calibrate SCENARIO.yaml [--set k=v ...] --out FILE.npz
     dobhsmic report [--seeds 0-4] [--quick] [--workers 2]
     dobhsmic describe [--profile NAME]
     dobhsmic echo|record|analyze|run ...      (dispatched to dobhsmic.tools.<name>.main)
@@ -76,6 +77,16 @@ def build_parser() -> argparse.ArgumentParser:
     comp.add_argument('--work-dir', metavar='DIR',
                       help="keep every iteration's run here (default: next to FILE)")
 
+    cal = sub.add_parser(
+        'calibrate', help='sensor-free free-space calibration of the observer (no F/T sensor)',
+        description="Run the scenario's planned motion observer.calibration_lift_m above the "
+        'workpiece (no contact), record the observer residual (model error) and write it as a '
+        'TorqueCompensation table for observer.compensation_file or the disturbance_observer '
+        "node's compensation_file parameter. `dobhsmic experiment ... --set "
+        "observer.free_space_calibration=true` does the same inside one run.")
+    _add_scenario_args(cal)
+    cal.add_argument('--out', required=True, metavar='FILE', help='table to write (.npz)')
+
     rep = sub.add_parser(
         'report', help='run every experiment for several seeds and write docs/RESULTS.md',
         description='Run experiments 1-4 in-process for the given seeds and write the results '
@@ -142,6 +153,23 @@ def _cmd_compensate(args: argparse.Namespace) -> int:
     for row in result.history:
         print(json.dumps(row))
     print(f'wrote {args.out}')
+    return 0
+
+
+def _cmd_calibrate(args: argparse.Namespace) -> int:
+    from sim_bridge import experiment
+
+    scenario = experiment.load_scenario(args.scenario, _scenario_overrides(args))
+    planned = None
+    out = Path(args.out)
+    if scenario.planning.enabled:
+        planned = experiment.record_planning_path(scenario, out.parent / f'{out.stem}_planning',
+                                                  progress=True)
+    table, info = experiment.free_space_calibration(
+        scenario, planned=planned, out_dir=out.parent / f'{out.stem}_run', progress=True)
+    path = table.save(out)
+    print(json.dumps(info))
+    print(f'wrote {path}')
     return 0
 
 
@@ -291,6 +319,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.print_help()
         return USAGE_ERROR
     handlers = {'experiment': _cmd_experiment, 'compensate': _cmd_compensate,
+                'calibrate': _cmd_calibrate,
                 'report': _cmd_report, 'describe': _cmd_describe}
     try:
         return handlers[args.command](args)

@@ -159,12 +159,20 @@ def run_compensation(scenario: Any, iterations: int, out_file: Path, *,
                                                   progress=progress)
     result = CompensationResult(table_file=out_file, planned_path_file=planned.file)
     table: TorqueCompensation | None = None
+    kind = 'iterative_ft'
+    if scenario.observer.free_space_calibration:
+        # Start from the sensor-free free-space calibration instead of zero.
+        table, _ = experiment.free_space_calibration(scenario, planned=planned,
+                                                     out_dir=work / 'calibration',
+                                                     progress=progress)
+        kind = 'calibrated_iterative_ft'
     dyn = experiment.observer_dynamics(scenario)
     for it in range(iterations + 1):
         run_dir = work / f'iter_{it}'
         run = experiment.run_experiment(
             scenario, run_dir, progress=progress, plots=False, bag=False, planned=planned,
             compensation=table, compensation_iterations=it,
+            compensation_kind=kind if table is not None else None,
             label=f'{scenario.name} compensation {it}/{iterations}')
         result.runs.append(run)
         pairs = run.metrics.get('pairs', {})
@@ -186,12 +194,14 @@ def run_compensation(scenario: Any, iterations: int, out_file: Path, *,
     if table is None:  # zero iterations: an explicit zero table along the planned path
         table = TorqueCompensation.zeros_along(result.runs[0].series['q'][::100])
         table.save(out_file)
+    elif iterations == 0:  # zero iterations from the free-space calibration
+        table.save(out_file)
     for kind in controller_types:
         comp_scn = scenario.replace(controller__type=kind)
         run = experiment.run_experiment(
             comp_scn, work / f'final_{kind}', progress=progress, plots=False, bag=False,
             planned=planned, compensation=TorqueCompensation.load(out_file),
-            compensation_iterations=iterations,
+            compensation_iterations=iterations, compensation_kind=kind,
             label=f'{scenario.name} {kind} with compensation')
         result.runs.append(run)
         result.history.append({'iteration': iterations, 'controller': kind,

@@ -163,16 +163,61 @@ class ObserverSpec:
         model: ``'nominal'`` (the profile's nominal URDF and friction) or ``'true'``.
         gain_set: Gain set whose ``observer`` section gives K_I (``null``: the controller's).
         compensation_file: Torque compensation (``.npz``) the observer loads, or ``null``.
+        k_i: Explicit K_I diagonal (6 values > 0), 1/s, overriding the gain set's
+            (``null``: the gain set's). Results name it ``custom`` and list the values.
+        sign_velocity_rad_s: Velocity scale of the smooth ``sgn`` in the nominal eq. 2
+            friction, ``tanh(dq / scale)``, rad/s (``null``: the library default 0.001). A
+            modelling choice of eq. 2's ``sgn``; f1 and f2 stay the profile's nominal values.
+        free_space_calibration: Before the run, run the same planned motion lifted
+            ``calibration_lift_m`` above the workpiece (no contact), record the observer
+            residual there (pure model error: gravity, friction incl. Stribeck, inertia) and
+            load it as the observer's torque compensation (:func:`free_space_calibration`).
+            No F/T sensor is involved.
+        calibration_lift_m: Height of the calibration motion above the contact path, m.
+        calibration_gain_per_s: K_I (all joints) of the calibration run's observer, 1/s (high:
+            its residual follows the model error with a lag of ``1 / gain``).
+        calibration_smoothing_s: Centred moving average of the calibration residual (removes
+            noise and the torque ripple of the fast joints), s.
+        calibration_noise_seed_offset: The calibration run draws its noise from
+            ``seed + offset`` (the robot, including its ripple phases, is the scenario's).
     """
 
     model: str = 'nominal'
     gain_set: str | None = None
     compensation_file: str | None = None
+    k_i: tuple[float, ...] | None = None
+    sign_velocity_rad_s: float | None = None
+    free_space_calibration: bool = False
+    calibration_lift_m: float = 0.02
+    calibration_gain_per_s: float = 50.0
+    calibration_smoothing_s: float = 0.3
+    calibration_noise_seed_offset: int = 1000
 
     def __post_init__(self) -> None:
         require(self.model in OBSERVER_MODELS, ConfigError,
                 f'observer.model: expected one of {", ".join(OBSERVER_MODELS)}, '
                 f'got {self.model!r}')
+        if self.k_i is not None:
+            require(len(self.k_i) == 6 and all(v > 0.0 for v in self.k_i), ConfigError,
+                    f'observer.k_i: expected 6 values > 0, got {list(self.k_i)}')
+        if self.sign_velocity_rad_s is not None:
+            require(0.0 < self.sign_velocity_rad_s <= 0.1, ConfigError,
+                    'observer.sign_velocity_rad_s: expected 0 < value <= 0.1 rad/s, got '
+                    f'{self.sign_velocity_rad_s}')
+        require(0.002 <= self.calibration_lift_m <= 0.1, ConfigError,
+                'observer.calibration_lift_m: expected 0.002 <= value <= 0.1 m, got '
+                f'{self.calibration_lift_m}')
+        require(1.0 <= self.calibration_gain_per_s <= 1000.0, ConfigError,
+                'observer.calibration_gain_per_s: expected 1 <= value <= 1000, got '
+                f'{self.calibration_gain_per_s}')
+        require(0.0 <= self.calibration_smoothing_s <= 2.0, ConfigError,
+                'observer.calibration_smoothing_s: expected 0 <= value <= 2 s, got '
+                f'{self.calibration_smoothing_s}')
+        require(self.calibration_noise_seed_offset >= 0, ConfigError,
+                'observer.calibration_noise_seed_offset: expected >= 0, got '
+                f'{self.calibration_noise_seed_offset}')
+        require(not (self.free_space_calibration and self.compensation_file), ConfigError,
+                'observer: expected free_space_calibration or compensation_file, got both')
 
 
 @dataclass(frozen=True)
@@ -266,10 +311,20 @@ class ReportSpec:
     Attributes:
         desired_forces_n: Desired forces of the sweep (experiments 2 and 3).
         compare_impedance: Also run the ordinary impedance controller with the same settings.
+        observer_variants: Experiment 1: named observer variants, each a list of
+            ``dotted.key=value`` overrides of the scenario (``{paper: []}`` when empty).
     """
 
     desired_forces_n: tuple[float, ...] = ()
     compare_impedance: bool = False
+    observer_variants: Mapping[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        for name, overrides in self.observer_variants.items():
+            require(isinstance(overrides, (list, tuple))
+                    and all(isinstance(o, str) and '=' in o for o in overrides), ConfigError,
+                    f'report.observer_variants.{name}: expected a list of dotted.key=value '
+                    f'strings, got {describe(overrides)}')
 
 
 @dataclass(frozen=True)
@@ -946,6 +1001,70 @@ def nominal_friction(profile: Any, model: str = 'nominal') -> Any:
                          coulomb_nm=cs * np.asarray(profile.friction.coulomb_nm))
 
 
+def observer_friction(scenario: Scenario, profile: Any) -> Any:
+    """The observer's eq. 2 friction: :func:`nominal_friction` with the scenario's sign scale.
+
+    Args:
+        scenario: The scenario (``observer.model``, ``observer.sign_velocity_rad_s``).
+        profile: A loaded ``SimProfile``.
+
+    Returns:
+        A :class:`dobhsmic.core.friction.FrictionModel` (f1, f2 unchanged).
+    """
+    from dobhsmic.core.friction import FrictionModel
+
+    base = nominal_friction(profile, scenario.observer.model)
+    scale = scenario.observer.sign_velocity_rad_s
+    if scale is None:
+        return base
+    return FrictionModel(viscous_nm_s_rad=base.viscous, coulomb_nm=base.coulomb,
+                         sign_velocity_rad_s=scale)
+
+
+COMPENSATION_KINDS = ('none', 'free_space_calibration', 'iterative_ft',
+                      'calibrated_iterative_ft', 'file', 'given')
+
+
+def observer_gain_label(scenario: Scenario) -> str:
+    """Name of the observer's K_I: the gain set's name, or ``custom`` for ``observer.k_i``."""
+    if scenario.observer.k_i is not None:
+        return 'custom'
+    return scenario.observer.gain_set or scenario.controller.gain_set
+
+
+def observer_variant(scenario: Scenario, compensation_kind: str,
+                     compensation_iterations: int = 0) -> dict[str, Any]:
+    """The label of the observer variant of a run (recorded in metrics.json).
+
+    Args:
+        scenario: The scenario.
+        compensation_kind: One of :data:`COMPENSATION_KINDS`.
+        compensation_iterations: Iterations of an ``iterative_ft`` compensation.
+
+    Returns:
+        ``{label, gain_set, k_i_per_s, sign_velocity_rad_s, compensation}``; ``label`` reads
+        e.g. ``'K_I paper, sgn scale 0.001 rad/s, free-space calibration'``.
+    """
+    from dobhsmic.core.friction import FrictionModel
+
+    gains = observer_gains(scenario)
+    scale = (scenario.observer.sign_velocity_rad_s
+             if scenario.observer.sign_velocity_rad_s is not None
+             else FrictionModel().sign_velocity_rad_s)
+    gain_label = observer_gain_label(scenario)
+    if gain_label == 'custom':
+        gain_label = 'custom [' + ', '.join(f'{g:g}' for g in gains) + ']'
+    comp_text = {'none': 'no compensation',
+                 'free_space_calibration': 'free-space calibration',
+                 'iterative_ft': f'iterative F/T compensation ({compensation_iterations} it.)',
+                 'calibrated_iterative_ft': 'free-space calibration + iterative F/T '
+                 f'compensation ({compensation_iterations} it.)',
+                 'file': 'compensation file', 'given': 'compensation table'}[compensation_kind]
+    return {'label': f'K_I {gain_label}, sgn scale {scale:g} rad/s, {comp_text}',
+            'gain_set': observer_gain_label(scenario), 'k_i_per_s': gains.tolist(),
+            'sign_velocity_rad_s': float(scale), 'compensation': compensation_kind}
+
+
 def observer_dynamics(scenario: Scenario) -> Any:
     """The observer's :class:`RobotDynamics` (nominal URDF of the scenario's profile)."""
     from dobhsmic.core.dynamics import RobotDynamics
@@ -981,9 +1100,15 @@ def controller_config(scenario: Scenario, controller_type: str | None = None,
 
 
 def observer_gains(scenario: Scenario) -> Array:
-    """K_I of the observer: ``observer.gain_set`` (default the controller's gain set)."""
+    """K_I of the observer (6,), 1/s.
+
+    ``observer.k_i``, else ``observer.gain_set`` (default: the controller's gain set; a set
+    without an observer section falls back to ``paper``).
+    """
     from dobhsmic.core.config import load_gain_set
 
+    if scenario.observer.k_i is not None:
+        return np.asarray(scenario.observer.k_i, dtype=np.float64)
     gains = load_gain_set(scenario.observer.gain_set or scenario.controller.gain_set)
     if gains.observer_k_i is None:
         gains = load_gain_set('paper')
@@ -1040,6 +1165,11 @@ class PlannedPath:
             pose[:3, 3] = p
             poses.append(pose)
         return WaypointPath(poses, speed_m_s=self.speed_m_s)
+
+    def lifted(self, lift_m: float) -> PlannedPath:
+        """The same path ``lift_m`` higher along base Z (the free-space calibration run)."""
+        return PlannedPath(self.positions_m + np.array([0.0, 0.0, float(lift_m)]),
+                           self.rotation.copy(), self.speed_m_s, None)
 
     def save(self, path: Path) -> Path:
         """Write ``positions_m``, ``rotation``, ``speed_m_s`` to an ``.npz``."""
@@ -1174,11 +1304,160 @@ def load_compensation(scenario: Scenario) -> Any:
     return TorqueCompensation.load(path)
 
 
+def _reseed_noise(sim: Any, noise_seed: int) -> None:
+    """Restart the simulator's noise streams from ``noise_seed``, keeping its ripple phases.
+
+    The ripple phase is a property of the robot's motors (drawn from the scenario's seed);
+    the calibration run must see the same robot but independent noise.
+    """
+    model = sim.signal_model
+    require(hasattr(model, 'ripple_phase_rad') and hasattr(model, '_phase'), ConfigError,
+            'noise_seed: expected sim_bridge.signals.SignalModel with ripple_phase_rad, got '
+            f'{type(model).__name__}')
+    phase = np.array(model.ripple_phase_rad, dtype=np.float64)
+    model.reset(int(noise_seed))
+    model.ripple_phase_rad = phase
+    model._phase = phase.tolist()  # noqa: SLF001 - the per-cycle copy of ripple_phase_rad
+
+
+_CALIBRATION_CACHE: dict[tuple[Any, ...], tuple[Array, Array, dict[str, Any]]] = {}
+
+
+def _calibration_key(scenario: Scenario, planned: PlannedPath | None) -> tuple[Any, ...]:
+    obs = scenario.observer
+    path_key = None if planned is None else (planned.positions_m.shape,
+                                             float(np.sum(planned.positions_m)),
+                                             float(planned.speed_m_s))
+    return (scenario.profile, scenario.seed, repr(scenario.workpiece), repr(scenario.start),
+            repr(scenario.motion), obs.model, obs.sign_velocity_rad_s, obs.calibration_lift_m,
+            obs.calibration_gain_per_s, obs.calibration_smoothing_s,
+            obs.calibration_noise_seed_offset, path_key)
+
+
+def calibration_table(run: RunResult, lift_m: float, smoothing_s: float, gain_per_s: float,
+                      sample_s: float = 0.01) -> tuple[Array, Array]:
+    """Compensation table of a free-space calibration run, mapped onto the contact path.
+
+    The calibration observer's residual ``r`` (model error only: no contact) is smoothed by
+    a centred moving average of ``smoothing_s``; its first ``5 / gain_per_s`` seconds (the
+    observer's start transient) take the first converged value. Every ``sample_s`` the
+    recorded tool pose is lowered by ``lift_m`` and solved on the true kinematics (MuJoCo
+    DLS, seeded with the previous solution) for the joint configuration of the contact run
+    at the same point of the path; the table holds those configurations with the smoothed
+    residual.
+
+    Args:
+        run: The lifted run (:func:`free_space_calibration`).
+        lift_m: Its height above the contact path, m.
+        smoothing_s: Moving-average length, s.
+        gain_per_s: K_I of its observer, 1/s.
+        sample_s: Table spacing in time, s.
+
+    Returns:
+        ``(q_samples_rad (M, 6), tau_nm (M, 6))``.
+    """
+    from sim_bridge import world as sim_world_mod
+    from sim_bridge.profile import SimProfile
+
+    series = run.series
+    r = np.asarray(series['observer_r'], dtype=np.float64).copy()
+    k_settle = min(int(math.ceil(5.0 / gain_per_s / CONTROL_DT_S)), len(r) - 1)
+    r[:k_settle] = r[k_settle]
+    n_avg = max(int(round(smoothing_s / CONTROL_DT_S)), 1)
+    if n_avg > 1 and len(r) > n_avg:
+        kernel = np.ones(n_avg) / n_avg
+        pad = n_avg // 2
+        padded = np.pad(r, ((pad, n_avg - 1 - pad), (0, 0)), mode='edge')
+        r = np.column_stack([np.convolve(padded[:, i], kernel, mode='valid')
+                             for i in range(6)])
+    step = max(int(round(sample_s / CONTROL_DT_S)), 1)
+    idx = np.arange(0, len(r), step)
+    if idx[-1] != len(r) - 1:
+        idx = np.append(idx, len(r) - 1)
+    scn = run.scenario
+    profile = SimProfile.load(scn.profile)
+    world = sim_world_mod.build_world(
+        sim_world_mod.WorldConfig(workpiece=make_workpiece(scn.workpiece)), profile)
+    q_c = np.zeros((len(idx), 6))
+    seed = np.asarray(series['q'][0], dtype=np.float64)
+    x0, y0 = scn.start.tool_xy_m
+    seed = np.asarray(world.contact_pose(float(x0), float(y0), scn.start.penetration_m, seed))
+    for j, k in enumerate(idx):
+        target = np.eye(4)
+        target[:3, :3] = series['tool_rotation'][k]
+        target[:3, 3] = series['tool_position_m'][k] - np.array([0.0, 0.0, lift_m])
+        seed = np.asarray(sim_world_mod.solve_ik(world.model, world.tool_site, target, seed))
+        q_c[j] = seed
+    return q_c, r[idx]
+
+
+def free_space_calibration(scenario: Scenario, planned: PlannedPath | None = None,
+                           out_dir: Path | None = None, progress: bool = False,
+                           ) -> tuple[Any, dict[str, Any]]:
+    """Sensor-free low-speed model-error compensation (the paper's remedy, section 6.2.1).
+
+    Runs the scenario's planned motion ``observer.calibration_lift_m`` above the workpiece
+    (same start point, same timing, no contact, no force controller) with a fast observer
+    (``observer.calibration_gain_per_s`` on every joint, the scenario's nominal model and
+    friction), so its residual is the model error along the motion: gravity and inertia
+    mismatch, the friction mismatch including the Stribeck rise the nominal eq. 2 model
+    lacks, and the ripple of the slow joints. :func:`calibration_table` maps it onto the
+    contact path; the contact run loads it as :class:`TorqueCompensation`, so its residual
+    converges to the external torque alone. The noise of the calibration run is independent
+    (seed ``seed + calibration_noise_seed_offset``); no F/T sensor value is used. Tables are
+    cached per process (the same calibration serves several contact runs).
+
+    Args:
+        scenario: The contact scenario (its ``observer`` section configures the calibration).
+        planned: Its planned path (experiment 4), or None for the straight motion.
+        out_dir: Where the calibration run's metrics and table go (None: nowhere).
+        progress: Show progress on a terminal.
+
+    Returns:
+        ``(TorqueCompensation, info)``, ``info`` recorded under ``calibration`` in metrics.
+    """
+    from dobhsmic.core.observer import TorqueCompensation
+
+    obs = scenario.observer
+    key = _calibration_key(scenario, planned)
+    cached = _CALIBRATION_CACHE.get(key)
+    if cached is None:
+        gain = obs.calibration_gain_per_s
+        cal = scenario.replace(controller__type='none', observer__free_space_calibration=False,
+                               observer__compensation_file=None,
+                               observer__k_i=(gain,) * 6, planning__enabled=False)
+        noise_seed = scenario.seed + obs.calibration_noise_seed_offset
+        run = run_experiment(cal, out_dir, progress=progress, plots=False, bag=False,
+                             planned=planned, lift_m=obs.calibration_lift_m,
+                             noise_seed=noise_seed, compensation_kind='none',
+                             label=f'{scenario.name} free-space calibration')
+        q_c, tau = calibration_table(run, obs.calibration_lift_m, obs.calibration_smoothing_s,
+                                     gain)
+        contact = np.asarray(run.series['contact_tool0'])
+        info = {'lift_m': obs.calibration_lift_m, 'observer_gain_per_s': gain,
+                'smoothing_s': obs.calibration_smoothing_s, 'noise_seed': noise_seed,
+                'samples': int(len(q_c)),
+                'max_contact_force_n': float(np.max(np.abs(contact[:, :3]))),
+                'table_mean_nm': tau.mean(axis=0).tolist(),
+                'table_max_abs_nm': np.abs(tau).max(axis=0).tolist(),
+                'wall_time_s': run.metrics.get('wall_time_s')}
+        require(info['max_contact_force_n'] < 1e-6, ConfigError,
+                'free-space calibration: expected no contact in the lifted run, got '
+                f'{info["max_contact_force_n"]:.3g} N (raise observer.calibration_lift_m)')
+        cached = (q_c, tau, info)
+        _CALIBRATION_CACHE[key] = cached
+        if out_dir is not None:
+            TorqueCompensation(q_c, tau).save(Path(out_dir) / 'calibration_table.npz')
+    q_c, tau, info = cached
+    return TorqueCompensation(q_c.copy(), tau.copy()), dict(info)
+
+
 def run_experiment(scenario: Scenario, out_dir: str | Path | None, progress: bool = True, *,
                    plots: bool = True, bag: bool = True, planned: PlannedPath | None = None,
                    trajectory: Any = None, compensation: Any = None,
                    compensation_iterations: int | None = None,
-                   label: str | None = None) -> RunResult:
+                   label: str | None = None, compensation_kind: str | None = None,
+                   lift_m: float = 0.0, noise_seed: int | None = None) -> RunResult:
     """Run one scenario in-process, cycle by cycle as the lockstep ROS run does.
 
     Per 1 ms cycle ``k`` (module docstring): ``signals_k`` -> ``observer.update(q, dq,
@@ -1205,6 +1484,14 @@ def run_experiment(scenario: Scenario, out_dir: str | Path | None, progress: boo
         compensation: Observer torque compensation (default: ``observer.compensation_file``).
         compensation_iterations: Recorded in the metrics (default: 0, or 1 with a file).
         label: Progress-line label.
+        compensation_kind: What ``compensation`` is, for the labels (one of
+            :data:`COMPENSATION_KINDS`; default ``'given'``, ``'file'`` for
+            ``observer.compensation_file``, ``'free_space_calibration'`` when the scenario
+            asks for it, else ``'none'``).
+        lift_m: Run everything this far above the scenario's start pose and planned path
+            (the free-space calibration run; 0 for the contact runs), m.
+        noise_seed: Seed of the noise streams when it differs from ``scenario.seed`` (the
+            robot, including its ripple phases, stays that of ``scenario.seed``).
 
     Returns:
         The :class:`RunResult`.
@@ -1213,7 +1500,7 @@ def run_experiment(scenario: Scenario, out_dir: str | Path | None, progress: boo
 
     import pinocchio as pin
 
-    from dobhsmic.core.dynamics import RobotDynamics, damped_transpose_solve
+    from dobhsmic.core.dynamics import RobotDynamics
     from dobhsmic.core.ft_sensor import FtSensorAdapter
     from dobhsmic.core.ik import IKSolver
     from dobhsmic.core.metrics import compute_metrics, filtered_sensor
@@ -1230,22 +1517,15 @@ def run_experiment(scenario: Scenario, out_dir: str | Path | None, progress: boo
     sim_world = sim_world_mod.build_world(config, profile)
     x0, y0 = scenario.start.tool_xy_m
     q0 = np.asarray(sim_world.contact_pose(float(x0), float(y0),
-                                           scenario.start.penetration_m), dtype=np.float64)
+                                           scenario.start.penetration_m - lift_m),
+                    dtype=np.float64)
     sim = SimulatedRobot(sim_world, profile, seed=scenario.seed, q_initial=q0)
+    if noise_seed is not None and noise_seed != scenario.seed:
+        _reseed_noise(sim, noise_seed)
 
     urdf = nominal_urdf(scenario.profile, scenario.observer.model)
     obs_dyn = RobotDynamics.from_urdf(urdf)
     ctrl_dyn = RobotDynamics.from_urdf(urdf)
-    if compensation is None:
-        compensation = load_compensation(scenario)
-        if compensation_iterations is None and compensation is not None:
-            compensation_iterations = 1
-    friction = nominal_friction(profile, scenario.observer.model)
-    obs_config = ObserverConfig(gains_per_s=observer_gains(scenario), dt_s=CONTROL_DT_S,
-                                friction=friction)
-    jac_damping = obs_config.jacobian_damping
-    observer = MomentumObserver(obs_dyn, obs_config, compensation)
-    adapter = FtSensorAdapter()
     cfg = controller_config(scenario)
     kind = scenario.controller.type
     controller = _NoController(cfg) if kind == 'none' else make_controller(cfg)
@@ -1253,8 +1533,37 @@ def run_experiment(scenario: Scenario, out_dir: str | Path | None, progress: boo
     if trajectory is None:
         if planned is None and scenario.planning.enabled and out is not None:
             planned = record_planning_path(scenario, out / 'planning', progress=progress)
+        if planned is not None and lift_m != 0.0:
+            planned = planned.lifted(lift_m)
         trajectory = (planned.trajectory() if planned is not None
                       else _default_trajectory(scenario, start_pose))
+    else:
+        require(lift_m == 0.0, ConfigError, 'run_experiment: expected lift_m = 0 with an '
+                f'explicit trajectory, got {lift_m}')
+
+    calibration_info: dict[str, Any] | None = None
+    if compensation is not None:
+        kind_comp = compensation_kind or 'given'
+    elif scenario.observer.free_space_calibration:
+        require(lift_m == 0.0, ConfigError, 'run_experiment: expected a contact run for '
+                'observer.free_space_calibration, got a lifted run')
+        compensation, calibration_info = free_space_calibration(
+            scenario, planned=planned, out_dir=None if out is None else out / 'calibration',
+            progress=progress)
+        kind_comp = 'free_space_calibration'
+    else:
+        compensation = load_compensation(scenario)
+        kind_comp = 'none' if compensation is None else 'file'
+        if compensation_iterations is None and compensation is not None:
+            compensation_iterations = 1
+    require(kind_comp in COMPENSATION_KINDS, ConfigError,
+            f'compensation_kind: expected one of {", ".join(COMPENSATION_KINDS)}, got '
+            f'{kind_comp!r}')
+    friction = observer_friction(scenario, profile)
+    obs_config = ObserverConfig(gains_per_s=observer_gains(scenario), dt_s=CONTROL_DT_S,
+                                friction=friction)
+    observer = MomentumObserver(obs_dyn, obs_config, compensation)
+    adapter = FtSensorAdapter()
     pipeline = ForceControlPipeline(ctrl_dyn, IKSolver(ctrl_dyn), controller, trajectory, cfg)
     pipeline.reset(q0)
 
@@ -1284,15 +1593,10 @@ def run_experiment(scenario: Scenario, out_dir: str | Path | None, progress: boo
         t = k * CONTROL_DT_S
         q, dq, tau = signals.q_rad, signals.dq_rad_s, signals.tau_nm
         est = observer.update(q, dq, tau)
-        # Naive estimate (DESIGN.md section 9) with the sign of the contract: the external
-        # torque ON the robot is tau_model - tau_measured (quasi-static, no M ddq).
-        coriolis = pin.computeCoriolisMatrix(fk_model, fk_data, q, dq)
-        jac = pin.getFrameJacobian(fk_model, fk_data, tool_id, pin.LOCAL)
-        gravity = pin.computeGeneralizedGravity(fk_model, fk_data, q)
-        pin.updateFramePlacements(fk_model, fk_data)
-        naive = damped_transpose_solve(
-            jac, gravity + friction.torque(dq) + coriolis.dot(dq) - tau, jac_damping,
-            obs_dyn.singular_value_threshold)
+        # Naive estimate (DESIGN.md section 9) from the observer: J^-T (tau_model - tau), the
+        # external wrench ON the robot (the contract's sign), quasi-static (no M ddq).
+        naive = est.naive_wrench_tool0
+        pin.framesForwardKinematics(fk_model, fk_data, q)
         tool_pose = fk_data.oMf[tool_id]
         base_r_sensor = fk_data.oMf[sensor_id].rotation
         sensor_tool0 = adapter.to_tool0(signals.ft_wrench_sensor, base_r_sensor)
@@ -1355,7 +1659,17 @@ def run_experiment(scenario: Scenario, out_dir: str | Path | None, progress: boo
     metrics['sensor_filtered_fz_window_range_n'] = [
         float(np.min(rec['sensor_filtered_tool0'][mask, 2])),
         float(np.max(rec['sensor_filtered_tool0'][mask, 2]))]
-    metrics['observer_gain_set'] = scenario.observer.gain_set or scenario.controller.gain_set
+    metrics['observer_gain_set'] = observer_gain_label(scenario)
+    metrics['observer_k_i_per_s'] = observer_gains(scenario).tolist()
+    metrics['observer_variant'] = observer_variant(scenario, kind_comp,
+                                                   compensation_iterations or 0)
+    metrics['observer_compensation'] = kind_comp
+    if calibration_info is not None:
+        metrics['calibration'] = calibration_info
+    if lift_m != 0.0:
+        metrics['lift_m'] = lift_m
+    if noise_seed is not None:
+        metrics['noise_seed'] = noise_seed
     metrics['observer_model'] = str(urdf.name)
     metrics['motion_end_s'] = motion_end
     metrics['pipeline_flag_cycles'] = int(np.count_nonzero(rec['flags']))
@@ -1455,7 +1769,7 @@ def ros_overrides(scenario: Scenario, scenario_file: Path) -> dict[str, dict[str
             f'{scenario.name} with planning.enabled; run experiment 4 in-process')
     profile = SimProfile.load(scenario.profile)
     urdf = nominal_urdf(scenario.profile, scenario.observer.model)
-    friction = nominal_friction(profile, scenario.observer.model)
+    friction = observer_friction(scenario, profile)
     duration = scenario.motion_duration_s + 0.5 + scenario.motion.hold_after_s
     kind = scenario.controller.type
     return {
@@ -1468,6 +1782,7 @@ def ros_overrides(scenario: Scenario, scenario_file: Path) -> dict[str, dict[str
             'model_file': str(urdf), 'gains_per_s': observer_gains(scenario).tolist(),
             'friction.viscous_nm_s_rad': np.asarray(friction.viscous_nm_s_rad).tolist(),
             'friction.coulomb_nm': np.asarray(friction.coulomb_nm).tolist(),
+            'friction.sign_velocity_rad_s': float(friction.sign_velocity_rad_s),
             'compensation_file': scenario.observer.compensation_file or ''},
         'hsmic_controller': {
             'model_file': str(urdf), 'controller_type': kind,
@@ -1504,6 +1819,12 @@ def run_experiment_ros(scenario: Scenario, out_dir: Path) -> dict[str, Any]:
     from dobhsmic.tools.record import Recorder
 
     out_dir.mkdir(parents=True, exist_ok=True)
+    if scenario.observer.free_space_calibration:
+        # The calibration run is in-process; the observer node loads its table as a file.
+        table, _ = free_space_calibration(scenario, out_dir=out_dir / 'calibration')
+        table_file = table.save(out_dir / 'calibration' / 'calibration_table.npz')
+        scenario = scenario.replace(observer__free_space_calibration=False,
+                                    observer__compensation_file=str(table_file.resolve()))
     scenario_file = out_dir / 'scenario.yaml'
     raw = scenario.to_dict()
     raw.pop('source_file', None)

@@ -6,7 +6,10 @@ profile of the scenario files, with the contract's timing (DESIGN.md section 5) 
 of ``workers`` processes (2 by default). For each gain set reported (``paper`` always, and
 ``sim_tuned`` when ``config/gain_sets/sim_tuned.yaml`` exists):
 
-- exp1 (observer only; the observer gains are the paper's K_I), one run per seed;
+- exp1 (observer only), one job per seed running every observer variant
+  (:func:`exp1_variants`: ``paper`` = the paper's K_I without compensation, the variants of
+  exp1.yaml ``report.observer_variants`` such as the free-space calibration, and the K_I of
+  other gain sets); the free-space calibration run is made once per seed and shared;
 - exp2 (sensor-fed HSMIC) at each desired force of the scenario's ``report`` section;
 - exp3 (observer-fed HSMIC and the ordinary impedance controller) at each desired force;
 - exp4: planning run, iterative compensation (``compensation.iterations``), HSMIC with the
@@ -16,7 +19,8 @@ of ``workers`` processes (2 by default). For each gain set reported (``paper`` a
 RESULTS.md holds tables in the layout of the paper's Tables 3-6 with the paper's numbers
 beside ours (mean and worst over seeds), the naive ``J^-T tau`` estimate and the impedance
 baseline in the same tables, the issue's targets with PASS/MISS and the measured figure, and
-figures like the paper's Figs. 7, 8, 10 and 13 under ``docs/figures/``.
+figures like the paper's Figs. 7, 8, 10 and 13 under ``docs/figures/``, and the
+hand-maintained reasons for the misses from :data:`NOTES_FILE` (``docs/results_notes.md``).
 
 ``--quick`` shortens every motion to 50 mm with a 1 s engage delay, 1.5 s ramp and a window
 from 3 s, and uses 2 compensation iterations: a smoke test of the pipeline whose numbers are
@@ -44,6 +48,11 @@ Array = NDArray[np.float64]
 QUICK_OVERRIDES = ('motion.length_m=0.05', 'timing.engage_delay_s=1.0', 'timing.ramp_s=1.5',
                    'timing.window_start_s=3.0')
 QUICK_ITERATIONS = 2
+NOTES_FILE = 'docs/results_notes.md'
+"""Hand-maintained reasons and notes, copied into RESULTS.md (survives regeneration)."""
+EXP1_TARGETS = (('fz', 1.5), ('fy', 1.5), ('fx', 3.0))
+EXP1_SETTLE_TARGET_S = 1.0
+EXP1_NAIVE_RATIO_TARGET = 1.0 / 3.0
 FIGURE_DECIMATION = 5
 
 # The paper's numbers (section 6.2; Tables 3-6).
@@ -64,6 +73,7 @@ PAPER_TABLE5 = {'observer_vs_desired': (1.1515, 0.4122),
 PAPER_TABLE6 = {'observer_vs_desired': (1.2890, 0.4028),
                 'sensor_filtered_vs_desired': (2.8464, 1.0827),
                 'observer_vs_sensor_filtered': (3.0292, 1.1311)}
+AXES = ('fx', 'fy', 'fz', 'mx', 'my', 'mz')
 PAIR_LABELS = {'sensor_filtered_vs_desired': 'filtered sensor vs desired',
                'observer_vs_desired': 'observer vs desired',
                'observer_vs_sensor_filtered': 'observer vs filtered sensor',
@@ -97,6 +107,61 @@ def job_single(name: str, seed: int, quick: bool, extra: Sequence[str], work_dir
     run = run_experiment(scn, Path(work_dir) / tag, progress=False, plots=False, bag=False)
     return {'metrics': run.metrics,
             'series': _figure_series(run.series) if keep_series else None}
+
+
+def job_exp1(seed: int, quick: bool, variants: dict[str, list[str]], work_dir: str,
+             keep_series: bool) -> dict[str, Any]:
+    """Every experiment-1 observer variant of one seed in one worker.
+
+    The variants run one after the other in this process so that the free-space calibration
+    run (:func:`sim_bridge.experiment.free_space_calibration`, cached per process) is made
+    once per seed and shared by every calibrated variant.
+    """
+    from sim_bridge.experiment import run_experiment
+
+    out: dict[str, Any] = {'metrics': {}, 'series': {} if keep_series else None}
+    for name, extra in variants.items():
+        scn = _scenario('exp1', seed, quick, extra)
+        run = run_experiment(scn, Path(work_dir) / f'exp1_s{seed}_{name}', progress=False,
+                             plots=False, bag=False)
+        run.metrics['observer_variant']['name'] = name
+        out['metrics'][name] = run.metrics
+        if keep_series:
+            out['series'][name] = _figure_series(run.series)
+    return out
+
+
+def exp1_variants(sets: Sequence[str]) -> dict[str, list[str]]:
+    """Experiment-1 observer variants.
+
+    ``paper`` (the paper's K_I, nothing else), ``report.observer_variants`` of exp1.yaml, and
+    the observer K_I of every other reported gain set that has one (with and without the
+    free-space calibration).
+
+    Args:
+        sets: The reported gain sets.
+
+    Returns:
+        ``{variant name: [dotted.key=value overrides]}``, ``paper`` first.
+    """
+    from dobhsmic.core.config import load_gain_set
+    from sim_bridge.experiment import load_scenario
+
+    variants: dict[str, list[str]] = {'paper': []}
+    for name, overrides in load_scenario('exp1').report.observer_variants.items():
+        variants[str(name)] = [str(o) for o in overrides]
+    for gs in sets:
+        if gs == 'paper':
+            continue
+        try:
+            k_i = load_gain_set(gs).observer_k_i
+        except Exception:  # noqa: BLE001 - a broken set is reported by its own jobs
+            continue
+        if k_i is not None:
+            variants[gs] = [f'observer.gain_set={gs}']
+            variants[f'{gs}_calibrated'] = [f'observer.gain_set={gs}',
+                                            'observer.free_space_calibration=true']
+    return variants
 
 
 def job_exp4(seed: int, quick: bool, gain_set: str, work_dir: str,
@@ -206,14 +271,14 @@ def run_report(seeds: Sequence[int] = (0, 1, 2, 3, 4), quick: bool = False, work
     forces2 = list(load_scenario('exp2').report.desired_forces_n)
     forces3 = list(load_scenario('exp3').report.desired_forces_n)
     first = min(seeds)
+    variants = exp1_variants(sets)
 
     jobs: list[tuple[tuple[Any, ...], Callable[..., dict[str, Any]], tuple[Any, ...]]] = []
     for seed in seeds:
         keep = seed == first
         for gs in sets:
             jobs.append((('exp4', gs, seed), job_exp4, (seed, quick, gs, str(work), keep)))
-        jobs.append((('exp1', 'paper', seed), job_single,
-                     ('exp1', seed, quick, (), str(work), keep)))
+        jobs.append((('exp1', seed), job_exp1, (seed, quick, variants, str(work), keep)))
         for gs in sets:
             for f in forces2:
                 jobs.append((('exp2', gs, seed, f), job_single,
@@ -232,9 +297,18 @@ def run_report(seeds: Sequence[int] = (0, 1, 2, 3, 4), quick: bool = False, work
     wall0 = time.perf_counter()
     isatty = progress and sys.stderr.isatty()
     ctx = multiprocessing.get_context('spawn')
+    # Cost of each job in contact-run equivalents, for the progress estimate.
+    cost = {job[0]: _job_cost(job[0], quick, variants) for job in jobs}
+    total_cost = sum(cost.values())
+    if progress:
+        sys.stderr.write(f'report: {len(jobs)} jobs ({total_cost:.0f} runs) on {workers} '
+                         f'workers, seeds {",".join(map(str, seeds))}, gain sets '
+                         f'{",".join(sets)}, exp1 variants {",".join(variants)}\n')
+        sys.stderr.flush()
     with cf.ProcessPoolExecutor(max_workers=max(1, workers), mp_context=ctx) as pool:
         futures = {pool.submit(fn, *args): key for key, fn, args in jobs}
         done = 0
+        done_cost = 0.0
         for fut in cf.as_completed(futures):
             key = futures[fut]
             try:
@@ -242,22 +316,57 @@ def run_report(seeds: Sequence[int] = (0, 1, 2, 3, 4), quick: bool = False, work
             except Exception as exc:  # noqa: BLE001 - reported in RESULTS.md
                 errors[key] = f'{type(exc).__name__}: {exc}'
             done += 1
-            if isatty:
+            done_cost += cost[key]
+            if progress:
                 el = time.perf_counter() - wall0
-                sys.stderr.write(f'\rreport: {done}/{len(jobs)} jobs, {el:6.0f} s elapsed, '
-                                 f'last {"/".join(map(str, key))}          ')
+                eta = el * (total_cost - done_cost) / max(done_cost, 1e-9)
+                text = (f'report: {done}/{len(jobs)} jobs, {el:5.0f} s elapsed, ~{eta:5.0f} s '
+                        f'left, last {"/".join(map(str, key))}')
+                sys.stderr.write(f'\r{text:100s}' if isatty else text + '\n')
                 sys.stderr.flush()
     if isatty:
         sys.stderr.write('\n')
     wall = time.perf_counter() - wall0
+    results = _flatten_exp1(results)
+    errors = {(k if k[0] != 'exp1' else ('exp1', 'all variants') + k[1:]): v
+              for k, v in errors.items()}
     (work / 'report_raw.json').write_text(json.dumps(
         {'/'.join(map(str, k)): {kk: vv for kk, vv in v.items()
                                  if kk not in ('series', 'planned_positions_m')}
          for k, v in results.items()}, indent=1, default=float))
+    notes_file = root / NOTES_FILE
+    notes = notes_file.read_text(encoding='utf-8') if notes_file.exists() else None
     text = build_markdown(results, errors, seeds=list(seeds), sets=sets, forces2=forces2,
                           forces3=forces3, quick=quick, wall_s=wall, fig_dir=fig_dir,
-                          out_dir=out.parent, first_seed=first)
+                          out_dir=out.parent, first_seed=first, variants=variants,
+                          notes=notes, workers=workers)
     out.write_text(text, encoding='utf-8')
+    return out
+
+
+def _job_cost(key: tuple[Any, ...], quick: bool, variants: dict[str, list[str]]) -> float:
+    """Rough cost of a job in runs (progress estimate only)."""
+    if key[0] == 'exp1':
+        calibrated = any('free_space_calibration=true' in ' '.join(v) for v in variants.values())
+        return float(len(variants) + (1 if calibrated else 0))
+    if key[0] == 'exp4':
+        return float((QUICK_ITERATIONS if quick else 8) + 4)
+    return 1.0
+
+
+def _flatten_exp1(results: dict[tuple[Any, ...], dict[str, Any]],
+                  ) -> dict[tuple[Any, ...], dict[str, Any]]:
+    """``('exp1', seed)`` job results -> ``('exp1', variant, seed)`` entries."""
+    out: dict[tuple[Any, ...], dict[str, Any]] = {}
+    for key, value in results.items():
+        if key[0] != 'exp1':
+            out[key] = value
+            continue
+        seed = key[1]
+        for name, metrics in value['metrics'].items():
+            series = value.get('series')
+            out[('exp1', name, seed)] = {'metrics': metrics,
+                                         'series': None if series is None else series[name]}
     return out
 
 
@@ -269,8 +378,15 @@ def _target(rows: list[str], name: str, measured: str, ok: bool | None, paper: s
 def build_markdown(results: dict[tuple[Any, ...], dict[str, Any]],
                    errors: dict[tuple[Any, ...], str], *, seeds: list[int], sets: list[str],
                    forces2: list[float], forces3: list[float], quick: bool, wall_s: float,
-                   fig_dir: Path, out_dir: Path, first_seed: int) -> str:
-    """Assemble RESULTS.md from the job results (and draw the figures)."""
+                   fig_dir: Path, out_dir: Path, first_seed: int,
+                   variants: dict[str, list[str]] | None = None, notes: str | None = None,
+                   workers: int = 2) -> str:
+    """Assemble RESULTS.md from the job results (and draw the figures).
+
+    ``variants`` are the experiment-1 observer variants (:func:`exp1_variants`; results
+    keyed ``('exp1', variant, seed)``); ``notes`` is the text of :data:`NOTES_FILE`.
+    """
+    variants = variants if variants is not None else {'paper': []}
     lines: list[str] = []
     now = datetime.datetime.now().strftime('%Y-%m-%d %H:%M')
     if quick:
@@ -278,15 +394,20 @@ def build_markdown(results: dict[tuple[Any, ...], dict[str, Any]],
                      'contract. Run `dobhsmic report` for the real numbers.\n')
     lines.append("# Results: the paper's experiments on the simulated arm\n")
     lines.append(f'Generated by `dobhsmic report{" --quick" if quick else ""} --seeds '
-                 f'{",".join(map(str, seeds))}` on {now} ({wall_s / 60:.1f} min wall, 2 '
-                 'worker processes). Profile `paper_like` (DESIGN.md section 7), timing of '
-                 'DESIGN.md section 5 (controller engaged 2 s after motion start, ramped for 4 '
-                 's, metrics window from 6 s after motion start to the end of the motion), '
+                 f'{",".join(map(str, seeds))}` on {now} ({wall_s / 60:.1f} min wall, '
+                 f'{workers} worker processes). Profile `paper_like` (DESIGN.md section 7), '
+                 'timing of DESIGN.md section 5 (controller engaged 2 s after motion start, '
+                 'ramped for 4 s, metrics window from 6 s after motion start to the end of the '
+                 'motion), '
                  'metrics of section 9 (tool0 Fz unless an axis is named; "filtered sensor" = '
                  'eq. 12 + 10 Hz zero-phase Butterworth). "mean" and "worst" are over seeds '
                  f'{", ".join(map(str, seeds))}. Gain sets: {", ".join(f"`{s}`" for s in sets)}'
-                 " (config/gain_sets/); the observer always uses the paper's K_I = "
-                 'diag(1, 10, 5, 0.5, 1, 0.01) unless a row says otherwise.\n')
+                 ' (config/gain_sets/). The observer of experiments 2-4 uses the K_I of the '
+                 "row's gain set (`paper`: K_I = diag(1, 10, 5, 0.5, 1, 0.01)) with no "
+                 "compensation except experiment 4's iterative one. Experiment 1 reports "
+                 'several observer variants; every experiment-1 row names its variant '
+                 '(observer K_I, smooth-sign scale of the eq. 2 friction, compensation kind), '
+                 'and `paper` is the paper-gain result without any compensation.\n')
     if errors:
         lines.append('## Failed jobs\n')
         for key, msg in sorted(errors.items(), key=lambda kv: str(kv[0])):
@@ -301,23 +422,7 @@ def build_markdown(results: dict[tuple[Any, ...], dict[str, Any]],
                       '| target | measured (worst) | verdict | paper |', '|---|---|---|---|']
     exp1 = [r['metrics'] for r in get('exp1', 'paper')]
     if exp1:
-        for axis, limit in (('fz', 1.5), ('fy', 1.5), ('fx', 3.0)):
-            worst = _stat([m['axes'][axis]['max_dev'] for m in exp1 if m.get('axes')])[1]
-            _target(tgt, f'exp1 observer vs filtered sensor, max abs d{axis.upper()} <= '
-                    f'{limit} N', f'{worst:.2f} N', worst <= limit,
-                    f'{PAPER_EXP1[axis]} N')
-        settle = [_settle_worst(m, ('fx', 'fy', 'fz')) for m in exp1]
-        worst_settle = max(s for s in settle if s is not None)
-        _target(tgt, 'exp1 observer settle time (fx, fy, fz within 3 N for good) <= 1 s',
-                'never' if math.isinf(worst_settle) else f'{worst_settle:.2f} s',
-                worst_settle <= 1.0, '2 s (Z), 6 s (X, Y)')
-        ratios = []
-        for m in exp1:
-            o = m['pairs']['observer_vs_sensor_filtered']['rmse_n']
-            nv = m['pairs']['naive_vs_sensor_filtered']['rmse_n']
-            ratios.append(o / nv if nv > 0 else math.inf)
-        _target(tgt, 'exp1 observer RMSE <= 1/3 of naive RMSE (Fz)',
-                f'ratio {max(ratios):.2f}', max(ratios) <= 1.0 / 3.0, '-')
+        _exp1_target_rows(tgt, exp1, 'paper')
     for gs in sets:
         exp2 = [r['metrics'] for r in get('exp2', gs)]
         if exp2:
@@ -360,34 +465,11 @@ def build_markdown(results: dict[tuple[Any, ...], dict[str, Any]],
                     f'ratio {rel:.2f}', rel < 1.0, '0.78')
     lines.extend(tgt)
     lines.append('')
+    lines.extend(_exp1_variant_matrix(results, variants))
 
     # ---------------------------------------------------------------- exp1
-    if exp1:
-        lines.append('## Experiment 1: observer against the filtered sensor (paper Fig. 7)\n')
-        lines.append('No force controller; tool in contact with the plate, 150 mm along base '
-                     'X at 10 mm/s. Observer and naive estimate against the filtered sensor, '
-                     'all six axes, over the window (N or N m).\n')
-        lines.append('| axis | observer max dev mean / worst | observer RMSE mean / worst | '
-                     'naive max dev mean / worst | naive RMSE mean / worst | paper max dev |')
-        lines.append('|---|---|---|---|---|---|')
-        for axis in ('fx', 'fy', 'fz', 'mx', 'my', 'mz'):
-            om = _stat([m['axes'][axis]['max_dev'] for m in exp1])
-            orr = _stat([m['axes'][axis]['rmse'] for m in exp1])
-            nm = _stat([m['naive_axes'][axis]['max_dev'] for m in exp1])
-            nr = _stat([m['naive_axes'][axis]['rmse'] for m in exp1])
-            lines.append(f'| {axis} | {_fmt(om[0])} / {_fmt(om[1])} | {_fmt(orr[0])} / '
-                         f'{_fmt(orr[1])} | {_fmt(nm[0])} / {_fmt(nm[1])} | {_fmt(nr[0])} / '
-                         f'{_fmt(nr[1])} | {PAPER_EXP1[axis]} |')
-        st = {a: _stat([(m.get('observer_settle_time_per_axis_s') or {}).get(a)
-                        for m in exp1]) for a in ('fx', 'fy', 'fz')}
-        lines.append('\nObserver settle time (within 3 N of the filtered sensor for good), '
-                     'mean / worst: ' + ', '.join(
-                         f'{a} {_fmt(v[0])} / {_fmt(v[1])} s (paper {PAPER_EXP1_SETTLE[a]} s)'
-                         for a, v in st.items()) + '. Initial contact force (exact, seed '
-                     f'{first_seed}): {exp1[0]["initial_contact_force_n"]:.1f} N.\n')
-        fig = _figure_exp1(results, first_seed, fig_dir)
-        if fig:
-            lines.append(f'![Fig. 7 analog]({fig.relative_to(out_dir).as_posix()})\n')
+    if any(k[0] == 'exp1' for k in results):
+        lines.extend(_exp1_section(results, variants, first_seed, fig_dir, out_dir))
 
     # ---------------------------------------------------------------- exp2
     for gs in sets:
@@ -487,6 +569,13 @@ def build_markdown(results: dict[tuple[Any, ...], dict[str, Any]],
         fig = _figure_exp4(results, gs, first_seed, fig_dir)
         if fig:
             lines.append(f'![Fig. 13 analog]({fig.relative_to(out_dir).as_posix()})\n')
+    lines.append('## Reasons for the misses, and notes\n')
+    if notes:
+        lines.append(f'(From `{NOTES_FILE}`, maintained by hand; regenerating RESULTS.md keeps '
+                     'it.)\n')
+        lines.append(notes.strip() + '\n')
+    else:
+        lines.append(f'(`{NOTES_FILE}` is missing: no notes.)\n')
     lines.append('## Reproduce\n')
     lines.append('```\ndobhsmic report --seeds ' + ','.join(map(str, seeds))
                  + (' --quick' if quick else '') + '\n'
@@ -495,6 +584,122 @@ def build_markdown(results: dict[tuple[Any, ...], dict[str, Any]],
                  'dobhsmic compensate config/scenarios/exp4.yaml --iterations 8 --out '
                  'results/exp4/compensation.npz\n```\n')
     return '\n'.join(lines) + '\n'
+
+
+def _exp1_checks(ms: Sequence[dict[str, Any]]) -> list[tuple[str, str, bool, str]]:
+    """Experiment-1 targets over runs ``ms``: ``(target, measured worst, pass, paper)``."""
+    rows: list[tuple[str, str, bool, str]] = []
+    for axis, limit in EXP1_TARGETS:
+        worst = _stat([m['axes'][axis]['max_dev'] for m in ms if m.get('axes')])[1]
+        rows.append((f'max abs d{axis.upper()} <= {limit:g} N', f'{worst:.2f} N',
+                     bool(worst <= limit), f'{PAPER_EXP1[axis]} N'))
+    settle = [_settle_worst(m, ('fx', 'fy', 'fz')) for m in ms]
+    worst_settle = max(float(v) for v in settle if v is not None)
+    rows.append((f'settle time (fx, fy, fz within 3 N for good) <= {EXP1_SETTLE_TARGET_S:g} s',
+                 'never' if math.isinf(worst_settle) else f'{worst_settle:.2f} s',
+                 bool(worst_settle <= EXP1_SETTLE_TARGET_S), '2 s (Z), 6 s (X, Y)'))
+    ratios = []
+    for m in ms:
+        o = m['pairs']['observer_vs_sensor_filtered']['rmse_n']
+        nv = m['pairs']['naive_vs_sensor_filtered']['rmse_n']
+        ratios.append(o / nv if nv > 0 else math.inf)
+    rows.append(('observer RMSE <= 1/3 of naive RMSE (Fz)', f'ratio {max(ratios):.2f}',
+                 bool(max(ratios) <= EXP1_NAIVE_RATIO_TARGET), '-'))
+    return rows
+
+
+def _variant_label(ms: Sequence[dict[str, Any]], name: str) -> str:
+    variant = ms[0].get('observer_variant') or {}
+    return str(variant.get('label', name))
+
+
+def _exp1_target_rows(tgt: list[str], ms: Sequence[dict[str, Any]], name: str) -> None:
+    label = _variant_label(ms, name)
+    for target, measured, ok, paper in _exp1_checks(ms):
+        _target(tgt, f'exp1 [`{name}`: {label}] observer vs filtered sensor, {target}',
+                measured, ok, paper)
+
+
+def _exp1_runs(results: dict[tuple[Any, ...], dict[str, Any]],
+               name: str) -> list[dict[str, Any]]:
+    return [results[k]['metrics'] for k in sorted(
+        (k for k in results if k[0] == 'exp1' and k[1] == name), key=lambda k: k[2])]
+
+
+def _exp1_variant_matrix(results: dict[tuple[Any, ...], dict[str, Any]],
+                         variants: dict[str, list[str]]) -> list[str]:
+    """Experiment-1 targets (rows) against every observer variant (columns)."""
+    present = [v for v in variants if _exp1_runs(results, v)]
+    if not present:
+        return []
+    lines = ['### Experiment 1 targets by observer variant (worst over seeds)\n']
+    for v in present:
+        ms = _exp1_runs(results, v)
+        lines.append(f'- `{v}`: {_variant_label(ms, v)}; overrides '
+                     f'`{" ".join(variants[v]) or "(none)"}`')
+    lines.append('')
+    lines.append('| target | ' + ' | '.join(f'`{v}`' for v in present) + ' | paper |')
+    lines.append('|---|' + '---|' * (len(present) + 1))
+    checks = {v: _exp1_checks(_exp1_runs(results, v)) for v in present}
+    for i, (target, _, _, paper) in enumerate(checks[present[0]]):
+        cells = []
+        for v in present:
+            _, measured, ok, _ = checks[v][i]
+            cells.append(f'{measured} {"PASS" if ok else "MISS"}')
+        lines.append(f'| {target} | ' + ' | '.join(cells) + f' | {paper} |')
+    lines.append('')
+    return lines
+
+
+def _exp1_section(results: dict[tuple[Any, ...], dict[str, Any]],
+                  variants: dict[str, list[str]], first_seed: int, fig_dir: Path,
+                  out_dir: Path) -> list[str]:
+    """The experiment-1 section: per-variant six-axis tables and Fig. 7 analogs."""
+    lines = ['## Experiment 1: observer against the filtered sensor (paper Fig. 7)\n',
+             'No force controller; tool in contact with the plate, 150 mm along base X at '
+             '10 mm/s. Observer and naive estimate against the filtered sensor, all six '
+             'axes, over the window (N or N m). The naive estimate does not depend on the '
+             'observer variant except through the smooth-sign scale of its friction term.\n']
+    for name in variants:
+        ms = _exp1_runs(results, name)
+        if not ms:
+            continue
+        lines.append(f'### Variant `{name}`: {_variant_label(ms, name)}\n')
+        lines.append('| axis | observer max dev mean / worst | observer RMSE mean / worst | '
+                     'naive max dev mean / worst | naive RMSE mean / worst | paper max dev |')
+        lines.append('|---|---|---|---|---|---|')
+        for axis in AXES:
+            om = _stat([m['axes'][axis]['max_dev'] for m in ms])
+            orr = _stat([m['axes'][axis]['rmse'] for m in ms])
+            nm = _stat([m['naive_axes'][axis]['max_dev'] for m in ms])
+            nr = _stat([m['naive_axes'][axis]['rmse'] for m in ms])
+            lines.append(f'| {axis} | {_fmt(om[0])} / {_fmt(om[1])} | {_fmt(orr[0])} / '
+                         f'{_fmt(orr[1])} | {_fmt(nm[0])} / {_fmt(nm[1])} | {_fmt(nr[0])} / '
+                         f'{_fmt(nr[1])} | {PAPER_EXP1[axis]} |')
+        st = {a: _stat([(m.get('observer_settle_time_per_axis_s') or {}).get(a)
+                        for m in ms]) for a in ('fx', 'fy', 'fz')}
+        never = {a: sum(1 for m in ms
+                        if (m.get('observer_settle_time_per_axis_s') or {}).get(a) is None)
+                 for a in ('fx', 'fy', 'fz')}
+        lines.append('\nObserver settle time (within 3 N of the filtered sensor for good), '
+                     'mean / worst of the seeds that settle: ' + ', '.join(
+                         f'{a} {_fmt(v[0])} / {_fmt(v[1])} s'
+                         + (f' ({never[a]} of {len(ms)} seeds never)' if never[a] else '')
+                         + f' (paper {PAPER_EXP1_SETTLE[a]} s)' for a, v in st.items())
+                     + f'. Initial contact force (exact): {ms[0]["initial_contact_force_n"]:.1f}'
+                     ' N.')
+        cal = ms[0].get('calibration')
+        if cal:
+            lines.append(f'Free-space calibration: motion {cal["lift_m"] * 1000:.0f} mm above '
+                         f'the plate, calibration observer K_I = {cal["observer_gain_per_s"]:g} '
+                         f'1/s, residual smoothed over {cal["smoothing_s"]:g} s, independent '
+                         'noise; table mean (N m, joints 1-6, first seed) '
+                         + ', '.join(f'{v:.2f}' for v in cal['table_mean_nm']) + '.')
+        lines.append('')
+        fig = _figure_exp1(results, first_seed, fig_dir, name)
+        if fig:
+            lines.append(f'![Fig. 7 analog, {name}]({fig.relative_to(out_dir).as_posix()})\n')
+    return lines
 
 
 def _window_mean(m: dict[str, Any]) -> float | None:
@@ -506,18 +711,20 @@ def _window_mean(m: dict[str, Any]) -> float | None:
 
 
 def _figure_exp1(results: dict[tuple[Any, ...], dict[str, Any]], seed: int,
-                 fig_dir: Path) -> Path | None:
+                 fig_dir: Path, variant: str = 'paper') -> Path | None:
     from sim_bridge.experiment import plot_six_axes
 
-    r = results.get(('exp1', 'paper', seed))
+    r = results.get(('exp1', variant, seed))
     if not r or r.get('series') is None:
         return None
     s = r['series']
     m = r['metrics']
-    return plot_six_axes(fig_dir / 'fig07_exp1_observer_vs_sensor.png', s['t_s'],
+    suffix = '' if variant == 'paper' else f'_{variant}'
+    label = (m.get('observer_variant') or {}).get('label', variant)
+    return plot_six_axes(fig_dir / f'fig07_exp1_observer_vs_sensor{suffix}.png', s['t_s'],
                          s['sensor_tool0'], s['sensor_filtered_tool0'], s['observer_wrench'],
                          m['window_s'], f'Experiment 1 (Fig. 7 analog), {m["profile"]}, seed '
-                         f'{seed}', naive_tool0=s['naive_wrench'])
+                         f'{seed}\n{label}', naive_tool0=s['naive_wrench'])
 
 
 def _figure_forces(results: dict[tuple[Any, ...], dict[str, Any]], exp: str, gs: str,

@@ -39,6 +39,12 @@ def exp3_runs() -> dict[str, RunResult]:
     return out
 
 
+@pytest.fixture(scope='module')
+def exp1_calibrated() -> RunResult:
+    scn = load_scenario('exp1', SHORT_OBSERVER + ('observer.free_space_calibration=true',))
+    return run_experiment(scn, None, progress=False)
+
+
 def _pair(run: RunResult, name: str) -> dict[str, float]:
     pair = run.metrics['pairs'][name]
     assert pair is not None, name
@@ -155,3 +161,46 @@ def test_exp4_compensation_helps(tmp_path: Path) -> None:
     lateral = xy[:, 0] * direction[1] - xy[:, 1] * direction[0]
     assert np.abs(lateral).max() < 1e-3
     assert np.ptp(planned[:, 2]) > 5e-4
+
+
+def test_exp1_naive_series_is_the_observers_contract_sign_estimate(exp1_run: RunResult) -> None:
+    from dobhsmic.core.observer import naive_wrench
+    from sim_bridge.experiment import observer_dynamics, observer_friction
+    from sim_bridge.profile import SimProfile
+
+    scn = exp1_run.scenario
+    dyn = observer_dynamics(scn)
+    friction = observer_friction(scn, SimProfile.load(scn.profile))
+    s = exp1_run.series
+    for k in (10, 1000, 2500):
+        expected = naive_wrench(dyn, s['q'][k], s['dq'][k], s['tau'][k], friction)
+        np.testing.assert_allclose(s['naive_wrench'][k], expected, atol=1e-9)
+    # Contract sign: pressing on the plate is Fz < 0 on the robot, for the naive estimate too.
+    assert float(np.mean(s['naive_wrench'][1500:, 2])) < -20.0
+
+
+def test_exp1_variants_are_labelled(exp1_run: RunResult, exp1_calibrated: RunResult) -> None:
+    plain = exp1_run.metrics['observer_variant']
+    assert plain['gain_set'] == 'paper' and plain['compensation'] == 'none'
+    np.testing.assert_allclose(plain['k_i_per_s'], [1, 10, 5, 0.5, 1, 0.01], atol=1e-12)
+    assert 'K_I paper' in plain['label'] and 'no compensation' in plain['label']
+    cal = exp1_calibrated.metrics
+    assert cal['observer_compensation'] == 'free_space_calibration'
+    assert 'free-space calibration' in cal['observer_variant']['label']
+    assert cal['calibration']['max_contact_force_n'] == 0.0      # the lifted run never touches
+    assert cal['calibration']['noise_seed'] != cal['seed']       # independent noise
+    custom = load_scenario('exp1', ['observer.k_i=[5, 10, 10, 5, 5, 5]'])
+    from sim_bridge.experiment import observer_variant
+    assert observer_variant(custom, 'none')['gain_set'] == 'custom'
+
+
+def test_free_space_calibration_improves_the_observer(exp1_run: RunResult,
+                                                      exp1_calibrated: RunResult) -> None:
+    before = exp1_run.metrics['axes']
+    after = exp1_calibrated.metrics['axes']
+    # Joint-1 Stribeck friction makes Fy wrong by ~2 N without it; at least halved with it.
+    assert after['fy']['rmse'] < 0.5 * before['fy']['rmse']
+    assert after['fx']['rmse'] < 0.6 * before['fx']['rmse']
+    assert after['fz']['rmse'] < before['fz']['rmse']
+    assert np.abs(exp1_calibrated.series['tau_compensation']).max() > 0.1
+    assert np.abs(exp1_run.series['tau_compensation']).max() == 0.0

@@ -68,6 +68,11 @@ def test_overrides_are_deep_merged_and_typed() -> None:
     ('motion.direction=[1, 0]', 'expected 3 numbers'),
     ('timing.window_start_s=20', 'expected < the motion duration'),
     ('planning.enabled=yes please', 'expected true or false'),
+    ('observer.k_i=[1, 2]', 'expected 6 values > 0'),
+    ('observer.k_i=[1, 1, 1, 1, 1, 0]', 'expected 6 values > 0'),
+    ('observer.sign_velocity_rad_s=0', 'expected 0 < value <= 0.1'),
+    ('observer.calibration_lift_m=0.5', 'expected 0.002 <= value <= 0.1'),
+    ('report.observer_variants={a: 3}', 'expected a list of dotted.key=value'),
 ])
 def test_invalid_overrides_are_rejected_with_a_reason(override: str, message: str) -> None:
     with pytest.raises(ConfigError, match=message):
@@ -137,3 +142,38 @@ def test_seed_ranges() -> None:
     assert cli._parse_seeds('0,2,3') == [0, 2, 3]
     with pytest.raises(Exception, match='expected e.g. 0-4'):
         cli._parse_seeds('')
+
+
+def test_observer_overrides_and_report_variants() -> None:
+    from sim_bridge.experiment import observer_gains
+    from sim_bridge.report import exp1_variants
+
+    scn = load_scenario('exp1', ['observer.k_i=[5, 10, 10, 5, 5, 5]',
+                                 'observer.free_space_calibration=true'])
+    npt.assert_allclose(observer_gains(scn), [5, 10, 10, 5, 5, 5], atol=1e-12)
+    npt.assert_allclose(observer_gains(load_scenario('exp1')), [1, 10, 5, 0.5, 1, 0.01],
+                        atol=1e-12)
+    assert scn.observer.free_space_calibration
+    with pytest.raises(ConfigError, match='expected free_space_calibration or '
+                       'compensation_file, got both'):
+        load_scenario('exp1', ['observer.free_space_calibration=true',
+                               'observer.compensation_file=x.npz'])
+    variants = exp1_variants(['paper'])
+    assert list(variants)[0] == 'paper' and variants['paper'] == []
+    assert variants['paper_calibrated'] == ['observer.free_space_calibration=true']
+    for overrides in variants.values():
+        load_scenario('exp1', overrides)          # every shipped variant is valid
+
+
+def test_cli_calibrate_writes_a_loadable_table(tmp_path: Path,
+                                               capsys: pytest.CaptureFixture[str]) -> None:
+    from dobhsmic.core.observer import TorqueCompensation
+
+    out = tmp_path / 'cal.npz'
+    code = cli.main(['calibrate', 'exp1', '--set', 'motion.length_m=0.01', '--set',
+                     'timing.window_start_s=0.5', '--out', str(out)])
+    assert code == 0 and 'wrote' in capsys.readouterr().out
+    table = TorqueCompensation.load(out)
+    assert len(table) > 50
+    # Joint 1 runs below the Stribeck velocity: the model lacks friction there (r < 0).
+    assert float(np.mean(table.tau_nm[:, 0])) < -0.3

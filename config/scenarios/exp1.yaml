@@ -38,3 +38,18 @@ controller:
   force_source: observer
   desired_force_n: -30.0
   gain_set: paper
+report:
+  # Observer variants `dobhsmic report` runs for experiment 1 (each labelled in metrics.json
+  # and RESULTS.md; `paper` = the paper's K_I, no compensation, is always run first). Each is
+  # a list of --set overrides of this scenario.
+  observer_variants:
+    # The paper's K_I with the sensor-free low-speed model-error compensation: the same
+    # motion 20 mm above the plate, its observer residual loaded as TorqueCompensation.
+    paper_calibrated: [observer.free_space_calibration=true]
+    # The paper's K_I with a wider smooth sign (tanh(dq / 4 mrad/s), twice the 2 mrad/s
+    # velocity noise) in the nominal eq. 2 friction; f1, f2 unchanged.
+    paper_sgn4mrad: [observer.sign_velocity_rad_s=0.004]
+    # A faster observer gain set (time constants 0.1-0.2 s on every joint) with the
+    # calibration: settles sooner, passes more noise and ripple.
+    fast_ki_calibrated: ['observer.k_i=[5, 10, 10, 5, 5, 5]',
+                         observer.free_space_calibration=true]
