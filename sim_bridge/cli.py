@@ -20,6 +20,7 @@ import importlib
 import json
 from pathlib import Path
 import sys
+from typing import Any
 
 from dobhsmic.core.errors import DobhsmicError
 
@@ -129,7 +130,7 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
     scenario = experiment.load_scenario(args.scenario, _scenario_overrides(args))
     out = Path(args.out)
     if args.ros:
-        metrics = experiment.run_experiment_ros(scenario, out)
+        metrics = _run_through_ros(scenario, out)
     else:
         result = experiment.run_experiment(scenario, out, progress=True,
                                            plots=not args.no_plots, bag=not args.no_bag)
@@ -137,6 +138,28 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
     print(experiment.format_metrics(metrics))
     print(f'wrote {out / "metrics.json"}')
     return 0
+
+
+def _run_through_ros(scenario: Any, out: Path) -> dict[str, Any]:
+    """Run ``scenario`` through the three node processes in lockstep, record and analyse.
+
+    A free-space calibration (sensor-free, in-process) is computed first when the scenario
+    asks for one and handed to the observer node as its compensation file. The run itself is
+    :func:`sim_bridge.servo_bridge_node.run_scenario`: bridge, observer and controller as
+    separate processes, the bag recorded by a ``dobhsmic record`` process, then analysed.
+    """
+    from sim_bridge import experiment
+    from sim_bridge.servo_bridge_node import run_scenario
+
+    out.mkdir(parents=True, exist_ok=True)
+    if scenario.observer.free_space_calibration:
+        table, _ = experiment.free_space_calibration(scenario, out_dir=out / 'calibration')
+        table_file = table.save(out / 'calibration' / 'calibration_table.npz')
+        scenario = scenario.replace(observer__free_space_calibration=False,
+                                    observer__compensation_file=str(table_file.resolve()))
+    print(f'running {scenario.name} through servo_bridge, disturbance_observer and '
+          'hsmic_controller (lockstep) ...', flush=True)
+    return dict(run_scenario(scenario, out))
 
 
 def _cmd_compensate(args: argparse.Namespace) -> int:

@@ -196,15 +196,16 @@ def run_compensation(scenario: Any, iterations: int, out_file: Path, *,
         table.save(out_file)
     elif iterations == 0:  # zero iterations from the free-space calibration
         table.save(out_file)
-    for kind in controller_types:
-        comp_scn = scenario.replace(controller__type=kind)
+    for controller_type in controller_types:
+        # The table's kind (``kind``, not the controller type) labels the observer variant.
+        comp_scn = scenario.replace(controller__type=controller_type)
         run = experiment.run_experiment(
-            comp_scn, work / f'final_{kind}', progress=progress, plots=False, bag=False,
-            planned=planned, compensation=TorqueCompensation.load(out_file),
+            comp_scn, work / f'final_{controller_type}', progress=progress, plots=False,
+            bag=False, planned=planned, compensation=TorqueCompensation.load(out_file),
             compensation_iterations=iterations, compensation_kind=kind,
-            label=f'{scenario.name} {kind} with compensation')
+            label=f'{scenario.name} {controller_type} with compensation')
         result.runs.append(run)
-        result.history.append({'iteration': iterations, 'controller': kind,
+        result.history.append({'iteration': iterations, 'controller': controller_type,
                                'sensor_filtered_vs_desired':
                                run.metrics['pairs'].get('sensor_filtered_vs_desired')})
     (work / 'history.json').write_text(json.dumps(result.history, indent=2))

@@ -107,12 +107,18 @@ class MotionSpec:
         speed_m_s: Cruise speed (the paper: 10 mm/s).
         hold_after_s: Time the reference holds the end pose after the motion (recorded,
             outside the metrics window).
+        blend_s: Duration of the planned trajectory's smooth start and stop (the trapezoid
+            blends of :class:`dobhsmic.core.trajectory.TimeScaling`, speed
+            ``v_c (3 tau^2 - 2 tau^3)``); the motion lasts ``length / speed + blend_s`` and the
+            metrics window runs to its end, deceleration included. 0.5 s unless a scenario
+            says otherwise.
     """
 
     direction: tuple[float, ...] = (1.0, 0.0, 0.0)
     length_m: float = 0.15
     speed_m_s: float = 0.01
     hold_after_s: float = 0.0
+    blend_s: float = 0.5
 
     def __post_init__(self) -> None:
         require(len(self.direction) == 3 and float(np.linalg.norm(self.direction)) > 0.0,
@@ -124,6 +130,8 @@ class MotionSpec:
                 f'motion.speed_m_s: expected 0 < value <= 0.1, got {self.speed_m_s}')
         require(self.hold_after_s >= 0.0, ConfigError,
                 f'motion.hold_after_s: expected >= 0, got {self.hold_after_s}')
+        require(0.05 <= self.blend_s <= 5.0, ConfigError,
+                f'motion.blend_s: expected 0.05 <= value <= 5 s, got {self.blend_s}')
 
     @property
     def unit_direction(self) -> Array:
@@ -1154,8 +1162,8 @@ class PlannedPath:
     speed_m_s: float
     file: Path | None = None
 
-    def trajectory(self) -> Any:
-        """The :class:`WaypointPath` through the recorded positions."""
+    def trajectory(self, blend_s: float = 0.5) -> Any:
+        """The :class:`WaypointPath` through the recorded positions (start/stop blends)."""
         from dobhsmic.core.trajectory import WaypointPath
 
         poses = []
@@ -1164,7 +1172,7 @@ class PlannedPath:
             pose[:3, :3] = self.rotation
             pose[:3, 3] = p
             poses.append(pose)
-        return WaypointPath(poses, speed_m_s=self.speed_m_s)
+        return WaypointPath(poses, speed_m_s=self.speed_m_s, blend_s=blend_s)
 
     def lifted(self, lift_m: float) -> PlannedPath:
         """The same path ``lift_m`` higher along base Z (the free-space calibration run)."""
@@ -1288,7 +1296,8 @@ def _default_trajectory(scenario: Scenario, start_pose: Array) -> Any:
 
     end = start_pose.copy()
     end[:3, 3] = start_pose[:3, 3] + scenario.motion.length_m * scenario.motion.unit_direction
-    return LinearSegment(start_pose, end, speed_m_s=scenario.motion.speed_m_s)
+    return LinearSegment(start_pose, end, speed_m_s=scenario.motion.speed_m_s,
+                         blend_s=scenario.motion.blend_s)
 
 
 def load_compensation(scenario: Scenario) -> Any:
@@ -1535,7 +1544,7 @@ def run_experiment(scenario: Scenario, out_dir: str | Path | None, progress: boo
             planned = record_planning_path(scenario, out / 'planning', progress=progress)
         if planned is not None and lift_m != 0.0:
             planned = planned.lifted(lift_m)
-        trajectory = (planned.trajectory() if planned is not None
+        trajectory = (planned.trajectory(scenario.motion.blend_s) if planned is not None
                       else _default_trajectory(scenario, start_pose))
     else:
         require(lift_m == 0.0, ConfigError, 'run_experiment: expected lift_m = 0 with an '

@@ -16,6 +16,11 @@ of ``workers`` processes (2 by default). For each gain set reported (``paper`` a
   final table, the impedance controller with the same table, and the planned trajectory run
   without a force controller (paper Fig. 13 a).
 
+Experiments 2-4 are reported per *row* (:func:`report_rows`): one row per gain set as it is
+(the paper set always as-is), and for exp3 and exp4 the row ``<set>_calibrated`` of every
+non-paper set, whose observer loads the sensor-free free-space calibration
+(``observer.free_space_calibration``; docs/results_notes.md). Every table names its row.
+
 RESULTS.md holds tables in the layout of the paper's Tables 3-6 with the paper's numbers
 beside ours (mean and worst over seeds), the naive ``J^-T tau`` estimate and the impedance
 baseline in the same tables, the issue's targets with PASS/MISS and the measured figure, and
@@ -135,8 +140,8 @@ def exp1_variants(sets: Sequence[str]) -> dict[str, list[str]]:
     """Experiment-1 observer variants.
 
     ``paper`` (the paper's K_I, nothing else), ``report.observer_variants`` of exp1.yaml, and
-    the observer K_I of every other reported gain set that has one (with and without the
-    free-space calibration).
+    the observer K_I of every other reported gain set that has one and differs from the
+    paper's (with and without the free-space calibration).
 
     Args:
         sets: The reported gain sets.
@@ -157,7 +162,8 @@ def exp1_variants(sets: Sequence[str]) -> dict[str, list[str]]:
             k_i = load_gain_set(gs).observer_k_i
         except Exception:  # noqa: BLE001 - a broken set is reported by its own jobs
             continue
-        if k_i is not None:
+        if k_i is not None and tuple(k_i) != tuple(load_gain_set('paper').observer_k_i or ()):
+            # (A set with the paper's K_I would repeat the `paper` variants exactly.)
             variants[gs] = [f'observer.gain_set={gs}']
             variants[f'{gs}_calibrated'] = [f'observer.gain_set={gs}',
                                             'observer.free_space_calibration=true']
@@ -165,15 +171,20 @@ def exp1_variants(sets: Sequence[str]) -> dict[str, list[str]]:
 
 
 def job_exp4(seed: int, quick: bool, gain_set: str, work_dir: str,
-             keep_series: bool) -> dict[str, Any]:
-    """Experiment 4 in a worker: planning, compensation iterations, final runs."""
+             keep_series: bool, extra: Sequence[str] = (), row: str | None = None,
+             ) -> dict[str, Any]:
+    """Experiment 4 in a worker: planning, compensation iterations, final runs.
+
+    ``extra`` are further overrides of the row (e.g. the free-space calibration), ``row`` its
+    name (the work directory).
+    """
     from sim_bridge.compensation import run_compensation
     from sim_bridge.experiment import run_experiment
 
     scn = _scenario('exp4', seed, quick, [f'controller.gain_set={gain_set}',
-                                          f'planning.gain_set={gain_set}'])
+                                          f'planning.gain_set={gain_set}'] + list(extra))
     iterations = QUICK_ITERATIONS if quick else scn.compensation.iterations
-    work = Path(work_dir) / f'exp4_s{seed}_{gain_set}'
+    work = Path(work_dir) / f'exp4_s{seed}_{row or gain_set}'
     comp = run_compensation(scn, iterations, work / 'compensation.npz', work_dir=work,
                             progress=False, controller_types=('impedance',))
     from sim_bridge.experiment import PlannedPath
@@ -240,6 +251,36 @@ def available_gain_sets() -> list[str]:
     return sets
 
 
+CALIBRATED_SUFFIX = '_calibrated'
+CALIBRATION_OVERRIDE = 'observer.free_space_calibration=true'
+
+
+def report_rows(sets: Sequence[str], experiment: str) -> dict[str, dict[str, Any]]:
+    """The labelled rows of experiment 2, 3 or 4 for the reported gain sets.
+
+    Args:
+        sets: Reported gain sets (``paper`` is reported as-is, never calibrated).
+        experiment: ``'exp2'``, ``'exp3'`` or ``'exp4'``.
+
+    Returns:
+        ``{row name: {gain_set, overrides, label}}``: one row per set, and for exp3 and exp4
+        ``<set>_calibrated`` (sensor-free free-space calibration of the observer) for every
+        set other than ``paper``.
+    """
+    rows: dict[str, dict[str, Any]] = {}
+    for gs in sets:
+        rows[gs] = {'gain_set': gs, 'overrides': [f'controller.gain_set={gs}'],
+                    'label': f'gain set `{gs}`, observer without compensation'
+                    + (' (except the iterative one)' if experiment == 'exp4' else '')}
+        if experiment != 'exp2' and gs != 'paper':
+            rows[gs + CALIBRATED_SUFFIX] = {
+                'gain_set': gs, 'overrides': [f'controller.gain_set={gs}', CALIBRATION_OVERRIDE],
+                'label': f'gain set `{gs}`, observer with the sensor-free free-space '
+                'calibration' + (' (the iterative compensation starts from it)'
+                                 if experiment == 'exp4' else '')}
+    return rows
+
+
 def run_report(seeds: Sequence[int] = (0, 1, 2, 3, 4), quick: bool = False, workers: int = 2,
                out_file: Path | None = None, work_dir: Path | None = None,
                gain_sets: Sequence[str] | None = None, progress: bool = True) -> Path:
@@ -272,24 +313,27 @@ def run_report(seeds: Sequence[int] = (0, 1, 2, 3, 4), quick: bool = False, work
     forces3 = list(load_scenario('exp3').report.desired_forces_n)
     first = min(seeds)
     variants = exp1_variants(sets)
+    rows = {exp: report_rows(sets, exp) for exp in ('exp2', 'exp3', 'exp4')}
 
     jobs: list[tuple[tuple[Any, ...], Callable[..., dict[str, Any]], tuple[Any, ...]]] = []
     for seed in seeds:
         keep = seed == first
-        for gs in sets:
-            jobs.append((('exp4', gs, seed), job_exp4, (seed, quick, gs, str(work), keep)))
+        for name, row in rows['exp4'].items():
+            jobs.append((('exp4', name, seed), job_exp4,
+                         (seed, quick, row['gain_set'], str(work), keep,
+                          tuple(row['overrides'][1:]), name)))
         jobs.append((('exp1', seed), job_exp1, (seed, quick, variants, str(work), keep)))
-        for gs in sets:
+        for name, row in rows['exp2'].items():
             for f in forces2:
-                jobs.append((('exp2', gs, seed, f), job_single,
+                jobs.append((('exp2', name, seed, f), job_single,
                              ('exp2', seed, quick, (f'controller.desired_force_n={f}',
-                                                    f'controller.gain_set={gs}'),
-                              str(work), keep)))
+                                                    *row['overrides']), str(work), keep)))
+        for name, row in rows['exp3'].items():
             for f in forces3:
                 for kind in ('hsmic', 'impedance'):
-                    jobs.append((('exp3', gs, seed, f, kind), job_single,
+                    jobs.append((('exp3', name, seed, f, kind), job_single,
                                  ('exp3', seed, quick, (f'controller.desired_force_n={f}',
-                                                        f'controller.gain_set={gs}',
+                                                        *row['overrides'],
                                                         f'controller.type={kind}'),
                                   str(work), keep)))
     results: dict[tuple[Any, ...], dict[str, Any]] = {}
@@ -339,7 +383,7 @@ def run_report(seeds: Sequence[int] = (0, 1, 2, 3, 4), quick: bool = False, work
     text = build_markdown(results, errors, seeds=list(seeds), sets=sets, forces2=forces2,
                           forces3=forces3, quick=quick, wall_s=wall, fig_dir=fig_dir,
                           out_dir=out.parent, first_seed=first, variants=variants,
-                          notes=notes, workers=workers)
+                          notes=notes, workers=workers, rows=rows)
     out.write_text(text, encoding='utf-8')
     return out
 
@@ -380,13 +424,18 @@ def build_markdown(results: dict[tuple[Any, ...], dict[str, Any]],
                    forces2: list[float], forces3: list[float], quick: bool, wall_s: float,
                    fig_dir: Path, out_dir: Path, first_seed: int,
                    variants: dict[str, list[str]] | None = None, notes: str | None = None,
-                   workers: int = 2) -> str:
+                   workers: int = 2, rows: dict[str, dict[str, dict[str, Any]]] | None = None,
+                   ) -> str:
     """Assemble RESULTS.md from the job results (and draw the figures).
 
     ``variants`` are the experiment-1 observer variants (:func:`exp1_variants`; results
-    keyed ``('exp1', variant, seed)``); ``notes`` is the text of :data:`NOTES_FILE`.
+    keyed ``('exp1', variant, seed)``); ``rows`` the rows of experiments 2-4
+    (:func:`report_rows`, default: one per gain set; results keyed by row name);
+    ``notes`` is the text of :data:`NOTES_FILE`.
     """
     variants = variants if variants is not None else {'paper': []}
+    rows = rows if rows is not None else {exp: report_rows(sets, exp)
+                                          for exp in ('exp2', 'exp3', 'exp4')}
     lines: list[str] = []
     now = datetime.datetime.now().strftime('%Y-%m-%d %H:%M')
     if quick:
@@ -404,7 +453,11 @@ def build_markdown(results: dict[tuple[Any, ...], dict[str, Any]],
                  f'{", ".join(map(str, seeds))}. Gain sets: {", ".join(f"`{s}`" for s in sets)}'
                  ' (config/gain_sets/). The observer of experiments 2-4 uses the K_I of the '
                  "row's gain set (`paper`: K_I = diag(1, 10, 5, 0.5, 1, 0.01)) with no "
-                 "compensation except experiment 4's iterative one. Experiment 1 reports "
+                 "compensation except experiment 4's iterative one; rows named "
+                 '`<set>_calibrated` (experiments 3 and 4, never the paper set) load the '
+                 'sensor-free free-space calibration of the observer instead (see the notes; '
+                 "no F/T value is used). The `paper` rows are the paper's gains as-is. "
+                 'Experiment 1 reports '
                  'several observer variants; every experiment-1 row names its variant '
                  '(observer K_I, smooth-sign scale of the eq. 2 friction, compensation kind), '
                  'and `paper` is the paper-gain result without any compensation.\n')
@@ -423,12 +476,13 @@ def build_markdown(results: dict[tuple[Any, ...], dict[str, Any]],
     exp1 = [r['metrics'] for r in get('exp1', 'paper')]
     if exp1:
         _exp1_target_rows(tgt, exp1, 'paper')
-    for gs in sets:
+    for gs in rows['exp2']:
         exp2 = [r['metrics'] for r in get('exp2', gs)]
         if exp2:
             worst = _stat(_pair_values(exp2, 'sensor_filtered_vs_desired', 'max_dev_n'))[1]
             _target(tgt, f'exp2 [{gs}] filtered sensor within +/-0.2 N of desired (all forces)',
                     f'{worst:.2f} N', worst <= 0.2, '0.2 N')
+    for gs in rows['exp3']:
         for f in forces3:
             runs = [r['metrics'] for k, r in results.items()
                     if k[:2] == ('exp3', gs) and k[3] == f and k[4] == 'hsmic']
@@ -441,10 +495,17 @@ def build_markdown(results: dict[tuple[Any, ...], dict[str, Any]],
                     f'{mx:.2f} N', mx <= 1.5, f'{p[0]} N')
             _target(tgt, f'exp3 [{gs}] {f:g} N: filtered sensor RMSE <= 0.5 N',
                     f'{rm:.2f} N', rm <= 0.5, f'{p[1]} N')
+    for gs in rows['exp4']:
         exp4 = get('exp4', gs)
         if exp4:
             comp = [r['metrics']['compensated'] for r in exp4]
-            unc = [r['metrics']['uncompensated'] for r in exp4]
+            # "Without compensation" is the row's gain set with a plain observer (for a
+            # calibrated row: the uncalibrated row of the same set, seed by seed, when run).
+            base = rows['exp4'].get(gs, {}).get('gain_set', gs)
+            plain = {r['metrics']['uncompensated']['seed']: r['metrics']['uncompensated']
+                     for r in get('exp4', base)}
+            unc = [plain.get(r['metrics']['uncompensated']['seed'],
+                             r['metrics']['uncompensated']) for r in exp4]
             imp = [r['metrics']['impedance'] for r in exp4]
             it = exp4[0]['iterations']
             rm = _stat(_pair_values(comp, 'sensor_filtered_vs_desired', 'rmse_n'))[1]
@@ -472,11 +533,12 @@ def build_markdown(results: dict[tuple[Any, ...], dict[str, Any]],
         lines.extend(_exp1_section(results, variants, first_seed, fig_dir, out_dir))
 
     # ---------------------------------------------------------------- exp2
-    for gs in sets:
+    for gs, row in rows['exp2'].items():
         exp2k = sorted(k for k in results if k[:2] == ('exp2', gs))
         if not exp2k:
             continue
-        lines.append(f'## Experiment 2: sensor-fed HSMIC, gain set `{gs}` (paper Fig. 8)\n')
+        lines.append(f'## Experiment 2: sensor-fed HSMIC, row `{gs}` (paper Fig. 8)\n')
+        lines.append(f'Row `{gs}`: {row["label"]}.\n')
         lines.append('| desired (N) | filtered sensor vs desired max dev mean / worst | RMSE '
                      'mean / worst | observer vs filtered sensor RMSE mean | paper |')
         lines.append('|---|---|---|---|---|')
@@ -492,12 +554,14 @@ def build_markdown(results: dict[tuple[Any, ...], dict[str, Any]],
             lines.append(f'\n![Fig. 8 analog]({fig.relative_to(out_dir).as_posix()})\n')
 
     # ---------------------------------------------------------------- exp3
-    for gs in sets:
+    for gs, row in rows['exp3'].items():
         exp3k = [k for k in results if k[:2] == ('exp3', gs)]
         if not exp3k:
             continue
-        lines.append(f'## Experiment 3: observer-fed control on the plate, gain set `{gs}` '
+        lines.append(f'## Experiment 3: observer-fed control on the plate, row `{gs}` '
                      '(paper Table 3, Fig. 10)\n')
+        lines.append(f'Row `{gs}`: {row["label"]}; the impedance rows use the same gain set '
+                     'and observer.\n')
         lines.append('Max deviation / RMSE in N, "mean (worst)" over seeds; paper values in '
                      'the last columns (HSMIC rows).\n')
         lines.append('| desired (N) | controller | filtered sensor vs desired | observer vs '
@@ -525,13 +589,16 @@ def build_markdown(results: dict[tuple[Any, ...], dict[str, Any]],
             lines.append(f'\n![Fig. 10 analog]({fig.relative_to(out_dir).as_posix()})\n')
 
     # ---------------------------------------------------------------- exp4
-    for gs in sets:
+    for gs, row in rows['exp4'].items():
         exp4 = get('exp4', gs)
         if not exp4:
             continue
         it = exp4[0]['iterations']
-        lines.append(f'## Experiment 4: curved workpiece, gain set `{gs}` (paper Tables 4-6, '
+        lines.append(f'## Experiment 4: curved workpiece, row `{gs}` (paper Tables 4-6, '
                      'Fig. 13)\n')
+        lines.append(f'Row `{gs}`: {row["label"]}.' + (
+            ' "Table 4" of this row is iteration 0, i.e. the free-space calibration alone.'
+            if gs.endswith(CALIBRATED_SUFFIX) else '') + '\n')
         lines.append(f'Desired -10 N, observer-fed; planning trajectory recorded with the '
                      f'sensor-fed proportional controller at -15 N; {it} compensation '
                      'iterations (the F/T sensor is used offline only). Max deviation / RMSE '

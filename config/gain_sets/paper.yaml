@@ -7,7 +7,12 @@
 # in metres it would be s^2 + s + 4000 = 0, unstable behind a 20 Hz position servo.
 # Hence translation_unit: mm. The controller multiplies the translational components of the
 # pose error e, twists, accelerations, s and z by 1000 at its boundary; rotations stay in
-# rad, forces in N, moments in N m. M_x and C_x of eq. 6 are used in SI as computed.
+# rad, forces in N, moments in N m. M_x and C_x of eq. 6 come from the dynamics in SI; eq. 30
+# is evaluated in controller units with M_u = U M_x U^-1, C_u = U C_x U^-1 (U = diag(1000,
+# 1000, 1000, 1, 1, 1); dobhsmic/core/hsmic.py). The torque-like quantity T_A' of eq. 30 on a
+# translational row is therefore M_x (kg) times mm/s^2 = mN, so D s and epsilon are in mN on
+# the translational rows (D: mN/(mm/s) = N/(m/s)) and in N m on the rotational rows. The
+# numbers below are the paper's, unchanged; only their units are stated here.
 # (The paper's C2 lists five entries; the sixth, 0.001, follows DESIGN.md section 8.)
 name: paper
 description: Gains of the paper, section 6.2.3, translations in mm.
@@ -25,8 +30,8 @@ units:
   c1: 1/s
   c2: (mm/s) per unit z | (rad/s) per unit z
   a: 1/s
-  d: N/(mm/s) | N m/(rad/s)
-  epsilon: N | N m
+  d: mN/(mm/s) = N/(m/s) | N m/(rad/s)   (acts through M_u = U M_x U^-1, see hsmic.py)
+  epsilon: mN | N m
   boundary_layer: mm/s | rad/s  (width of sat(s/phi); 0 = sgn(s) as in the paper)
   proportional_kp: (mm/s)/N | (rad/s)/(N m)
   observer_k_i: 1/s

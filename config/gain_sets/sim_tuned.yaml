@@ -26,6 +26,13 @@
 #   about the measured-twist noise (1 mm/s, 0.01-0.02 rad/s).
 # - Observer K_I: the paper's (the observer is not retuned here, so exp3/exp4 compare the
 #   controllers on the same estimate).
+# - Tested and NOT adopted (H10, exp2 at -40 N, seed 0): a faster force loop along Z,
+#   critically damped at 30 rad/s (M_d,z = 20/30^2 = 0.0222, C_d,z = 1.333, A_z = -60). It lowers
+#   the exp2 RMSE from 0.071 to 0.047 N but the end-of-motion excursion only from 0.42 to
+#   0.33 N (the target is 0.2 N): that excursion is a 30-50 ms stick-slip event of the contact
+#   and joint friction as the tool comes to rest, shorter than the 10 Hz filter and any
+#   force loop the 20 Hz position servo allows; and a faster loop on the observer-fed runs
+#   (exp3/exp4) passes more of the observer's noise. The 16 rad/s loop stays.
 # Units of D, epsilon and phi follow hsmic.py (eq. 30 is evaluated in controller units with
 # M_u = U M_x U^-1): D s and epsilon are generalised forces in U-scaled units, i.e. mN for the
 # translational rows (D: mN/(mm/s) = N/(m/s)), N m for the rotational rows.

@@ -18,15 +18,17 @@ declares ``translation_unit`` (``mm`` for the paper set): at the controller boun
 translational components of the pose error, twists, accelerations, the sliding variable ``s``
 and the compensator state ``z`` are multiplied by :attr:`GainSet.translation_scale`
 (1000 for mm); rotations stay in rad, forces in N and moments in N m. The controllers convert
-their output back to SI. The Cartesian model matrices ``M_x`` and ``C_x`` (eq. 6) are used as
-the dynamics model computes them, in SI; see :mod:`dobhsmic.core.hsmic` for why this is
-harmless. The resulting unit of every gain (translation rows / rotation rows):
+their output back to SI. The Cartesian model matrices ``M_x`` and ``C_x`` (eq. 6) come from
+the dynamics model in SI; eq. 30 is evaluated in controller units with ``M_u = U M_x U^-1`` and
+``C_u = U C_x U^-1`` (:mod:`dobhsmic.core.hsmic`), so the torque-like ``T_A'`` of a
+translational row is ``M_x`` (kg) times mm/s^2, i.e. mN. The resulting unit of every gain
+(translation rows / rotation rows):
 
 - ``M_d``: N/(mm/s^2) / N m/(rad/s^2); ``C_d``: N/(mm/s) / N m/(rad/s);
   ``K_d``: N/mm / N m/rad;
 - ``C1``: 1/s; ``C2``: (mm/s) per unit of z / (rad/s) per unit of z (z is in the units that
   make ``C2 z`` a velocity); ``A``: 1/s;
-- ``D``: N/(mm/s) / N m/(rad/s); ``epsilon``: N / N m;
+- ``D``: mN/(mm/s) = N/(m/s) / N m/(rad/s); ``epsilon``: mN / N m;
 - proportional ``kp``: (mm/s)/N / (rad/s)/(N m).
 """
 
