@@ -210,6 +210,30 @@ class CascadeServo:
         if self.config.command_delay_cycles:
             self._queue.append(q)
             q = self._queue.popleft()
+        n = self._substeps
+        if n == 2 and self._interp_gain:
+            # The common case (two physics steps, feed-forward on), fused into one pass with
+            # the same arithmetic as the general path below (bit-identical results).
+            gff = self._ff_gain
+            g = self._interp_gain / n
+            v_ff: list[float] = []
+            ctrl: list[float] = []
+            first: list[float] = []
+            second: list[float] = []
+            for kvkp, kv, a, b, t in zip(self._kvkp, self._kv, q, self._q_applied,
+                                         self._integral_nm):
+                v = (a - b) * gff
+                c = kvkp * a + kv * v + t
+                d = kvkp * v * g
+                v_ff.append(v)
+                ctrl.append(c)
+                first.append(c - 2 * d)
+                second.append(c - 1 * d)
+            self._v_ff = v_ff
+            self._q_applied = q
+            self._ctrl = ctrl
+            self._ctrl_steps = [first, second]
+            return clamped
         g = self._ff_gain
         self._v_ff = [(a - b) * g for a, b in zip(q, self._q_applied)]
         self._q_applied = q
@@ -245,6 +269,27 @@ class CascadeServo:
         """
         a = self._alpha
         self._integral_nm = [t + a * (u - t) for t, u in zip(self._integral_nm, tau_avg_nm)]
+
+    def integrate_pair(self, first_nm: list[float], second_nm: list[float]) -> list[float]:
+        """:meth:`integrate` with the average of two physics steps' torques; return it.
+
+        Args:
+            first_nm: Applied torque of the first physics step of the cycle.
+            second_nm: Applied torque of the second.
+
+        Returns:
+            ``tau_avg = 0.5 * (first + second)`` (6 floats), the value integrated.
+        """
+        a = self._alpha
+        tau_avg: list[float] = []
+        integral: list[float] = []
+        add_avg, add_int = tau_avg.append, integral.append
+        for t, x, y in zip(self._integral_nm, first_nm, second_nm):
+            u = 0.5 * (x + y)
+            add_avg(u)
+            add_int(t + a * (u - t))
+        self._integral_nm = integral
+        return tau_avg
 
     def torque_now(self, q_rad: list[float], dq_rad_s: list[float]) -> list[float]:
         """Torque the drive applies at a state with the end value of this cycle's command.

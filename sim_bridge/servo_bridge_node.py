@@ -5,7 +5,9 @@ Subscriptions:
     (rad) in ``joint_names`` order. Wrong length, NaN/Inf, or a command after the bridge
     stopped is rejected with a throttled error; the last valid command is held.
 
-Publications (header stamp = sim time of the signals; ``/clock`` first):
+Publications (header stamp = sim time of the signals; ``/clock`` first, then
+``/joint_states`` (what the observer and the controller wait for), then the wrenches; a
+wrench topic without a matched subscription is not serialised):
     ``/clock`` (rosgraph_msgs/Clock); ``/joint_states`` (sensor_msgs/JointState: position =
     encoder, velocity = motor velocity signal, effort = joint torque from motor current);
     ``/ft_sensor/wrench`` (WrenchStamped, raw, frame ``ft_sensor``, on the robot, shaft
@@ -24,6 +26,11 @@ Modes:
     ``realtime``: wall-clock paced at 1 kHz with the latest command; a cycle that starts
     more than one period late is counted as late (``late_cycles``).
 
+Timing report (the final log lines, parsed by ``scripts/bench_lockstep.py``): lockstep: the
+wall time of the cycles after the start-up handshake, sim time over wall time, and the
+round-trip latency of each cycle, from ``/joint_states`` published to the first command
+received (observer + controller + DDS); real time: the late-cycle count.
+
 The run ends at ``duration_s`` of sim time (0: never): the final state is published, then
 the node exits (``on_finish: exit``) or stays idle rejecting commands (``on_finish: idle``).
 
@@ -33,6 +40,7 @@ Initial pose and world: from the scenario (:func:`sim_bridge.experiment.build_wo
 
 from __future__ import annotations
 
+import math
 import os
 from pathlib import Path
 import re
@@ -160,6 +168,10 @@ class ServoBridgeNode(Node):
         self._exit_at: float | None = None
         self.exit_code = 0
         self._fresh_command = False
+        self._t_published: float | None = None  # lockstep: wall time of the last state
+        self.latencies_s: list[float] = []  # lockstep: joint state -> command, per cycle
+        self.loop_wall_s = 0.0  # wall time of the cycles after the start-up handshake
+        self.loop_cycles = 0
         self._js = JointState()
         self._js.name = self.joint_names
         self._ft = WrenchStamped()
@@ -184,40 +196,52 @@ class ServoBridgeNode(Node):
         if self.finished:
             self._reject('the bridge has stopped (duration_s reached)')
             return
-        data = np.asarray(msg.data, dtype=float)
-        if data.shape != (len(self.joint_names),):
-            self._reject(f'expected {len(self.joint_names)} joint positions, got {data.size}')
+        values = msg.data
+        if len(values) != len(self.joint_names):
+            self._reject(f'expected {len(self.joint_names)} joint positions, got '
+                         f'{len(values)}')
             return
-        if not np.all(np.isfinite(data)):
-            self._reject(f'expected finite joint positions, got {data.tolist()}')
+        # A sum is finite iff every term is (unless it overflows: then check each).
+        if not math.isfinite(sum(values)) and not all(map(math.isfinite, values)):
+            self._reject(f'expected finite joint positions, got {list(values)}')
             return
-        self.command = data
+        self.command = np.array(values, dtype=np.float64)
         self.commands_received += 1
         self._fresh_command = True
+        if self._t_published is not None:
+            self.latencies_s.append(time.perf_counter() - self._t_published)
+            self._t_published = None
 
     # ------------------------------------------------------------------ signals
 
     def publish_signals(self) -> None:
-        """Publish ``/clock``, the F/T and contact wrenches, then ``/joint_states``."""
+        """Publish ``/clock``, ``/joint_states``, then the F/T and contact wrenches.
+
+        ``/joint_states`` goes right after ``/clock`` because the observer and the controller
+        wait for it; the wrenches follow (the controller's exact input sync accepts its
+        wrench before or after the joint state of the same stamp). A wrench topic without
+        a matched subscription is skipped (volatile QoS: the message would be lost anyway).
+        """
         sig = self.signals
         stamp_ns = seconds_to_ns(sig.t_s)
         ns_to_stamp(stamp_ns, self._clock_msg.clock)
         self.pub_clock.publish(self._clock_msg)
-        cfg = self.params.config
-        if self.cycle % cfg['ft_publish_divisor'] == 0:
-            ns_to_stamp(stamp_ns, self._ft.header.stamp)
-            wrench_to_msg(sig.ft_wrench_sensor, self._ft)
-            self.pub_ft.publish(self._ft)
-        if self.cycle % cfg['contact_publish_divisor'] == 0:
-            ns_to_stamp(stamp_ns, self._contact.header.stamp)
-            wrench_to_msg(sig.contact_wrench_tool0, self._contact)
-            self.pub_contact.publish(self._contact)
         js = self._js
         ns_to_stamp(stamp_ns, js.header.stamp)
         js.position = sig.q_rad.tolist()
         js.velocity = sig.dq_rad_s.tolist()
         js.effort = sig.tau_nm.tolist()
         self.pub_js.publish(js)
+        cfg = self.params.config
+        if self.cycle % cfg['ft_publish_divisor'] == 0 and self.pub_ft.get_subscription_count():
+            ns_to_stamp(stamp_ns, self._ft.header.stamp)
+            wrench_to_msg(sig.ft_wrench_sensor, self._ft)
+            self.pub_ft.publish(self._ft)
+        if (self.cycle % cfg['contact_publish_divisor'] == 0
+                and self.pub_contact.get_subscription_count()):
+            ns_to_stamp(stamp_ns, self._contact.header.stamp)
+            wrench_to_msg(sig.contact_wrench_tool0, self._contact)
+            self.pub_contact.publish(self._contact)
 
     def step_once(self) -> None:
         """Advance one control cycle with the current command."""
@@ -239,8 +263,23 @@ class ServoBridgeNode(Node):
             f'finished at t = {self.signals.t_s:.3f} s after {self.cycle} cycles: '
             f'{self.commands_received} commands, {self.commands_rejected} rejected, '
             f'{self.timeouts} lockstep timeouts, {self.late_cycles} late cycles')
+        if self.mode == 'lockstep' and self.loop_cycles:
+            self.get_logger().info(self.timing_report())
         if self.params.config['on_finish'] == 'exit':
             self._exit_at = time.monotonic() + self.params.config['finish_linger_s']
+
+    def timing_report(self) -> str:
+        """One line: cycles, wall time, sim/wall and the lockstep round-trip latency."""
+        wall = self.loop_wall_s
+        ratio = self.loop_cycles * self.dt_s / wall if wall > 0.0 else math.nan
+        text = (f'timing: {self.loop_cycles} cycles in {wall:.3f} s wall, sim/wall '
+                f'{ratio:.3f}')
+        lat = np.array(self.latencies_s) * 1e3
+        if lat.size:
+            text += (f'; latency joint state -> command over {lat.size} cycles: median '
+                     f'{float(np.median(lat)):.3f} ms, p99 {float(np.percentile(lat, 99)):.3f}'
+                     f' ms, max {float(lat.max()):.3f} ms')
+        return text
 
     # ------------------------------------------------------------------ loops
 
@@ -291,6 +330,8 @@ class ServoBridgeNode(Node):
             if now > resend:
                 resend = now + cfg['startup_resend_s']
                 self.publish_signals()
+        t_loop = time.perf_counter()
+        cycle0 = self.cycle
         while ok() and not self._done():
             if not self._fresh_command:
                 wait_until = time.monotonic() + cfg['lockstep_timeout_s']
@@ -304,8 +345,13 @@ class ServoBridgeNode(Node):
                             f'({self.timeouts} timeouts)', throttle_duration_sec=THROTTLE_S)
                         break
             self._fresh_command = False
+            self._t_published = None
             self.step_once()
             self.publish_signals()
+            self._t_published = time.perf_counter()
+        self._t_published = None
+        self.loop_wall_s = time.perf_counter() - t_loop
+        self.loop_cycles = self.cycle - cycle0
         if ok():
             self._finish()
 

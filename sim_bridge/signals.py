@@ -140,6 +140,36 @@ class SignalModel:
         return [t + n + a * sin(f * q + p) for t, n, a, f, q, p in
                 zip(tau_drive_nm, noise, self._amp, self._freq, q_true_rad, self._phase)]
 
+    def joint_signals(self, q_true_rad: list[float], dq_true_rad_s: list[float],
+                      tau_drive_nm: list[float]) -> tuple[list[float], list[float], list[float]]:
+        """``(encoder(q), velocity(dq), effort(tau, q))`` in one pass (same draws, same values).
+
+        Args:
+            q_true_rad: True joint positions (6 floats).
+            dq_true_rad_s: True joint velocities (6 floats).
+            tau_drive_nm: Drive torques (6 floats).
+
+        Returns:
+            Encoder positions, velocity signal and measured joint torque (lists of 6 floats).
+        """
+        if not (self._quantize and self._ripple_on):
+            return (self.encoder(q_true_rad), self.velocity(dq_true_rad_s),
+                    self.effort(tau_drive_nm, q_true_rad))
+        noise_v = self._velocity.draw()
+        noise_t = self._torque.draw()
+        floor, sin = math.floor, math.sin
+        enc: list[float] = []
+        vel: list[float] = []
+        eff: list[float] = []
+        add_enc, add_vel, add_eff = enc.append, vel.append, eff.append
+        for q, dq, t, inv, r, nv, nt, a, f, p in zip(
+                q_true_rad, dq_true_rad_s, tau_drive_nm, self._inv_res, self._res, noise_v,
+                noise_t, self._amp, self._freq, self._phase):
+            add_enc(floor(q * inv + 0.5) * r)
+            add_vel(dq + nv)
+            add_eff(t + nt + a * sin(f * q + p))
+        return enc, vel, eff
+
     def ft_noise(self) -> list[float]:
         """This cycle's F/T noise (6 values, sensor frame)."""
         return self._ft.draw()

@@ -56,6 +56,7 @@ the joint signals); both wrenches come from the same instant, so comparing them 
 from __future__ import annotations
 
 from dataclasses import dataclass
+import itertools
 import math
 
 import mujoco
@@ -111,6 +112,34 @@ class StepSignals:
     command_clamped: bool
     clamp_count: int
     in_contact: bool
+
+
+_SETTERS = tuple(getattr(StepSignals, name).__set__ for name in StepSignals.__slots__)
+_SET_T, _ROW_SETTERS, (_SET_CLAMPED, _SET_COUNT, _SET_CONTACT) = (
+    _SETTERS[0], _SETTERS[1:11], _SETTERS[11:])
+_new_object = object.__new__
+_float64 = np.float64
+_chain = itertools.chain.from_iterable
+_SENSOR_OFF = int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
+
+
+def _make_signals(t_s: float, rows: Array, clamped: bool, clamp_count: int,
+                  in_contact: bool) -> StepSignals:
+    """Build a :class:`StepSignals` whose ten array fields are the rows of ``rows`` (10, 6).
+
+    The same object as ``StepSignals(t_s, *rows, clamped, clamp_count, in_contact)`` (the
+    class has no ``__post_init__``), with the slots written directly: about half the cost of
+    the frozen ``__init__``, which calls ``object.__setattr__`` per field (this runs every
+    control cycle).
+    """
+    signals = _new_object(StepSignals)
+    _SET_T(signals, t_s)
+    for setter, row in zip(_ROW_SETTERS, rows):
+        setter(signals, row)
+    _SET_CLAMPED(signals, clamped)
+    _SET_COUNT(signals, clamp_count)
+    _SET_CONTACT(signals, in_contact)
+    return signals
 
 
 class SimulatedRobot:
@@ -171,6 +200,21 @@ class SimulatedRobot:
         self._inv_vs = 1.0 / self._vs
         self._inv_substeps = 1.0 / self._substeps
         self._zero6 = [0.0] * 6
+        # Views into MjModel/MjData (their buffers never move; each attribute access of the
+        # bindings builds a new numpy view, so the per-cycle code uses these).
+        d = self.data
+        self._dof_damping = m.dof_damping
+        self._qpos, self._qvel = d.qpos, d.qvel
+        self._qfrc_applied = d.qfrc_applied
+        self._ctrl_view, self._force_view = d.ctrl, d.actuator_force
+        self._sensordata = d.sensordata
+        self._site_xmat, self._site_xpos = d.site_xmat, d.site_xpos
+        self._force_adr = int(w.force_adr)
+        self._contact_adr = int(w.contact_adr)
+        self._sensor_site = int(w.sensor_site)
+        self._tool_site = int(w.tool_site)
+        self._control_dt_s = float(profile.control_dt_s)
+        self._opt = m.opt
         self._tau_sum = np.zeros(6)
         self._q_hold = np.zeros(6)
         self._t_s = 0.0
@@ -248,31 +292,43 @@ class SimulatedRobot:
         servo = self.servo
         clamped = servo.command(q_cmd)
         m, d = self.model, self.data
-        slope, applied = self._friction_lists(d.qvel.tolist())
-        m.dof_damping[:] = slope
-        d.qfrc_applied[:] = applied
-        force = d.actuator_force
-        ctrl = d.ctrl
+        slope, applied = self._friction_lists(self._qvel.tolist())
+        self._dof_damping[...] = slope
+        self._qfrc_applied[...] = applied
+        force = self._force_view
+        ctrl = self._ctrl_view
         step = mujoco.mj_step
         ctrl_steps = servo.ctrl_steps
-        ctrl[:] = ctrl_steps[0]
-        step(m, d)
+        # Sensors are read after the last physics step only; they do not act on the
+        # dynamics, so the earlier steps skip their evaluation (same results, less work).
+        opt = self._opt
+        flags = opt.disableflags
+        opt.disableflags = flags | _SENSOR_OFF
+        ctrl[...] = ctrl_steps[0]
         if self._substeps == 2:
-            f0 = force.tolist()
-            ctrl[:] = ctrl_steps[1]
             step(m, d)
-            tau_avg = [0.5 * (a + b) for a, b in zip(f0, force.tolist())]
+            f0 = force.tolist()
+            opt.disableflags = flags
+            ctrl[...] = ctrl_steps[1]
+            step(m, d)
+            tau_avg = servo.integrate_pair(f0, force.tolist())
         else:
             tau_sum = self._tau_sum
+            last = self._substeps - 1
+            if last == 0:
+                opt.disableflags = flags
+            step(m, d)
             tau_sum[:] = force
             for j in range(1, self._substeps):
-                ctrl[:] = ctrl_steps[j]
+                if j == last:
+                    opt.disableflags = flags
+                ctrl[...] = ctrl_steps[j]
                 step(m, d)
                 tau_sum += force
             tau_avg = (tau_sum * self._inv_substeps).tolist()
-        servo.integrate(tau_avg)
-        self._t_s += self.profile.control_dt_s
-        self._last = self._measure(d.qpos.tolist(), d.qvel.tolist(), tau_avg, clamped)
+            servo.integrate(tau_avg)
+        self._t_s += self._control_dt_s
+        self._last = self._measure(self._qpos.tolist(), self._qvel.tolist(), tau_avg, clamped)
         return self._last
 
     def settle(self, n_cycles: int = 500) -> StepSignals:
@@ -342,43 +398,49 @@ class SimulatedRobot:
 
     def _measure(self, q_true: list[float], dq_true: list[float], tau_drive: list[float],
                  clamped: bool) -> StepSignals:
-        d, w = self.data, self.world
         sm = self.signal_model
-        sd = d.sensordata
-        fa = w.force_adr
+        sd = self._sensordata.tolist()
+        fa = self._force_adr
         sign = FT_SENSOR_SIGN
-        raw = [sign * x for x in sd[fa:fa + 6].tolist()]
+        raw = [sign * x for x in sd[fa:fa + 6]]
+        xmat = self._site_xmat.tolist()
         # Row 2 of the sensor orientation = world Z in sensor axes (gravity is along -Z).
-        r0, r1, r2 = d.site_xmat[w.sensor_site, 6:9].tolist()
+        r0, r1, r2 = xmat[self._sensor_site][6:9]
         wt = self._shaft_weight_n
         cx, cy, cz = self._com
         gx, gy, gz = wt * r0, wt * r1, wt * r2
-        comp = [raw[0] - gx, raw[1] - gy, raw[2] - gz, raw[3] - (cy * gz - cz * gy),
-                raw[4] - (cz * gx - cx * gz), raw[5] - (cx * gy - cy * gx)]
-        noise = sm.ft_noise()
+        f0, f1, f2, m0, m1, m2 = raw
+        n0, n1, n2, n3, n4, n5 = noise = sm.ft_noise()
         ft = [x + n for x, n in zip(raw, noise)]
-        comp = [x + n for x, n in zip(comp, noise)]
-        in_contact = w.contact_adr >= 0 and sd[w.contact_adr] > 0.0
-        contact = self._contact_wrench_tool0(sd) if in_contact else self._zero6
-        rows = np.array((sm.encoder(q_true), sm.velocity(dq_true), sm.effort(tau_drive, q_true),
-                         ft, comp, contact, q_true, dq_true, tau_drive, raw))
-        return StepSignals(self._t_s, rows[0], rows[1], rows[2], rows[3], rows[4], rows[5],
-                           rows[6], rows[7], rows[8], rows[9], clamped,
-                           self.servo.clamp_count, in_contact)
+        comp = [(f0 - gx) + n0, (f1 - gy) + n1, (f2 - gz) + n2,
+                (m0 - (cy * gz - cz * gy)) + n3, (m1 - (cz * gx - cx * gz)) + n4,
+                (m2 - (cx * gy - cy * gx)) + n5]
+        ca = self._contact_adr
+        in_contact = ca >= 0 and sd[ca] > 0.0
+        contact = self._contact_wrench_tool0(sd, xmat) if in_contact else self._zero6
+        encoder, velocity, effort = sm.joint_signals(q_true, dq_true, tau_drive)
+        rows = np.fromiter(_chain((encoder, velocity, effort, ft, comp, contact, q_true,
+                                   dq_true, tau_drive, raw)), _float64, 60).reshape(10, 6)
+        return _make_signals(self._t_s, rows, clamped, self.servo.clamp_count, in_contact)
 
-    def _contact_wrench_tool0(self, sd: Array) -> list[float]:
-        """Net contact wrench on the tool from the netforce contact sensor, in tool0."""
-        d, w = self.data, self.world
-        a = w.contact_adr
+    def _contact_wrench_tool0(self, sd: list[float],
+                              xmat: list[list[float]]) -> list[float]:
+        """Net contact wrench on the tool from the netforce contact sensor, in tool0.
+
+        Args:
+            sd: ``sensordata`` as a list.
+            xmat: ``site_xmat`` as a list of rows.
+        """
+        a = self._contact_adr
         # Sensor: force/torque that geom1 (tool tip) exerts on geom2, global axes, about pos.
-        _, sfx, sfy, sfz, stx, sty, stz, px, py, pz = sd[a:a + 10].tolist()
+        _, sfx, sfy, sfz, stx, sty, stz, px, py, pz = sd[a:a + 10]
         fx, fy, fz = -sfx, -sfy, -sfz
-        t0, t1, t2 = d.site_xpos[w.tool_site].tolist()
+        t0, t1, t2 = self._site_xpos[self._tool_site].tolist()
         rx, ry, rz = px - t0, py - t1, pz - t2
         mx = ry * fz - rz * fy - stx
         my = rz * fx - rx * fz - sty
         mz = rx * fy - ry * fx - stz
-        r = d.site_xmat[w.tool_site].tolist()
+        r = xmat[self._tool_site]
         # tool0 axes = columns of R: component = column . vector.
         return [r[0] * fx + r[3] * fy + r[6] * fz, r[1] * fx + r[4] * fy + r[7] * fz,
                 r[2] * fx + r[5] * fy + r[8] * fz, r[0] * mx + r[3] * my + r[6] * mz,

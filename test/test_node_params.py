@@ -147,6 +147,8 @@ Q_TEST = np.array([0.0, 0.3, 0.5, 0.0, 0.8, 0.0])
 def test_desired_force_change_takes_effect(controller: Any) -> None:
     states: list[list[float]] = []
     controller.pub_state.publish = lambda msg: states.append(list(msg.data))
+    # ~/state is built only for a matched subscriber: pretend one.
+    controller.pub_state.get_subscription_count = lambda: 1
     clock = controller.get_clock()
 
     def cycle() -> None:  # fresh stamps: inputs are never older than max_input_age_s

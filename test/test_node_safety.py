@@ -149,6 +149,8 @@ def test_stale_wrench_holds_within_25_ms(controller: Any) -> None:
     phases: list[tuple[float, float]] = []
     controller.pub_cmd.publish = lambda m: sent.append((time.monotonic(), list(m.data)))
     controller.pub_state.publish = lambda m: phases.append((time.monotonic(), m.data[13]))
+    # ~/state is built only for a matched subscriber: pretend one.
+    controller.pub_state.get_subscription_count = lambda: 1
     clock = controller.get_clock()
     t_stop = None
     start = time.monotonic()
@@ -178,6 +180,8 @@ def test_force_above_limit_backs_off_until_reset(controller: Any) -> None:
     states: list[list[float]] = []
     sent: list[np.ndarray] = []
     controller.pub_state.publish = lambda m: states.append(list(m.data))
+    # ~/state is built only for a matched subscriber: pretend one.
+    controller.pub_state.get_subscription_count = lambda: 1
     controller.pub_cmd.publish = lambda m: sent.append(np.array(m.data))
     clock = controller.get_clock()
 

@@ -80,6 +80,33 @@ def test_ensure_ros_environment_keeps_user_settings() -> None:
     assert 1 <= int(env['ROS_DOMAIN_ID']) <= 101
 
 
+def test_bringup_clock_parameters_and_cpu_pinning(tmp_path: Path) -> None:
+    up = bringup.BringUp(mode='lockstep', cpus='0', output=None,
+                         overrides={'disturbance_observer': {'use_sim_time': True}})
+    # Only the controller reads the node clock; an override still wins.
+    assert up.node_parameters('hsmic_controller')['use_sim_time'] is True
+    assert up.node_parameters('servo_bridge')['use_sim_time'] is False
+    assert up.node_parameters('disturbance_observer')['use_sim_time'] is True
+    argv = up.command('servo_bridge', tmp_path / 'overrides.yaml')
+    assert argv[:2] == [sys.executable, '-S'] and 'sched_setaffinity(0, {0})' in argv[3]
+    assert argv[4:].index('--ros-args') >= 1  # the node command follows the trampoline
+    plain = bringup.BringUp(output=None).command('servo_bridge', tmp_path / 'o.yaml')
+    assert plain[1] != '-S' and 'sched_setaffinity' not in ' '.join(plain)
+    available = sorted(os.sched_getaffinity(0))
+    assert bringup.parse_cpus(','.join(map(str, reversed(available)))) == tuple(available)
+    assert bringup.parse_cpus(None) is None
+    with pytest.raises(Exception, match='expected CPUs among'):
+        bringup.parse_cpus('4096')
+    with pytest.raises(Exception, match='expected integers'):
+        bringup.parse_cpus('one')
+    # The trampoline really pins the exec'd program.
+    code = bringup._AFFINITY_TRAMPOLINE.format(cpus={0})
+    out = subprocess.run([sys.executable, '-S', '-c', code, sys.executable, '-S', '-c',
+                          'import os; print(sorted(os.sched_getaffinity(0)))'],
+                         capture_output=True, text=True, timeout=30, check=True)
+    assert out.stdout.strip() == '[0]'
+
+
 @pytest.mark.ros
 def test_recorder_writes_a_readable_mcap_bag(tmp_path: Path) -> None:
     from rosbags.rosbag2 import Reader

@@ -369,38 +369,63 @@ class JointStateFilter:
         """
         n = len(self.joint_names)
         names = tuple(msg.name)
-        sizes = (len(msg.position), len(msg.velocity), len(msg.effort))
-        if len(names) != n or sizes[0] != n or (self._require_velocity and sizes[1] != n) or (
-                self._require_effort and sizes[2] != n):
+        position, velocity, effort = msg.position, msg.velocity, msg.effort
+        n_vel, n_eff = len(velocity), len(effort)
+        if len(names) != n or len(position) != n or (
+                self._require_velocity and n_vel != n) or (
+                self._require_effort and n_eff != n):
             return None, 'wrong_count'
-        idx = self._index(names)
-        if idx is None:
-            return None, 'wrong_names'
-        q = np.asarray(msg.position, dtype=np.float64)[idx]
-        dq = (np.asarray(msg.velocity, dtype=np.float64)[idx] if sizes[1] == n
-              else np.zeros(n))
-        tau = (np.asarray(msg.effort, dtype=np.float64)[idx] if sizes[2] == n
-               else np.zeros(n))
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(dq))
-                and np.all(np.isfinite(tau))):
+        if names == self.joint_names:
+            idx = None  # already in joint_names order: no reindexing
+        else:
+            idx = self._index(names)
+            if idx is None:
+                return None, 'wrong_names'
+        # One sum per vector: finite iff every element is finite (NaN and +-Inf propagate);
+        # only a sum that overflows or is non-finite needs the element-wise check.
+        has_vel, has_eff = n_vel == n, n_eff == n
+        total = sum(position) + (sum(velocity) if has_vel else 0.0) + (
+            sum(effort) if has_eff else 0.0)
+        if not math.isfinite(total) and not (
+                all(map(math.isfinite, position))
+                and (not has_vel or all(map(math.isfinite, velocity)))
+                and (not has_eff or all(map(math.isfinite, effort)))):
             return None, 'non_finite'
-        stamp_ns = stamp_to_ns(msg.header.stamp)
-        if self.last_stamp_ns is not None:
-            if stamp_ns == self.last_stamp_ns:
+        stamp = msg.header.stamp
+        stamp_ns = int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+        last = self.last_stamp_ns
+        if last is not None:
+            if stamp_ns == last:
                 return None, 'duplicate'
-            if stamp_ns < self.last_stamp_ns:
+            if stamp_ns < last:
                 return None, 'out_of_order'
+        if idx is None:
+            q = np.array(position, dtype=np.float64)
+            dq = np.array(velocity, dtype=np.float64) if has_vel else np.zeros(n)
+            tau = np.array(effort, dtype=np.float64) if has_eff else np.zeros(n)
+        else:
+            q = np.asarray(position, dtype=np.float64)[idx]
+            dq = np.asarray(velocity, dtype=np.float64)[idx] if has_vel else np.zeros(n)
+            tau = np.asarray(effort, dtype=np.float64)[idx] if has_eff else np.zeros(n)
         return JointSample(stamp_ns, q, dq, tau), ''
+
+    def commit(self, sample: JointSample) -> JointSample:
+        """Count a sample :meth:`classify` accepted and remember its stamp; return it."""
+        self.last_stamp_ns = sample.stamp_ns
+        self.accepted += 1
+        return sample
+
+    def reject(self, msg: Any, reason: str) -> None:
+        """Count and log (throttled) a drop that :meth:`classify` reported as ``reason``."""
+        self._reject(reason, self._detail(msg, reason))
 
     def accept(self, msg: Any) -> JointSample | None:
         """Validate ``msg`` and return the sample, or None (the drop is counted and logged)."""
         sample, reason = self.classify(msg)
         if sample is None:
-            self._reject(reason, self._detail(msg, reason))
+            self.reject(msg, reason)
             return None
-        self.last_stamp_ns = sample.stamp_ns
-        self.accepted += 1
-        return sample
+        return self.commit(sample)
 
     def _detail(self, msg: Any, reason: str) -> str:
         if reason == 'wrong_count':
@@ -417,13 +442,15 @@ class JointStateFilter:
 
 def wrench_from_msg(msg: Any) -> Array:
     """Return a ``geometry_msgs/WrenchStamped`` as ``[fx, fy, fz, mx, my, mz]``."""
-    f, m = msg.wrench.force, msg.wrench.torque
-    return np.array([f.x, f.y, f.z, m.x, m.y, m.z], dtype=np.float64)
+    w = msg.wrench
+    f, m = w.force, w.torque
+    return np.array((f.x, f.y, f.z, m.x, m.y, m.z), dtype=np.float64)
 
 
-def wrench_to_msg(wrench: Array, msg: Any) -> Any:
+def wrench_to_msg(wrench: Array | Sequence[float], msg: Any) -> Any:
     """Write ``[fx, fy, fz, mx, my, mz]`` into a ``geometry_msgs/WrenchStamped``."""
-    w = [float(v) for v in wrench]
+    w = (wrench.tolist() if isinstance(wrench, np.ndarray) and wrench.dtype == np.float64
+         else [float(v) for v in wrench])
     f, m = msg.wrench.force, msg.wrench.torque
     f.x, f.y, f.z, m.x, m.y, m.z = w
     return msg

@@ -151,6 +151,14 @@ class DisturbanceObserverNode(Node):
                                  SENSOR_QOS)
         self.create_service(Trigger, '~/reset', self._on_reset)
         self.resends = 0
+        # Messages are reused every cycle (publish() serialises synchronously).
+        self._wrench_msg = WrenchStamped()
+        self._wrench_msg.header.frame_id = cfg.tool_frame
+        self._naive_msg = WrenchStamped()
+        self._naive_msg.header.frame_id = cfg.tool_frame
+        self._joint_msg = JointState()
+        self._joint_msg.header.frame_id = cfg.tool_frame
+        self._joint_msg.name = list(cfg.joint_names)
         self.get_logger().info(
             f'observing {list(cfg.joint_names)} with model {cfg.model_file}, '
             f'K_I={list(np.asarray(cfg.observer.gains_per_s))} 1/s, wrench in {cfg.tool_frame}')
@@ -179,10 +187,9 @@ class DisturbanceObserverNode(Node):
                 self.resends += 1
                 self._publish(self._last[0], self._last[1])
                 return
-            self.filter.accept(msg)  # counts and logs the drop
+            self.filter.reject(msg, reason)  # counts and logs the drop
             return
-        self.filter.accept(msg)
-        self.process(sample)
+        self.process(self.filter.commit(sample))
 
     def process(self, sample: JointSample) -> Any:
         """Run one observer update on an accepted sample and publish the results."""
@@ -192,22 +199,25 @@ class DisturbanceObserverNode(Node):
         return est
 
     def _publish(self, stamp_ns: int, est: Any) -> None:
-        frame = self.params.config.tool_frame
-        msg = WrenchStamped()
+        """Publish ``~/wrench`` first (the controller waits for it), then the diagnostics.
+
+        The diagnostics are serialised only when someone subscribes (volatile QoS: a
+        message without a matched subscription is lost anyway).
+        """
+        msg = self._wrench_msg
         ns_to_stamp(stamp_ns, msg.header.stamp)
-        msg.header.frame_id = frame
         wrench_to_msg(est.wrench_tool0, msg)
         self.pub_wrench.publish(msg)
-        if self.params.config.publish_naive:
-            naive = WrenchStamped()
-            naive.header = msg.header
+        if self.params.config.publish_naive and self.pub_naive.get_subscription_count():
+            naive = self._naive_msg
+            naive.header.stamp = msg.header.stamp
             wrench_to_msg(est.naive_wrench_tool0, naive)
             self.pub_naive.publish(naive)
-        joint = JointState()
-        joint.header = msg.header
-        joint.name = list(self.params.config.joint_names)
-        joint.effort = [float(v) for v in np.asarray(est.r_nm)]
-        self.pub_joint.publish(joint)
+        if self.pub_joint.get_subscription_count():
+            joint = self._joint_msg
+            joint.header.stamp = msg.header.stamp
+            joint.effort = np.asarray(est.r_nm, dtype=np.float64).tolist()
+            self.pub_joint.publish(joint)
 
 
 def main(args: list[str] | None = None) -> int:

@@ -37,6 +37,7 @@ The planned trajectory: a straight line from the tool0 pose at the first accepte
 from __future__ import annotations
 
 from dataclasses import dataclass
+import math
 import sys
 from typing import Any
 
@@ -374,7 +375,9 @@ class HsmicControllerNode(Node):
     def _on_wrench(self, msg: WrenchStamped) -> None:
         w = wrench_from_msg(msg)
         stamp = stamp_to_ns(msg.header.stamp)
-        if not np.all(np.isfinite(w)):
+        values = w.tolist()
+        # A sum is finite iff every term is (unless it overflows: then check each).
+        if not math.isfinite(sum(values)) and not all(map(math.isfinite, values)):
             self._reject_wrench('expected finite values, got NaN or Inf')
             return
         if self.wrench_stamp_ns is not None and stamp < self.wrench_stamp_ns:
@@ -396,9 +399,9 @@ class HsmicControllerNode(Node):
             if reason == 'duplicate' and self.last_command is not None:
                 self._publish_command(self.last_command)  # lockstep start-up resend
                 return
-            self.filter.accept(msg)  # count + throttled error
+            self.filter.reject(msg, reason)  # count + throttled error
             return
-        self.filter.accept(msg)
+        self.filter.commit(sample)
         if self.exact:
             self.pending = sample
             self._try_exact()
@@ -476,11 +479,14 @@ class HsmicControllerNode(Node):
         return elapsed_ns * 1e-9
 
     def _publish_command(self, q: Array) -> None:
-        self._cmd.data = [float(x) for x in q]
+        self._cmd.data = np.asarray(q, dtype=np.float64).tolist()
         self.pub_cmd.publish(self._cmd)
         self.commands_sent += 1
 
     def _publish_state(self, out: PipelineOutput | None, phase: str) -> None:
+        """Publish ``~/state`` (built only when someone subscribes: volatile QoS)."""
+        if not self.pub_state.get_subscription_count():
+            return
         values = np.zeros(len(STATE_LABELS))
         if out is not None and out.controller_step is not None:
             step = out.controller_step

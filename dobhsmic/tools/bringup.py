@@ -7,6 +7,18 @@ overrides file for ``-p``/scenario/mode settings. Their output is forwarded line
 a ``[node]`` prefix. Ctrl-C (or SIGTERM) stops all of them: SIGINT first, then SIGTERM and
 SIGKILL after a grace period. The exit code is non-zero when a node crashed.
 
+Clock: the bridge stamps sim time and publishes ``/clock``; the controller runs on it
+(``use_sim_time``: its input-age checks compare stamps with the node clock). The bridge (the
+clock source) and the observer (it never reads a clock) keep system time: a ``/clock``
+subscription in each would add two deliveries and two callbacks to every 1 ms cycle, one of
+them on the critical path (the observer handles ``/clock`` before the joint state). Their
+outputs do not depend on it; ``overrides`` can still set ``use_sim_time`` per node.
+
+CPU affinity (``cpus`` / ``--cpus``): the lockstep ring is a serial chain (bridge -> observer
+-> controller -> bridge), so confining the three processes to one core costs no parallelism;
+on a shared machine it keeps the Python interpreters' caches warm and their wake-ups cheap
+(see ``scripts/bench_lockstep.py``). Default: no pinning.
+
 ``ROS_AUTOMATIC_DISCOVERY_RANGE`` defaults to ``LOCALHOST`` and ``ROS_DOMAIN_ID`` to a random
 domain in 1..101 when the user has not set them (printed, so another shell can join).
 
@@ -48,6 +60,10 @@ NODES: dict[str, tuple[str, str, str]] = {
                          'controller.yaml'),
 }
 MODES = ('lockstep', 'realtime')
+SIM_TIME_NODES = ('hsmic_controller',)
+"""Nodes started with ``use_sim_time: true`` (see the module docstring)."""
+_AFFINITY_TRAMPOLINE = ('import os, sys; os.sched_setaffinity(0, {cpus}); '
+                        'os.execv(sys.argv[1], sys.argv[1:])')
 
 
 def ensure_ros_environment(env: dict[str, str] | None = None, *,
@@ -92,6 +108,26 @@ def resolve_command(executable: str, module: str) -> list[str]:
     return [sys.executable, '-m', module]
 
 
+def parse_cpus(text: str | Sequence[int] | None) -> tuple[int, ...] | None:
+    """Return a CPU list (``'1'``, ``'0,1'``, ``[1]``) as sorted CPU numbers, None for none.
+
+    Raises:
+        ConfigError: When an entry is not an integer or the CPU is not available to this
+            process.
+    """
+    if text is None or text == '':
+        return None
+    items: Sequence[Any] = text.split(',') if isinstance(text, str) else text
+    try:
+        cpus = tuple(sorted({int(c) for c in items}))
+    except (TypeError, ValueError) as exc:
+        raise ConfigError(f'cpus: expected integers like 1 or 0,1, got {text!r}') from exc
+    available = sorted(os.sched_getaffinity(0))
+    if not cpus or not set(cpus) <= set(available):
+        raise ConfigError(f'cpus: expected CPUs among {available}, got {list(cpus)}')
+    return cpus
+
+
 def _yaml_value(value: Any) -> Any:
     if isinstance(value, tuple):
         return [_yaml_value(v) for v in value]
@@ -117,6 +153,7 @@ class BringUp:
         log_filter: Optional predicate on ``(node, line)``; lines it rejects are not printed.
         env: Extra environment variables for the children.
         ros_args: ``{node: [extra --ros-args items]}`` (e.g. remaps ``-r a:=b``).
+        cpus: CPU numbers every node process is confined to (None: no pinning).
     """
 
     def __init__(self, *, mode: str = 'lockstep',
@@ -127,7 +164,8 @@ class BringUp:
                  output: TextIO | None = sys.stdout,
                  log_filter: Callable[[str, str], bool] | None = None,
                  env: Mapping[str, str] | None = None,
-                 ros_args: Mapping[str, Sequence[str]] | None = None) -> None:
+                 ros_args: Mapping[str, Sequence[str]] | None = None,
+                 cpus: Sequence[int] | str | None = None) -> None:
         if mode not in MODES:
             raise ConfigError(f'mode: expected one of {list(MODES)}, got {mode!r}')
         unknown = sorted(set(nodes) - set(NODES))
@@ -142,6 +180,7 @@ class BringUp:
         self.log_filter = log_filter
         self.extra_env = dict(env or {})
         self.ros_args = {k: list(v) for k, v in (ros_args or {}).items()}
+        self.cpus = parse_cpus(cpus)
         self.processes: dict[str, subprocess.Popen[str]] = {}
         self.returncodes: dict[str, int | None] = {}
         self.lines: dict[str, list[str]] = {n: [] for n in self.nodes}
@@ -155,8 +194,9 @@ class BringUp:
     def node_parameters(self, node: str) -> dict[str, Any]:
         """Return the override parameters given to ``node`` (mode settings included)."""
         # The bridge's stamps and /clock are sim time in both modes (real time: sim time
-        # tracks the wall clock), so every node runs on /clock.
-        params: dict[str, Any] = {'use_sim_time': True}
+        # tracks the wall clock); the controller compares them with its clock, so it runs
+        # on /clock. The bridge and the observer never read a clock (module docstring).
+        params: dict[str, Any] = {'use_sim_time': node in SIM_TIME_NODES}
         if node == 'servo_bridge':
             params['mode'] = self.mode
         if node == 'hsmic_controller':
@@ -170,9 +210,13 @@ class BringUp:
         params_file = self.params_files.get(node, self.config_dir / default_file)
         if not params_file.is_file():
             raise ConfigError(f'{node}: expected a parameter file, got missing {params_file}')
-        return (resolve_command(exe, module)
+        argv = (resolve_command(exe, module)
                 + ['--ros-args', '-r', f'__node:={node}', '--params-file', str(params_file),
                    '--params-file', str(overrides_file)] + self.ros_args.get(node, []))
+        if self.cpus is not None:  # set the affinity, then exec the node (threads inherit it)
+            argv = [sys.executable, '-S', '-c',
+                    _AFFINITY_TRAMPOLINE.format(cpus=set(self.cpus)), *argv]
+        return argv
 
     # ------------------------------------------------------------------ processes
 
@@ -310,6 +354,8 @@ def main(argv: list[str] | None = None) -> int:
                         help='servo bridge duration_s (0: run until Ctrl-C)')
     parser.add_argument('-p', dest='params', action='append', default=[],
                         metavar='NODE.PARAM:=VALUE', help='parameter override (repeatable)')
+    parser.add_argument('--cpus', default=None, metavar='LIST',
+                        help='confine the node processes to these CPUs, e.g. 1 or 0,1')
     args = parser.parse_args(sys.argv[1:] if argv is None else argv)
     try:
         overrides = _parse_set(args.params)
@@ -317,7 +363,8 @@ def main(argv: list[str] | None = None) -> int:
             overrides.setdefault('servo_bridge', {})['scenario'] = args.scenario
         if args.duration is not None:
             overrides.setdefault('servo_bridge', {})['duration_s'] = args.duration
-        up = BringUp(mode=args.mode, overrides=overrides, config_dir=args.config)
+        up = BringUp(mode=args.mode, overrides=overrides, config_dir=args.config,
+                     cpus=args.cpus)
     except ConfigError as exc:
         print(f'dobhsmic run: error: {exc}', file=sys.stderr)
         return 2
