@@ -64,6 +64,7 @@ from dobhsmic.nodes.common import (
     THROTTLE_S,
     ParameterTable,
     ParamSpec,
+    flush_publishers,
     make_executor,
     ns_to_stamp,
     seconds_to_ns,
@@ -406,6 +407,7 @@ def main(args: list[str] | None = None) -> int:
         if ex is not None:
             ex.shutdown()
         if node is not None:
+            flush_publishers(node, timeout_s=5.0)
             node.destroy_node()
         rclpy.try_shutdown()
     return code
@@ -548,7 +550,7 @@ def run_scenario(scenario: Any, out_dir: str | Path, *, timeout_s: float = 3600.
                 up.start()
                 finished = up.wait(timeout_s=timeout_s)
                 wall = time.perf_counter() - wall0
-                time.sleep(0.3)  # let the recorder drain the last cycle
+                time.sleep(2.0)  # let the recorder drain what the observer/controller sent last
             finally:
                 codes = up.stop()
                 rec.send_signal(signal.SIGINT)

@@ -508,6 +508,34 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None, *,
         if ex is not None:
             ex.shutdown()
         if node is not None:
+            flush_publishers(node)
             node.destroy_node()
         rclpy.try_shutdown()
     return code
+
+
+def flush_publishers(node: Node, timeout_s: float = 2.0) -> bool:
+    """Wait until every reliable subscriber has acknowledged what ``node`` published.
+
+    Called before a node is destroyed on a clean exit, so that a slow subscriber (a bag
+    recorder catching up) does not lose the last messages with the writer. Does nothing when
+    the context is already shut down (Ctrl-C), where the middleware cannot be asked.
+
+    Args:
+        node: The node whose publishers to flush.
+        timeout_s: Upper bound of the wait per publisher, s.
+
+    Returns:
+        True when every publisher reported all messages acknowledged.
+    """
+    from rclpy.duration import Duration
+
+    if not node.context.ok():
+        return False
+    acked = True
+    for pub in list(node.publishers):
+        try:
+            acked = bool(pub.wait_for_all_acked(Duration(seconds=timeout_s))) and acked
+        except Exception:  # noqa: BLE001 - best effort at shutdown
+            acked = False
+    return acked

@@ -28,7 +28,7 @@ from typing import Any
 
 from dobhsmic.core.errors import ConfigError
 
-QOS_DEPTH = 1000
+QOS_DEPTH = 20000
 
 
 def _rosbags_qos(profile: Any) -> Any:
