@@ -4,6 +4,8 @@
 VENV ?= .venv
 BIN := $(VENV)/bin
 OUT ?= results/exp3_-40N
+GAIN_SET ?= sim_tuned
+CALIBRATE ?= true
 
 .PHONY: setup run test test-fast bench report description clean
 
@@ -12,6 +14,7 @@ setup:
 
 run: setup
 	@$(BIN)/dobhsmic experiment config/scenarios/exp3.yaml --set controller.desired_force_n=-40 \
+		--set controller.gain_set=$(GAIN_SET) --set observer.free_space_calibration=$(CALIBRATE) \
 		--ros --out $(OUT)
 
 test: setup

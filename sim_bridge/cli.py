@@ -137,6 +137,11 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
         metrics = result.metrics
     print(experiment.format_metrics(metrics))
     print(f'wrote {out / "metrics.json"}')
+    bag = out / 'run.mcap'
+    if bag.exists():
+        print(f'bag: {bag}  (read it with rosbags, `ros2 bag info`, or `dobhsmic analyze`)')
+    for plot in sorted(out.glob('*.png')):
+        print(f'plot: {plot}')
     return 0
 
 

@@ -512,11 +512,13 @@ def run_scenario(scenario: Any, out_dir: str | Path, *, timeout_s: float = 3600.
     import yaml
 
     from dobhsmic.tools.analyze import RUN_INFO, analyze
-    from dobhsmic.tools.bringup import BringUp
+    from dobhsmic.tools.bringup import BringUp, ensure_ros_environment
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     bag = out / 'run.mcap'
+    # One ROS domain for the nodes AND the recorder process, chosen before either starts.
+    ensure_ros_environment(announce=sys.stderr if output is None else output)
     params = scenario_node_parameters(scenario)
     expected = int(round(params['servo_bridge']['duration_s'] * 1000.0)) + 1
     counts: dict[str, int] = {}
