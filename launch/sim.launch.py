@@ -6,8 +6,10 @@ Usage on a Jazzy install (``colcon build`` then ``source install/setup.bash``)::
     ros2 launch dobhsmic sim.launch.py mode:=realtime scenario:=exp3 wrench_source:=sensor
 
 Each node loads ``config/<node>.yaml`` from the package share directory, as ``dobhsmic run``
-does. Every node uses the bridge's ``/clock`` (``use_sim_time``); in lockstep the controller
-matches the observer wrench to the joint state of the same stamp. With
+does. The controller runs on the bridge's ``/clock`` (``use_sim_time``: its input-age checks
+are in sim time); the bridge stamps sim time itself and the observer stamps its output with the
+joint state's stamp, so neither needs ``/clock`` (as ``dobhsmic run``). In lockstep the
+controller matches the observer wrench to the joint state of the same stamp. With
 ``wrench_source:=sensor`` the controller subscribes ``/ft_sensor/wrench`` and transforms it to
 ``tool0`` by eq. 12 (experiment 2); its ``wrench_topic`` parameter overrides the topic.
 
@@ -43,7 +45,8 @@ def generate_launch_description() -> Any:
     mode = LaunchConfiguration('mode')
     input_sync = PythonExpression(["'exact' if '", mode, "' == 'lockstep' else 'latest'"])
     wrench_source = LaunchConfiguration('wrench_source')
-    # The bridge stamps sim time and publishes /clock in both modes.
+    # The bridge stamps sim time and publishes /clock in both modes; only the controller
+    # reads the clock (dobhsmic.tools.bringup.SIM_TIME_NODES).
     sim_time = {'use_sim_time': True}
     return LaunchDescription([
         DeclareLaunchArgument('mode', default_value='lockstep',
@@ -56,12 +59,12 @@ def generate_launch_description() -> Any:
                               description='start the disturbance_observer node'),
         Node(package=PACKAGE, executable='servo_bridge', name='servo_bridge',
              output='screen', emulate_tty=True,
-             parameters=[config['servo_bridge'], sim_time,
+             parameters=[config['servo_bridge'],
                          {'mode': mode, 'scenario': LaunchConfiguration('scenario')}]),
         Node(package=PACKAGE, executable='disturbance_observer', name='disturbance_observer',
              output='screen', emulate_tty=True,
              condition=IfCondition(LaunchConfiguration('start_observer')),
-             parameters=[config['disturbance_observer'], sim_time]),
+             parameters=[config['disturbance_observer']]),
         Node(package=PACKAGE, executable='hsmic_controller', name='hsmic_controller',
              output='screen', emulate_tty=True,
              parameters=[config['hsmic_controller'], sim_time,
