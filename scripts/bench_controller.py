@@ -39,6 +39,8 @@ import pinocchio as pin
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+import bench_util  # noqa: E402
+
 from dobhsmic.core.config import ControllerConfig, StartupConfig  # noqa: E402
 from dobhsmic.core.dynamics import RobotDynamics  # noqa: E402
 from dobhsmic.core.friction import FrictionModel  # noqa: E402
@@ -128,19 +130,7 @@ def run_cycle(n: int, seed: int = 0) -> dict[str, Array]:
 
 def timed(fn: Callable[[int], object], n: int) -> Array:
     """Per-call wall times (us) of ``fn(i)``, i = 0..n-1, after a short warm-up."""
-    for i in range(min(WARMUP, n)):
-        fn(i)
-    out = np.empty(n)
-    clock = time.perf_counter_ns
-    gc.disable()
-    try:
-        for i in range(n):
-            t0 = clock()
-            fn(i)
-            out[i] = (clock() - t0) * 1e-3
-    finally:
-        gc.enable()
-    return out
+    return bench_util.timed(fn, n, warmup=min(WARMUP, n))
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -10,11 +10,8 @@ Usage: python scripts/bench_core_model.py [--samples 5000] [--urdf PATH]
 from __future__ import annotations
 
 import argparse
-from collections.abc import Callable
-import gc
 from pathlib import Path
 import sys
-import time
 
 import numpy as np
 import pinocchio as pin
@@ -22,27 +19,12 @@ import pinocchio as pin
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from bench_util import timed  # noqa: E402
+
 from dobhsmic.core.dynamics import RobotDynamics  # noqa: E402
 from dobhsmic.core.friction import FrictionModel  # noqa: E402
 from dobhsmic.core.ik import IKConfig, IKSolver  # noqa: E402
 from dobhsmic.core.observer import MomentumObserver, ObserverConfig, TorqueCompensation  # noqa: E402
-
-
-def timed(fn: Callable[[int], object], samples: int, warmup: int = 200) -> np.ndarray:
-    """Per-call wall times (us) of ``fn(i)`` for ``samples`` calls after a warm-up."""
-    for i in range(warmup):
-        fn(i)
-    out = np.empty(samples)
-    clock = time.perf_counter_ns
-    gc.disable()
-    try:
-        for i in range(samples):
-            t0 = clock()
-            fn(i)
-            out[i] = (clock() - t0) * 1e-3
-    finally:
-        gc.enable()
-    return out
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -1125,24 +1125,6 @@ def observer_gains(scenario: Scenario) -> Array:
     return np.asarray(gains.observer_k_i, dtype=np.float64)
 
 
-class _NoController:
-    """Stand-in for "no force controller" (experiment 1): never adjusts the reference."""
-
-    def __init__(self, config: Any) -> None:
-        self.config = config
-
-    def reset(self) -> None:
-        """Nothing to reset."""
-
-    def update(self, t_s: float, measured: Any, reference: Any, wrench_tool0: Array,
-               dyn: Any) -> Any:
-        """Return a zero adjustment."""
-        from dobhsmic.core.hsmic import ControllerStep
-
-        zero = np.zeros(6)
-        return ControllerStep(zero, zero, zero, zero, 'waiting')
-
-
 # ----------------------------------------------------------------------------- planned path
 
 
@@ -1511,10 +1493,9 @@ def run_experiment(scenario: Scenario, out_dir: str | Path | None, progress: boo
 
     from dobhsmic.core.dynamics import RobotDynamics
     from dobhsmic.core.ft_sensor import FtSensorAdapter
-    from dobhsmic.core.ik import IKSolver
     from dobhsmic.core.metrics import compute_metrics, filtered_sensor
     from dobhsmic.core.observer import MomentumObserver, ObserverConfig
-    from dobhsmic.core.pipeline import ForceControlPipeline, make_controller
+    from dobhsmic.core.pipeline import build_pipeline
     from sim_bridge import world as sim_world_mod
     from sim_bridge.profile import SimProfile
     from sim_bridge.simulator import SimulatedRobot
@@ -1537,7 +1518,6 @@ def run_experiment(scenario: Scenario, out_dir: str | Path | None, progress: boo
     ctrl_dyn = RobotDynamics.from_urdf(urdf)
     cfg = controller_config(scenario)
     kind = scenario.controller.type
-    controller = _NoController(cfg) if kind == 'none' else make_controller(cfg)
     start_pose = ctrl_dyn.frame_pose(q0)
     if trajectory is None:
         if planned is None and scenario.planning.enabled and out is not None:
@@ -1573,8 +1553,7 @@ def run_experiment(scenario: Scenario, out_dir: str | Path | None, progress: boo
                                 friction=friction)
     observer = MomentumObserver(obs_dyn, obs_config, compensation)
     adapter = FtSensorAdapter()
-    pipeline = ForceControlPipeline(ctrl_dyn, IKSolver(ctrl_dyn), controller, trajectory, cfg)
-    pipeline.reset(q0)
+    pipeline = build_pipeline(ctrl_dyn, cfg, trajectory, q0, kind)
 
     motion_end = float(trajectory.duration_s)
     t_end = motion_end + scenario.motion.hold_after_s

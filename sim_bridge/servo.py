@@ -115,7 +115,6 @@ class CascadeServo:
         self.physics_dt_s = float(physics_dt_s)
         self.control_dt_s = float(control_dt_s)
         self._lower = self.lower_rad.tolist()
-        self._lim = self.tau_max_nm.tolist()
         self._upper = self.upper_rad.tolist()
         self._kv = self.kv_nm_s_rad.tolist()
         self._kvkp = (self.kv_nm_s_rad * self.kp_1_s).tolist()
@@ -290,20 +289,6 @@ class CascadeServo:
             add_int(t + a * (u - t))
         self._integral_nm = integral
         return tau_avg
-
-    def torque_now(self, q_rad: list[float], dq_rad_s: list[float]) -> list[float]:
-        """Torque the drive applies at a state with the end value of this cycle's command.
-
-        Args:
-            q_rad: Joint positions (6 floats).
-            dq_rad_s: Joint velocities (6 floats).
-
-        Returns:
-            ``clip(ctrl - Kv Kp q - Kv dq, -tau_max, tau_max)`` (6 floats), N m, where
-            ``ctrl`` holds the command's end value ``q_c`` (reached at the end of the cycle).
-        """
-        return [min(max(c - kvkp * q - kv * v, -lim), lim) for c, kvkp, q, kv, v, lim in
-                zip(self._ctrl, self._kvkp, q_rad, self._kv, dq_rad_s, self._lim)]
 
     def torque(self, q_rad: Array, dq_rad_s: Array) -> Array:
         """Drive torque for a state with the current cycle's command (reference formula).

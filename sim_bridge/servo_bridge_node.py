@@ -64,9 +64,8 @@ from dobhsmic.nodes.common import (
     THROTTLE_S,
     ParameterTable,
     ParamSpec,
-    flush_publishers,
-    make_executor,
     ns_to_stamp,
+    run_node,
     seconds_to_ns,
     wrench_to_msg,
 )
@@ -380,37 +379,18 @@ class ServoBridgeNode(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    """Run the ``servo_bridge`` executable (the Jazzy main pattern of the other nodes)."""
+    """Run the ``servo_bridge`` executable (the Jazzy main pattern of the other nodes).
+
+    :func:`dobhsmic.nodes.common.run_node` with the bridge's own timed loop
+    (:meth:`ServoBridgeNode.run`) in place of the ``spin_once`` loop.
+    """
     import rclpy
-    from rclpy.exceptions import ParameterException
-    from rclpy.executors import ExternalShutdownException
 
-    from dobhsmic.core.errors import DobhsmicError
-
-    rclpy.init(args=args)
-    node: ServoBridgeNode | None = None
-    ex = None
-    code = 0
-    try:
-        try:
-            node = ServoBridgeNode()
-        except (DobhsmicError, ValueError, ParameterException) as exc:
-            rclpy.logging.get_logger(NODE_NAME).fatal(f'cannot start: {exc}')
-            return 2
-        ex = make_executor('events')
-        ex.add_node(node)
+    def spin(node: ServoBridgeNode, ex: Any) -> None:
         node.run(ex, rclpy.ok)
-        code = node.exit_code
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if ex is not None:
-            ex.shutdown()
-        if node is not None:
-            flush_publishers(node, timeout_s=5.0)
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return code
+
+    return run_node(ServoBridgeNode, args, spin=spin, logger_name=NODE_NAME,
+                    flush_timeout_s=5.0)
 
 
 if __name__ == '__main__':

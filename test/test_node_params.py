@@ -15,14 +15,6 @@ from rclpy.parameter import Parameter  # noqa: E402
 from dobhsmic.nodes.common import ParamSpec  # noqa: E402
 
 
-@pytest.fixture(scope='module')
-def context() -> Iterator[Any]:
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx)
-    yield ctx
-    ctx.try_shutdown()
-
-
 @pytest.fixture
 def observer(context: Any) -> Iterator[Any]:
     from dobhsmic.nodes.disturbance_observer_node import DisturbanceObserverNode

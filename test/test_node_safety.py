@@ -26,14 +26,6 @@ NAMES = [f'joint_{i}' for i in range(1, 7)]
 QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 
 
-@pytest.fixture(scope='module')
-def context() -> Iterator[Any]:
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx)
-    yield ctx
-    ctx.try_shutdown()
-
-
 @pytest.fixture
 def controller(context: Any) -> Iterator[Any]:
     from dobhsmic.nodes.hsmic_controller_node import HsmicControllerNode

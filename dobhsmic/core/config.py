@@ -38,13 +38,13 @@ from collections.abc import Mapping
 import dataclasses
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar, Self, cast
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 import yaml
 
-from dobhsmic.core.errors import ConfigError, as_vector, describe, require
+from dobhsmic.core.errors import ConfigError, as_float, as_vector, describe, require
 from dobhsmic.core.paths import share_file
 
 Array = NDArray[np.float64]
@@ -65,20 +65,6 @@ def _vec6(name: str, value: ArrayLike) -> Vec6:
 def _positive(name: str, value: Vec6) -> None:
     require(all(v > 0.0 for v in value), ConfigError,
             f'{name}: expected a positive definite diagonal (every entry > 0), got {value}')
-
-
-def _float(name: str, value: Any, *, positive: bool = False,
-           non_negative: bool = False) -> float:
-    try:
-        out = float(value)
-    except (TypeError, ValueError) as exc:
-        raise ConfigError(f'{name}: expected a number, got {describe(value)}') from exc
-    require(bool(np.isfinite(out)), ConfigError, f'{name}: expected a finite number, got {out}')
-    if positive:
-        require(out > 0.0, ConfigError, f'{name}: expected a number > 0, got {out}')
-    if non_negative:
-        require(out >= 0.0, ConfigError, f'{name}: expected a number >= 0, got {out}')
-    return out
 
 
 def _unflatten(mapping: Mapping[str, Any]) -> dict[str, Any]:
@@ -104,6 +90,26 @@ def _check_keys(name: str, mapping: Mapping[str, Any], allowed: set[str]) -> Non
     unknown = sorted(set(mapping) - allowed)
     require(not unknown, ConfigError,
             f'{name}: expected keys among {sorted(allowed)}, got unknown {unknown}')
+
+
+class _FieldsFromMapping:
+    """Mixin of the flat configuration sections: ``from_mapping`` over the dataclass fields."""
+
+    _SECTION: ClassVar[str]
+
+    @classmethod
+    def from_mapping(cls, mapping: Mapping[str, Any]) -> Self:
+        """Build from a mapping of the field names (missing fields keep their defaults).
+
+        Args:
+            mapping: Subset of the field names.
+
+        Returns:
+            The validated configuration.
+        """
+        data = _unflatten(mapping)
+        _check_keys(cls._SECTION, data, {f.name for f in dataclasses.fields(cast(Any, cls))})
+        return cls(**data)
 
 
 @dataclass(frozen=True)
@@ -196,7 +202,7 @@ class HsmicGains:
         _positive('d', self.d)
         require(all(v >= 0.0 for v in self.boundary_layer), ConfigError,
                 f'boundary_layer: expected entries >= 0, got {self.boundary_layer}')
-        object.__setattr__(self, 'epsilon', _float('epsilon', self.epsilon, positive=True))
+        object.__setattr__(self, 'epsilon', as_float('epsilon', self.epsilon, positive=True))
 
     def impedance(self) -> ImpedanceGains:
         """Return the impedance part (S, M_d, C_d, K_d)."""
@@ -409,7 +415,7 @@ def load_gain_set(name_or_path: str | Path) -> GainSet:
 
 
 @dataclass(frozen=True)
-class StartupConfig:
+class StartupConfig(_FieldsFromMapping):
     """Start-up behaviour (DESIGN.md section 5, paper section 6.2.3).
 
     Phases, with ``t`` the time since motion start:
@@ -428,6 +434,7 @@ class StartupConfig:
         max_adjust_rot_rad_s: Rotational adjustment speed limit (> 0).
     """
 
+    _SECTION: ClassVar[str] = 'startup'
     engage_delay_s: float = 2.0
     ramp_s: float = 4.0
     max_adjust_speed_m_s: float = 0.01
@@ -435,11 +442,11 @@ class StartupConfig:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, 'engage_delay_s',
-                           _float('engage_delay_s', self.engage_delay_s, non_negative=True))
-        object.__setattr__(self, 'ramp_s', _float('ramp_s', self.ramp_s, non_negative=True))
-        object.__setattr__(self, 'max_adjust_speed_m_s', _float(
+                           as_float('engage_delay_s', self.engage_delay_s, non_negative=True))
+        object.__setattr__(self, 'ramp_s', as_float('ramp_s', self.ramp_s, non_negative=True))
+        object.__setattr__(self, 'max_adjust_speed_m_s', as_float(
             'max_adjust_speed_m_s', self.max_adjust_speed_m_s, positive=True))
-        object.__setattr__(self, 'max_adjust_rot_rad_s', _float(
+        object.__setattr__(self, 'max_adjust_rot_rad_s', as_float(
             'max_adjust_rot_rad_s', self.max_adjust_rot_rad_s, positive=True))
 
     def phase(self, t_s: float) -> tuple[str, float]:
@@ -463,23 +470,9 @@ class StartupConfig:
         v, w = self.max_adjust_speed_m_s, self.max_adjust_rot_rad_s
         return np.array([v, v, v, w, w, w])
 
-    @classmethod
-    def from_mapping(cls, mapping: Mapping[str, Any]) -> StartupConfig:
-        """Build from a mapping of the field names (missing fields keep their defaults).
-
-        Args:
-            mapping: Subset of the field names.
-
-        Returns:
-            The validated configuration.
-        """
-        data = _unflatten(mapping)
-        _check_keys('startup', data, {f.name for f in dataclasses.fields(cls)})
-        return cls(**data)
-
 
 @dataclass(frozen=True)
-class SafetyConfig:
+class SafetyConfig(_FieldsFromMapping):
     """Safety limits applied by :class:`dobhsmic.core.pipeline.ForceControlPipeline`.
 
     Attributes:
@@ -490,6 +483,7 @@ class SafetyConfig:
         joint_limit_margin_rad: Margin kept inside the joint position limits (>= 0).
     """
 
+    _SECTION: ClassVar[str] = 'safety'
     force_limit_n: float = 150.0
     backoff_speed_m_s: float = 0.005
     joint_speed_scale: float = 1.0
@@ -497,29 +491,15 @@ class SafetyConfig:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, 'force_limit_n',
-                           _float('force_limit_n', self.force_limit_n, positive=True))
+                           as_float('force_limit_n', self.force_limit_n, positive=True))
         object.__setattr__(self, 'backoff_speed_m_s',
-                           _float('backoff_speed_m_s', self.backoff_speed_m_s, positive=True))
-        scale = _float('joint_speed_scale', self.joint_speed_scale, positive=True)
+                           as_float('backoff_speed_m_s', self.backoff_speed_m_s, positive=True))
+        scale = as_float('joint_speed_scale', self.joint_speed_scale, positive=True)
         require(scale <= 1.0, ConfigError,
                 f'joint_speed_scale: expected a number in (0, 1], got {scale}')
         object.__setattr__(self, 'joint_speed_scale', scale)
-        object.__setattr__(self, 'joint_limit_margin_rad', _float(
+        object.__setattr__(self, 'joint_limit_margin_rad', as_float(
             'joint_limit_margin_rad', self.joint_limit_margin_rad, non_negative=True))
-
-    @classmethod
-    def from_mapping(cls, mapping: Mapping[str, Any]) -> SafetyConfig:
-        """Build from a mapping of the field names (missing fields keep their defaults).
-
-        Args:
-            mapping: Subset of the field names.
-
-        Returns:
-            The validated configuration.
-        """
-        data = _unflatten(mapping)
-        _check_keys('safety', data, {f.name for f in dataclasses.fields(cls)})
-        return cls(**data)
 
 
 @dataclass(frozen=True)
@@ -557,7 +537,7 @@ class ControllerConfig:
                 f'gain_set: expected GainSet, got {type(self.gain_set).__name__}')
         object.__setattr__(self, 'desired_wrench_tool0',
                            _vec6('desired_wrench_tool0', self.desired_wrench_tool0))
-        object.__setattr__(self, 'dt_s', _float('dt_s', self.dt_s, positive=True))
+        object.__setattr__(self, 'dt_s', as_float('dt_s', self.dt_s, positive=True))
         require(isinstance(self.startup, StartupConfig), ConfigError,
                 f'startup: expected StartupConfig, got {type(self.startup).__name__}')
         require(isinstance(self.safety, SafetyConfig), ConfigError,
@@ -607,7 +587,7 @@ class ControllerConfig:
             wrench = as_vector('desired_wrench_tool0', data['desired_wrench_tool0'], 6)
         if 'desired_force_n' in data:
             wrench = wrench.copy()
-            wrench[2] = _float('desired_force_n', data['desired_force_n'])
+            wrench[2] = as_float('desired_force_n', data['desired_force_n'])
         if 'desired_wrench_tool0' in data or 'desired_force_n' in data:
             kwargs['desired_wrench_tool0'] = _vec6('desired_wrench_tool0', wrench)
         if 'dt_s' in data:

@@ -306,14 +306,7 @@ class ControlCartesianDynamics:
         return np.zeros(6)
 
     def wrench_from_joint_torque(self, tau_nm: ArrayLike) -> Array:
-        """Map a joint torque to a tool0 wrench, ``J^-T tau``.
-
-        Args:
-            tau_nm: Joint torques (6,), N m.
-
-        Returns:
-            Wrench (6,) about the tool0 origin in tool0 axes.
-        """
+        """As :meth:`CartesianDynamics.wrench_from_joint_torque`, ``J^-T tau`` (exact here)."""
         return np.asarray(self.J_inv.T.dot(check_vector('tau_nm', tau_nm)))
 
 

@@ -5,6 +5,7 @@ Every message says what was expected and what was received ("expected X, got Y")
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -88,6 +89,34 @@ def as_matrix(name: str, value: ArrayLike, shape: tuple[int, int], *,
     if not np.all(np.isfinite(arr)):
         raise error(f'{name}: expected finite numbers, got {arr.tolist()}')
     return arr
+
+
+def as_float(name: str, value: Any, *, positive: bool = False,
+             non_negative: bool = False) -> float:
+    """Return ``value`` as a finite float or raise :class:`ConfigError`.
+
+    Args:
+        name: Name used in the error message.
+        value: Anything ``float()`` accepts.
+        positive: Also require ``> 0``.
+        non_negative: Also require ``>= 0``.
+
+    Returns:
+        The float.
+
+    Raises:
+        ConfigError: When the value is not a number, not finite or out of range.
+    """
+    try:
+        out = float(value)
+    except (TypeError, ValueError) as exc:
+        raise ConfigError(f'{name}: expected a number, got {describe(value)}') from exc
+    require(math.isfinite(out), ConfigError, f'{name}: expected a finite number, got {out!r}')
+    if positive:
+        require(out > 0.0, ConfigError, f'{name}: expected a number > 0, got {out!r}')
+    if non_negative:
+        require(out >= 0.0, ConfigError, f'{name}: expected a number >= 0, got {out!r}')
+    return out
 
 
 def require(condition: bool, error: type[DobhsmicError], message: str) -> None:

@@ -34,7 +34,7 @@ import pinocchio as pin
 from scipy.linalg import lapack
 
 from dobhsmic.core.dynamics import RobotDynamics, check_vector
-from dobhsmic.core.errors import ConfigError, InputError, as_matrix, describe, require
+from dobhsmic.core.errors import ConfigError, InputError, as_float, as_matrix, describe, require
 
 Array = NDArray[np.float64]
 
@@ -67,13 +67,10 @@ class IKConfig:
                 ConfigError,
                 f'max_iterations: expected an integer >= 1, got {describe(self.max_iterations)}')
         for name in ('tolerance_m', 'tolerance_rad', 'max_step_rad'):
-            value = _number(name, getattr(self, name))
-            require(value > 0.0, ConfigError, f'{name}: expected a number > 0, got {value!r}')
-            object.__setattr__(self, name, value)
+            object.__setattr__(self, name, as_float(name, getattr(self, name), positive=True))
         for name in ('damping', 'joint_margin_rad'):
-            value = _number(name, getattr(self, name))
-            require(value >= 0.0, ConfigError, f'{name}: expected a number >= 0, got {value!r}')
-            object.__setattr__(self, name, value)
+            object.__setattr__(self, name,
+                               as_float(name, getattr(self, name), non_negative=True))
         object.__setattr__(self, 'max_iterations', int(self.max_iterations))
 
     @classmethod
@@ -84,15 +81,6 @@ class IKConfig:
         require(not unknown, ConfigError,
                 f'ik config: expected keys among {sorted(allowed)}, got unknown {unknown}')
         return cls(**values)
-
-
-def _number(name: str, value: Any) -> float:
-    try:
-        out = float(value)
-    except (TypeError, ValueError) as exc:
-        raise ConfigError(f'{name}: expected a number, got {describe(value)}') from exc
-    require(math.isfinite(out), ConfigError, f'{name}: expected a finite number, got {out!r}')
-    return out
 
 
 class IKStatus(enum.Enum):

@@ -56,7 +56,7 @@ from dobhsmic.core.dynamics import (
     damped_inverse_transpose,
     damped_transpose_solve,
 )
-from dobhsmic.core.errors import ConfigError, InputError, as_vector, describe, require
+from dobhsmic.core.errors import ConfigError, InputError, as_float, as_vector, describe, require
 from dobhsmic.core.friction import FrictionModel
 
 Array = NDArray[np.float64]
@@ -91,8 +91,8 @@ class ObserverConfig:
         gains = as_vector('gains_per_s', self.gains_per_s, N_JOINTS)
         require(bool(np.all(gains > 0.0)), ConfigError,
                 f'gains_per_s: expected 6 values > 0, got {gains.tolist()}')
-        dt_s = _positive_float('dt_s', self.dt_s)
-        damping = _float('jacobian_damping', self.jacobian_damping)
+        dt_s = as_float('dt_s', self.dt_s, positive=True)
+        damping = as_float('jacobian_damping', self.jacobian_damping)
         require(damping >= 0.0, ConfigError,
                 f'jacobian_damping: expected a number >= 0, got {damping!r}')
         require(isinstance(self.friction, FrictionModel), ConfigError,
@@ -151,21 +151,6 @@ class ObserverConfig:
         if friction_raw:
             kwargs['friction'] = FrictionModel.from_mapping(friction_raw)
         return cls(**kwargs)
-
-
-def _float(name: str, value: Any) -> float:
-    try:
-        out = float(value)
-    except (TypeError, ValueError) as exc:
-        raise ConfigError(f'{name}: expected a number, got {describe(value)}') from exc
-    require(math.isfinite(out), ConfigError, f'{name}: expected a finite number, got {out!r}')
-    return out
-
-
-def _positive_float(name: str, value: Any) -> float:
-    out = _float(name, value)
-    require(out > 0.0, ConfigError, f'{name}: expected a number > 0, got {out!r}')
-    return out
 
 
 # ---------------------------------------------------------------------------- compensation

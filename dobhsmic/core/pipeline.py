@@ -23,7 +23,7 @@ Per cycle :meth:`ForceControlPipeline.step` (``t_s`` = time since motion start):
 from __future__ import annotations
 
 import math
-from typing import NamedTuple, Protocol
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -33,14 +33,16 @@ from dobhsmic.core.config import ControllerConfig
 from dobhsmic.core.dynamics import RobotDynamics
 from dobhsmic.core.errors import InputError
 from dobhsmic.core.hsmic import (
+    CartesianModel,
     CartesianState,
     ControllerStep,
     ForceController,
     HsmicController,
+    ReferenceLike,
     apply_offset_tool0,
 )
-from dobhsmic.core.ik import IKSolver, IKStatus
-from dobhsmic.core.trajectory import CartesianReference
+from dobhsmic.core.ik import IKConfig, IKSolver, IKStatus
+from dobhsmic.core.trajectory import CartesianReference, Trajectory
 
 Array = NDArray[np.float64]
 FLAGS: tuple[str, ...] = ('nonfinite_input', 'ik_failed', 'limit_clamped', 'speed_clamped',
@@ -57,26 +59,41 @@ def _within(values: list[float], lower: list[float], upper: list[float]) -> bool
     return True
 
 
-class TrajectoryLike(Protocol):
-    """A trajectory: ``sample(t_s) -> CartesianReference``."""
+class NoController:
+    """``controller_type: none`` (experiment 1): never adjusts the planned trajectory.
 
-    duration_s: float
+    Args:
+        config: Controller configuration (kept for the pipeline; not used).
+    """
 
-    def sample(self, t_s: float) -> CartesianReference:
-        """Return the reference at ``t_s`` after motion start."""
-        ...
+    def __init__(self, config: ControllerConfig) -> None:
+        self.config = config
+
+    def reset(self) -> None:
+        """Nothing to reset."""
+
+    def update(self, t_s: float, measured: CartesianState, reference: ReferenceLike,
+               wrench_tool0: Array, dyn: CartesianModel) -> ControllerStep:
+        """Return a zero adjustment (phase ``'waiting'``)."""
+        zero = np.zeros(6)
+        return ControllerStep(zero, zero, zero, zero, 'waiting')
 
 
-def make_controller(config: ControllerConfig) -> ForceController:
+def make_controller(config: ControllerConfig,
+                    controller_type: str | None = None) -> ForceController:
     """Build the controller that ``config.type`` names.
 
     Args:
         config: Controller configuration.
+        controller_type: ``'none'`` gives :class:`NoController` (no force control, the
+            reference is followed as planned); anything else (or None) uses ``config.type``.
 
     Returns:
-        :class:`HsmicController`, :class:`ImpedanceController` or
-        :class:`ProportionalForceController`.
+        :class:`HsmicController`, :class:`ImpedanceController`,
+        :class:`ProportionalForceController` or :class:`NoController`.
     """
+    if controller_type == 'none':
+        return NoController(config)
     if config.type == 'hsmic':
         return HsmicController(config)
     if config.type == 'impedance':
@@ -118,7 +135,7 @@ class ForceControlPipeline:
     """
 
     def __init__(self, dynamics: RobotDynamics, ik_solver: IKSolver, controller: ForceController,
-                 trajectory: TrajectoryLike, config: ControllerConfig) -> None:
+                 trajectory: Trajectory, config: ControllerConfig) -> None:
         self.dynamics = dynamics
         self.ik = ik_solver
         self.controller = controller
@@ -254,3 +271,28 @@ class ForceControlPipeline:
         return PipelineOutput(q_out.copy(), pose_cmd, step, status,
                               frozenset(flags) if flags else _NO_FLAGS, offset.copy(),
                               reference)
+
+
+def build_pipeline(dynamics: RobotDynamics, config: ControllerConfig,
+                   trajectory: Trajectory, q_start: ArrayLike,
+                   controller_type: str | None = None) -> ForceControlPipeline:
+    """The pipeline both the controller node and the in-process runner use.
+
+    Controller from :func:`make_controller` (``controller_type='none'``: no controller),
+    :class:`IKSolver` with default settings on ``dynamics``, then ``reset(q_start)``.
+
+    Args:
+        dynamics: Nominal :class:`RobotDynamics` of the controller.
+        config: Controller configuration.
+        trajectory: Reference trajectory (time since motion start).
+        q_start: Joint positions held until the first valid step (6,), rad.
+        controller_type: ``'none'`` for no force controller, else None (``config.type``).
+
+    Returns:
+        The reset pipeline.
+    """
+    pipeline = ForceControlPipeline(dynamics, IKSolver(dynamics, IKConfig()),
+                                    make_controller(config, controller_type), trajectory,
+                                    config)
+    pipeline.reset(q_start)
+    return pipeline

@@ -471,7 +471,9 @@ def make_executor(kind: str = 'events') -> Any:
 
 
 def run_node(factory: Callable[[], Node], args: list[str] | None = None, *,
-             executor: str = 'events', spin_timeout_s: float = 0.1) -> int:
+             executor: str = 'events', spin_timeout_s: float = 0.1,
+             spin: Callable[[Any, Any], None] | None = None, logger_name: str = 'dobhsmic',
+             flush_timeout_s: float = 2.0) -> int:
     """Run one node with the Jazzy main() pattern and return the process exit code.
 
     ``spin_once`` in a loop (``EventsExecutor.spin()`` ignores SIGINT/SIGTERM); the loop ends
@@ -483,6 +485,10 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None, *,
         args: Command-line arguments (``--ros-args ...``); ``sys.argv`` when None.
         executor: ``events`` or ``single``.
         spin_timeout_s: Timeout of each ``spin_once``.
+        spin: Replaces the ``spin_once`` loop: called as ``spin(node, executor)`` (the node's
+            own timed loop, e.g. the servo bridge's); returns when the node is done.
+        logger_name: Logger of the ``cannot start`` message.
+        flush_timeout_s: Upper bound of the publisher flush before destroying the node, s.
 
     Returns:
         0 on a clean exit, 2 on a configuration error, 1 on another exception.
@@ -495,12 +501,15 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None, *,
         try:
             node = factory()
         except (DobhsmicError, ValueError, ParameterException) as exc:
-            rclpy.logging.get_logger('dobhsmic').fatal(f'cannot start: {exc}')
+            rclpy.logging.get_logger(logger_name).fatal(f'cannot start: {exc}')
             return 2
         ex = make_executor(executor)
         ex.add_node(node)
-        while rclpy.ok() and not getattr(node, 'exit_requested', False):
-            ex.spin_once(timeout_sec=spin_timeout_s)
+        if spin is not None:
+            spin(node, ex)
+        else:
+            while rclpy.ok() and not getattr(node, 'exit_requested', False):
+                ex.spin_once(timeout_sec=spin_timeout_s)
         code = int(getattr(node, 'exit_code', 0))
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
@@ -508,7 +517,7 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None, *,
         if ex is not None:
             ex.shutdown()
         if node is not None:
-            flush_publishers(node)
+            flush_publishers(node, timeout_s=flush_timeout_s)
             node.destroy_node()
         rclpy.try_shutdown()
     return code

@@ -55,8 +55,12 @@ from dobhsmic.core.description import JOINT_NAMES
 from dobhsmic.core.dynamics import RobotDynamics
 from dobhsmic.core.errors import ConfigError
 from dobhsmic.core.ft_sensor import FtSensorAdapter
-from dobhsmic.core.ik import IKConfig, IKSolver
-from dobhsmic.core.pipeline import ForceControlPipeline, PipelineOutput, make_controller
+from dobhsmic.core.pipeline import (
+    ForceControlPipeline,
+    PipelineOutput,
+    build_pipeline as build_core_pipeline,
+    make_controller,
+)
 from dobhsmic.core.trajectory import LinearSegment
 from dobhsmic.nodes.common import (
     THROTTLE_S,
@@ -220,38 +224,15 @@ def build_trajectory(values: dict[str, Any], start_pose: Array) -> LinearSegment
                          blend_s=values['trajectory.blend_s'])
 
 
-class NoController:
-    """``controller_type: none`` (experiment 1): never adjusts the planned trajectory."""
-
-    def __init__(self, config: ControllerConfig) -> None:
-        self.config = config
-
-    def reset(self) -> None:
-        """Nothing to reset."""
-
-    def update(self, t_s: float, measured: Any, reference: Any, wrench_tool0: Array,
-               dyn: Any) -> Any:
-        """Return a zero adjustment."""
-        from dobhsmic.core.hsmic import ControllerStep
-
-        zero = np.zeros(6)
-        return ControllerStep(zero, zero, zero, zero, 'waiting')
-
-
 def build_pipeline(dynamics: RobotDynamics, config: ControllerConfig, values: dict[str, Any],
                    q_start: Array) -> ForceControlPipeline:
     """The pipeline the node runs, with its trajectory starting at FK(``q_start``).
 
-    The in-process runner builds the same: trajectory from ``frame_pose(q0)``,
-    ``IKSolver(dynamics)`` with default settings, ``pipeline.reset(q0)``.
+    :func:`dobhsmic.core.pipeline.build_pipeline`, the builder the in-process runner uses too.
     """
-    start_pose = dynamics.frame_pose(q_start)
-    controller: Any = (NoController(config) if values['controller_type'] == 'none'
-                       else make_controller(config))
-    pipeline = ForceControlPipeline(dynamics, IKSolver(dynamics, IKConfig()), controller,
-                                build_trajectory(values, start_pose), config)
-    pipeline.reset(q_start)
-    return pipeline
+    return build_core_pipeline(dynamics, config,
+                               build_trajectory(values, dynamics.frame_pose(q_start)), q_start,
+                               values['controller_type'])
 
 
 def _build(values: dict[str, Any]) -> ControllerNodeConfig:
@@ -282,7 +263,7 @@ def replace_desired_force(pipeline: ForceControlPipeline, config: ControllerConf
         setter(np.array(config.desired_wrench_tool0))
         pipeline.config = config
         return
-    new: Any = NoController(config) if kind == 'none' else make_controller(config)
+    new: Any = make_controller(config, kind)
     for name, value in vars(old).items():
         if name.startswith('_') or not isinstance(value, np.ndarray):
             continue

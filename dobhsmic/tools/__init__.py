@@ -14,6 +14,8 @@ rclpy is imported lazily, so ``analyze`` works without ROS.
 from __future__ import annotations
 
 import importlib
+import signal
+import threading
 import time
 from typing import Any
 
@@ -67,3 +69,33 @@ def wait_for_topic_types(node: Any, topics: list[str], timeout_s: float,
             spin()
         else:
             time.sleep(0.05)
+
+
+class SignalStop:
+    """SIGINT and SIGTERM set an event instead of raising, until :meth:`restore`.
+
+    Installs the handlers on construction; also a context manager (restores on exit).
+
+    Attributes:
+        event: Set by the first SIGINT or SIGTERM.
+    """
+
+    SIGNALS: tuple[signal.Signals, ...] = (signal.SIGINT, signal.SIGTERM)
+
+    def __init__(self) -> None:
+        self.event = threading.Event()
+        self._old = {s: signal.signal(s, self._on_signal) for s in self.SIGNALS}
+
+    def _on_signal(self, signum: int, frame: Any) -> None:
+        self.event.set()
+
+    def restore(self) -> None:
+        """Put the previous handlers back."""
+        for s, h in self._old.items():
+            signal.signal(s, h)
+
+    def __enter__(self) -> threading.Event:
+        return self.event
+
+    def __exit__(self, *exc: object) -> None:
+        self.restore()

@@ -49,6 +49,7 @@ import yaml
 
 from dobhsmic.core.errors import ConfigError
 from dobhsmic.core.paths import share_dir
+from dobhsmic.tools import SignalStop
 
 PACKAGE = 'dobhsmic'
 NODES: dict[str, tuple[str, str, str]] = {
@@ -368,23 +369,16 @@ def main(argv: list[str] | None = None) -> int:
     except ConfigError as exc:
         print(f'dobhsmic run: error: {exc}', file=sys.stderr)
         return 2
-    stop = threading.Event()
-
-    def on_signal(signum: int, frame: Any) -> None:
-        stop.set()
-
-    old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
-    try:
-        up.start()
-        while not stop.is_set():
-            codes = up.poll()
-            if any(rc is not None for rc in codes.values()):
-                break  # the bridge finished its duration, or a node crashed
-            stop.wait(0.1)
-    finally:
-        codes = up.stop()
-        for s, h in old.items():
-            signal.signal(s, h)
+    with SignalStop() as stop:
+        try:
+            up.start()
+            while not stop.is_set():
+                codes = up.poll()
+                if any(rc is not None for rc in codes.values()):
+                    break  # the bridge finished its duration, or a node crashed
+                stop.wait(0.1)
+        finally:
+            codes = up.stop()
     bad = {n: rc for n, rc in codes.items() if rc not in (0, -signal.SIGINT, 130)}
     if bad:
         print(f'dobhsmic run: nodes failed: {bad}', file=sys.stderr)

@@ -27,6 +27,7 @@ import time
 from typing import Any
 
 from dobhsmic.core.errors import ConfigError
+from dobhsmic.tools import SignalStop
 
 QOS_DEPTH = 20000
 
@@ -253,8 +254,6 @@ class Recorder:
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``dobhsmic record``: record until Ctrl-C / SIGTERM / ``--duration``."""
-    import signal
-
     parser = argparse.ArgumentParser(prog='dobhsmic record',
                                      description='Record topics into a rosbag2 MCAP bag.')
     parser.add_argument('-o', '--output', required=True, help='bag directory to create')
@@ -276,12 +275,8 @@ def main(argv: list[str] | None = None) -> int:
     except ConfigError as exc:
         print(f'dobhsmic record: {exc}', file=sys.stderr)
         return 2
-    stop = threading.Event()
-
-    def on_signal(signum: int, frame: Any) -> None:
-        stop.set()
-
-    old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    signals = SignalStop()
+    stop = signals.event
     rec.start()
     print(f'recording {", ".join(rec.topics)} into {rec.bag_path} (Ctrl-C to stop)',
           file=sys.stderr, flush=True)
@@ -290,8 +285,7 @@ def main(argv: list[str] | None = None) -> int:
         while not stop.is_set() and (deadline is None or time.monotonic() < deadline):
             stop.wait(0.1)
     finally:
-        for s, h in old.items():
-            signal.signal(s, h)
+        signals.restore()
         counts = rec.stop()
     for topic, n in counts.items():
         print(f'{topic}: {n} messages', file=sys.stderr, flush=True)
