@@ -64,16 +64,31 @@ class WorkpieceSpec:
         params: Further keyword arguments of the workpiece class (``centre_xy_m``,
             ``size_xy_m``, ``thickness_m`` / ``apex_xy_m``, ``radius_m``), checked against its
             fields.
+        stiffness_n_m: Normal contact stiffness of this workpiece, N/m (None: the profile's,
+            20 kN/m for ``paper_like``). A variant, recorded in metrics.json
+            (``contact_stiffness_n_m``); the profile file itself is never changed.
+        friction_coefficient: Coulomb coefficient of this workpiece (None: the profile's).
     """
 
     type: str = 'planar'
     height_m: float = 0.25
     params: Mapping[str, Any] = field(default_factory=dict)
+    stiffness_n_m: float | None = None
+    friction_coefficient: float | None = None
 
     def __post_init__(self) -> None:
         require(self.type in WORKPIECE_TYPES, ConfigError,
                 f'workpiece.type: expected one of {", ".join(WORKPIECE_TYPES)}, '
                 f'got {self.type!r}')
+        require(self.stiffness_n_m is None or (math.isfinite(self.stiffness_n_m)
+                                               and self.stiffness_n_m > 0.0), ConfigError,
+                f'workpiece.stiffness_n_m: expected a positive number or null, got '
+                f'{self.stiffness_n_m!r}')
+        require(self.friction_coefficient is None or (
+            math.isfinite(self.friction_coefficient)
+            and 0.0 <= self.friction_coefficient <= 2.0), ConfigError,
+            f'workpiece.friction_coefficient: expected a number in [0, 2] or null, got '
+            f'{self.friction_coefficient!r}')
 
 
 @dataclass(frozen=True)
@@ -816,6 +831,30 @@ def make_workpiece(spec: WorkpieceSpec) -> Any:
                           f'{describe(dict(spec.params))}') from exc
 
 
+def scenario_profile(scenario: Scenario, name: str | None = None) -> Any:
+    """The simulation profile of a scenario, with its workpiece's contact overrides.
+
+    Args:
+        scenario: The scenario.
+        name: Profile name or file to load instead of ``scenario.profile``.
+
+    Returns:
+        A ``SimProfile``; ``workpiece.stiffness_n_m`` / ``workpiece.friction_coefficient``
+        replace the profile's contact values when set.
+    """
+    from sim_bridge.profile import SimProfile
+
+    prof = SimProfile.load(name or scenario.profile)
+    changes: dict[str, float] = {}
+    if scenario.workpiece.stiffness_n_m is not None:
+        changes['normal_stiffness_n_m'] = float(scenario.workpiece.stiffness_n_m)
+    if scenario.workpiece.friction_coefficient is not None:
+        changes['friction_coefficient'] = float(scenario.workpiece.friction_coefficient)
+    if changes:
+        prof = dataclasses.replace(prof, contact=dataclasses.replace(prof.contact, **changes))
+    return prof
+
+
 def build_world(scenario: Scenario, profile: Any = None) -> tuple[Any, Array]:
     """World configuration and initial joint configuration of a scenario.
 
@@ -832,9 +871,8 @@ def build_world(scenario: Scenario, profile: Any = None) -> tuple[Any, Array]:
         ``(WorldConfig, q_initial_rad)``.
     """
     from sim_bridge import world
-    from sim_bridge.profile import SimProfile
 
-    prof = SimProfile.load(scenario.profile) if profile is None else profile
+    prof = scenario_profile(scenario) if profile is None else profile
     config = world.WorldConfig(workpiece=make_workpiece(scenario.workpiece))
     sim_world = world.build_world(config, prof)
     x, y = scenario.start.tool_xy_m
@@ -1348,7 +1386,6 @@ def calibration_table(run: RunResult, lift_m: float, smoothing_s: float, gain_pe
         ``(q_samples_rad (M, 6), tau_nm (M, 6))``.
     """
     from sim_bridge import world as sim_world_mod
-    from sim_bridge.profile import SimProfile
 
     series = run.series
     r = np.asarray(series['observer_r'], dtype=np.float64).copy()
@@ -1366,7 +1403,7 @@ def calibration_table(run: RunResult, lift_m: float, smoothing_s: float, gain_pe
     if idx[-1] != len(r) - 1:
         idx = np.append(idx, len(r) - 1)
     scn = run.scenario
-    profile = SimProfile.load(scn.profile)
+    profile = scenario_profile(scn)
     world = sim_world_mod.build_world(
         sim_world_mod.WorldConfig(workpiece=make_workpiece(scn.workpiece)), profile)
     q_c = np.zeros((len(idx), 6))
@@ -1497,12 +1534,11 @@ def run_experiment(scenario: Scenario, out_dir: str | Path | None, progress: boo
     from dobhsmic.core.observer import MomentumObserver, ObserverConfig
     from dobhsmic.core.pipeline import build_pipeline
     from sim_bridge import world as sim_world_mod
-    from sim_bridge.profile import SimProfile
     from sim_bridge.simulator import SimulatedRobot
 
     out = None if out_dir is None else Path(out_dir)
     wall0 = time.perf_counter()
-    profile = SimProfile.load(scenario.profile)
+    profile = scenario_profile(scenario)
     config = sim_world_mod.WorldConfig(workpiece=make_workpiece(scenario.workpiece))
     sim_world = sim_world_mod.build_world(config, profile)
     x0, y0 = scenario.start.tool_xy_m
@@ -1662,6 +1698,8 @@ def run_experiment(scenario: Scenario, out_dir: str | Path | None, progress: boo
     metrics['motion_end_s'] = motion_end
     metrics['pipeline_flag_cycles'] = int(np.count_nonzero(rec['flags']))
     metrics['initial_contact_force_n'] = float(rec['contact_tool0'][0, 2])
+    metrics['contact_stiffness_n_m'] = float(profile.contact.normal_stiffness_n_m)
+    metrics['contact_friction_coefficient'] = float(profile.contact.friction_coefficient)
     metrics['scenario_settings'] = scenario.to_dict()
     result = RunResult(scenario, metrics, rec, motion_end, out)
     if out is not None:

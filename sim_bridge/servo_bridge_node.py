@@ -116,11 +116,10 @@ PARAMS = (
 
 def _scenario_world(values: dict[str, Any]) -> tuple[Any, Any, np.ndarray, int]:
     """Return ``(world_config, profile, q_initial, seed)`` for the bridge parameters."""
-    from sim_bridge.experiment import build_world, load_scenario
-    from sim_bridge.profile import SimProfile
+    from sim_bridge.experiment import build_world, load_scenario, scenario_profile
 
     scenario = load_scenario(values['scenario'])
-    profile = SimProfile.load(values['profile'] or scenario.profile)
+    profile = scenario_profile(scenario, values['profile'] or None)
     world, q0 = build_world(scenario, profile)
     if values['q_initial']:
         q0 = np.array(values['q_initial'], dtype=float)
@@ -414,9 +413,8 @@ def scenario_node_parameters(scenario: Any) -> dict[str, dict[str, Any]]:
         ``{node: {parameter: value}}`` (the bridge's ``scenario`` is set by the caller).
     """
     from sim_bridge import experiment as exp
-    from sim_bridge.profile import SimProfile
 
-    profile = SimProfile.load(scenario.profile)
+    profile = exp.scenario_profile(scenario)
     urdf = str(exp.nominal_urdf(scenario.profile, scenario.observer.model))
     friction = exp.nominal_friction(profile, scenario.observer.model)
     _, q0 = exp.build_world(scenario, profile)

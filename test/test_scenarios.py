@@ -177,3 +177,23 @@ def test_cli_calibrate_writes_a_loadable_table(tmp_path: Path,
     assert len(table) > 50
     # Joint 1 runs below the Stribeck velocity: the model lacks friction there (r < 0).
     assert float(np.mean(table.tau_nm[:, 0])) < -0.3
+
+
+def test_workpiece_stiffness_override_changes_the_simulated_contact() -> None:
+    from sim_bridge.experiment import build_world, scenario_profile
+    from sim_bridge.simulator import SimulatedRobot
+
+    forces = {}
+    for k in (None, 10000.0):
+        overrides = [] if k is None else [f'workpiece.stiffness_n_m={k}']
+        scenario = load_scenario('exp1', overrides)
+        profile = scenario_profile(scenario)
+        assert profile.contact.normal_stiffness_n_m == (20000.0 if k is None else k)
+        world, q0 = build_world(scenario, profile)
+        sim = SimulatedRobot(world, profile, seed=0, q_initial=q0)
+        forces[k] = float(sim.signals().contact_wrench_tool0[2])
+    # 1.5 mm initial penetration: about -30 N at 20 kN/m, half of it at 10 kN/m.
+    assert forces[None] == pytest.approx(-30.0, abs=1.5)
+    assert forces[10000.0] == pytest.approx(0.5 * forces[None], rel=0.05)
+    with pytest.raises(ConfigError, match='workpiece.stiffness_n_m: expected a positive'):
+        load_scenario('exp1', ['workpiece.stiffness_n_m=-5'])
