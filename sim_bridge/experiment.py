@@ -203,6 +203,11 @@ class ObserverSpec:
             noise and the torque ripple of the fast joints), s.
         calibration_noise_seed_offset: The calibration run draws its noise from
             ``seed + offset`` (the robot, including its ripple phases, is the scenario's).
+        calibration_ripple_order: Torque-ripple order of the motors per motor revolution
+            (a motor datasheet figure: 6 for the 3-phase AC servos of this arm); the ripple's
+            amplitude and phase are identified from the calibration run (:func:`ripple_fit`)
+            and the table is corrected for the ripple phase at the contact configuration.
+            0 disables the ripple model.
     """
 
     model: str = 'nominal'
@@ -215,6 +220,7 @@ class ObserverSpec:
     calibration_gain_per_s: float = 50.0
     calibration_smoothing_s: float = 0.3
     calibration_noise_seed_offset: int = 1000
+    calibration_ripple_order: int = 6
 
     def __post_init__(self) -> None:
         require(self.model in OBSERVER_MODELS, ConfigError,
@@ -239,6 +245,9 @@ class ObserverSpec:
         require(self.calibration_noise_seed_offset >= 0, ConfigError,
                 'observer.calibration_noise_seed_offset: expected >= 0, got '
                 f'{self.calibration_noise_seed_offset}')
+        require(0 <= self.calibration_ripple_order <= 100, ConfigError,
+                'observer.calibration_ripple_order: expected 0 <= value <= 100, got '
+                f'{self.calibration_ripple_order}')
         require(not (self.free_space_calibration and self.compensation_file), ConfigError,
                 'observer: expected free_space_calibration or compensation_file, got both')
 
@@ -1360,11 +1369,85 @@ def _calibration_key(scenario: Scenario, planned: PlannedPath | None) -> tuple[A
     return (scenario.profile, scenario.seed, repr(scenario.workpiece), repr(scenario.start),
             repr(scenario.motion), obs.model, obs.sign_velocity_rad_s, obs.calibration_lift_m,
             obs.calibration_gain_per_s, obs.calibration_smoothing_s,
-            obs.calibration_noise_seed_offset, path_key)
+            obs.calibration_noise_seed_offset, obs.calibration_ripple_order, path_key)
+
+
+def _moving_average(x: Array, n_avg: int) -> Array:
+    """Centred moving average of ``n_avg`` samples along axis 0 (edge-padded)."""
+    if n_avg <= 1 or len(x) <= n_avg:
+        return np.array(x, dtype=np.float64)
+    kernel = np.ones(n_avg) / n_avg
+    pad = n_avg // 2
+    padded = np.pad(x, ((pad, n_avg - 1 - pad), (0, 0)), mode='edge')
+    return np.column_stack([np.convolve(padded[:, i], kernel, mode='valid')
+                            for i in range(x.shape[1])])
+
+
+def _observer_lowpass(u: Array, gain_per_s: float) -> Array:
+    """The observer's response ``r`` to an input torque ``u`` (M, n) (its eq. 9 discretised)."""
+    a = math.exp(-gain_per_s * CONTROL_DT_S)
+    half_b = 0.5 * (1.0 - a)
+    y = np.empty_like(u)
+    y[0] = u[0]
+    for k in range(1, len(u)):
+        y[k] = a * y[k - 1] + half_b * (u[k] + u[k - 1])
+    return y
+
+
+def ripple_fit(q_rad: Array, r_nm: Array, cycles_per_rad: Array, gain_per_s: float,
+               n_avg: int, k_start: int = 0, min_highpass: float = 0.25) -> Array:
+    """Identify the position-periodic torque ripple ``a sin(w q) + b cos(w q)`` per joint.
+
+    ``w = cycles_per_rad`` (the ripple harmonic per motor revolution times the reduction
+    ratio, rad/rad). The residual ``r`` of the calibration observer (gain ``gain_per_s``)
+    and the two regressors passed through the same observer filter are high-passed by the
+    same moving average (``n_avg`` samples), so the slow model error drops out; ``(a, b)``
+    come from a least-squares fit over the samples from ``k_start`` on. A joint whose ripple
+    is too slow to be told apart from the slow model error (less than ``min_highpass`` of
+    its regressors' variance passes the high-pass) keeps ``(0, 0)``.
+
+    Args:
+        q_rad: Joint positions of the run (M, 6), rad.
+        r_nm: Observer residual of the run (M, 6), N m.
+        cycles_per_rad: ``w`` per joint (6,); 0 disables a joint.
+        gain_per_s: K_I of the run's observer (all joints), 1/s.
+        n_avg: Moving-average length of the high-pass, samples.
+        k_start: First sample used (skips the observer's start transient).
+        min_highpass: Least fraction of the regressor variance the high-pass must keep.
+
+    Returns:
+        ``coef`` (6, 2): ``a`` (sine) and ``b`` (cosine) per joint, N m.
+    """
+    coef = np.zeros((q_rad.shape[1], 2))
+    for j, w in enumerate(np.asarray(cycles_per_rad, dtype=np.float64)):
+        if w <= 0.0:
+            continue
+        phase = w * q_rad[:, j]
+        reg = np.column_stack([np.sin(phase), np.cos(phase)])
+        reg = _observer_lowpass(reg, gain_per_s)
+        reg_hp = (reg - _moving_average(reg, n_avg))[k_start:]
+        spread = reg[k_start:] - reg[k_start:].mean(axis=0)
+        total = float(np.sum(spread * spread))
+        if total <= 0.0 or float(np.sum(reg_hp * reg_hp)) < min_highpass * total:
+            continue
+        r_j = r_nm[:, j:j + 1]
+        r_hp = (r_j - _moving_average(r_j, n_avg))[k_start:, 0]
+        gram = reg_hp.T.dot(reg_hp)
+        if np.linalg.cond(gram) > 1e8:
+            continue
+        coef[j] = np.linalg.solve(gram, reg_hp.T.dot(r_hp))
+    return coef
+
+
+def ripple_torque(q_rad: Array, coef: Array, cycles_per_rad: Array) -> Array:
+    """Ripple torques ``a sin(w q) + b cos(w q)`` at joint samples (M, 6), N m."""
+    phase = np.asarray(q_rad) * np.asarray(cycles_per_rad)[None, :]
+    return np.asarray(coef[:, 0] * np.sin(phase) + coef[:, 1] * np.cos(phase))
 
 
 def calibration_table(run: RunResult, lift_m: float, smoothing_s: float, gain_per_s: float,
-                      sample_s: float = 0.01) -> tuple[Array, Array]:
+                      sample_s: float = 0.01, ripple_cycles_per_rad: Array | None = None,
+                      ) -> tuple[Array, Array]:
     """Compensation table of a free-space calibration run, mapped onto the contact path.
 
     The calibration observer's residual ``r`` (model error only: no contact) is smoothed by
@@ -1375,12 +1458,23 @@ def calibration_table(run: RunResult, lift_m: float, smoothing_s: float, gain_pe
     at the same point of the path; the table holds those configurations with the smoothed
     residual.
 
+    Motor torque ripple is a function of the motor angle, so the ripple the lifted run
+    records (at the lifted configuration) has another phase than the ripple of the contact
+    run at the same point of the path. While the joints move fast the moving average removes
+    it, but as they decelerate to the end point its period outgrows the window and it would
+    enter the table as a wrong, quasi-static offset. With ``ripple_cycles_per_rad`` the
+    ripple ``a sin(w q) + b cos(w q)`` is identified from the lifted run (:func:`ripple_fit`,
+    no sensor), removed from ``r`` before the smoothing, and added back evaluated at the
+    contact configurations, so the table also cancels the contact run's own ripple.
+
     Args:
         run: The lifted run (:func:`free_space_calibration`).
         lift_m: Its height above the contact path, m.
         smoothing_s: Moving-average length, s.
         gain_per_s: K_I of its observer, 1/s.
         sample_s: Table spacing in time, s.
+        ripple_cycles_per_rad: Ripple harmonic per joint radian ``w`` (6,) (harmonic per
+            motor revolution times reduction ratio), or None (no ripple model).
 
     Returns:
         ``(q_samples_rad (M, 6), tau_nm (M, 6))``.
@@ -1390,14 +1484,15 @@ def calibration_table(run: RunResult, lift_m: float, smoothing_s: float, gain_pe
     series = run.series
     r = np.asarray(series['observer_r'], dtype=np.float64).copy()
     k_settle = min(int(math.ceil(5.0 / gain_per_s / CONTROL_DT_S)), len(r) - 1)
-    r[:k_settle] = r[k_settle]
     n_avg = max(int(round(smoothing_s / CONTROL_DT_S)), 1)
-    if n_avg > 1 and len(r) > n_avg:
-        kernel = np.ones(n_avg) / n_avg
-        pad = n_avg // 2
-        padded = np.pad(r, ((pad, n_avg - 1 - pad), (0, 0)), mode='edge')
-        r = np.column_stack([np.convolve(padded[:, i], kernel, mode='valid')
-                             for i in range(6)])
+    q_lift = np.asarray(series['q'], dtype=np.float64)
+    coef = None
+    if ripple_cycles_per_rad is not None:
+        w = np.asarray(ripple_cycles_per_rad, dtype=np.float64)
+        coef = ripple_fit(q_lift, r, w, gain_per_s, max(n_avg, 2), k_settle)
+        r = r - _observer_lowpass(ripple_torque(q_lift, coef, w), gain_per_s)
+    r[:k_settle] = r[k_settle]
+    r = _moving_average(r, n_avg)
     step = max(int(round(sample_s / CONTROL_DT_S)), 1)
     idx = np.arange(0, len(r), step)
     if idx[-1] != len(r) - 1:
@@ -1416,7 +1511,30 @@ def calibration_table(run: RunResult, lift_m: float, smoothing_s: float, gain_pe
         target[:3, 3] = series['tool_position_m'][k] - np.array([0.0, 0.0, lift_m])
         seed = np.asarray(sim_world_mod.solve_ik(world.model, world.tool_site, target, seed))
         q_c[j] = seed
-    return q_c, r[idx]
+    tau = r[idx]
+    if coef is not None:
+        tau = tau + ripple_torque(q_c, coef, np.asarray(ripple_cycles_per_rad))
+    return q_c, tau
+
+
+def ripple_cycles_per_rad(scenario: Scenario) -> Array | None:
+    """Ripple cycles per joint radian: ripple order per motor revolution times reduction ratio.
+
+    The reduction ratios come from the observer's URDF transmissions, the order from
+    ``observer.calibration_ripple_order`` (a motor datasheet figure, not read from the
+    simulator); amplitude and phase are identified by :func:`ripple_fit`.
+
+    Returns:
+        ``w`` per joint (6,), or None when the order is 0 (no ripple model).
+    """
+    from dobhsmic.core.dynamics import read_transmissions
+
+    order = scenario.observer.calibration_ripple_order
+    if order <= 0:
+        return None
+    ratio, _ = read_transmissions(nominal_urdf(scenario.profile, scenario.observer.model),
+                                  [f'joint_{i}' for i in range(1, 7)])
+    return np.asarray(float(order) * ratio, dtype=np.float64)
 
 
 def free_space_calibration(scenario: Scenario, planned: PlannedPath | None = None,
@@ -1460,9 +1578,10 @@ def free_space_calibration(scenario: Scenario, planned: PlannedPath | None = Non
                              noise_seed=noise_seed, compensation_kind='none',
                              label=f'{scenario.name} free-space calibration')
         q_c, tau = calibration_table(run, obs.calibration_lift_m, obs.calibration_smoothing_s,
-                                     gain)
+                                     gain, ripple_cycles_per_rad=ripple_cycles_per_rad(cal))
         contact = np.asarray(run.series['contact_tool0'])
         info = {'lift_m': obs.calibration_lift_m, 'observer_gain_per_s': gain,
+                'ripple_order': obs.calibration_ripple_order,
                 'smoothing_s': obs.calibration_smoothing_s, 'noise_seed': noise_seed,
                 'samples': int(len(q_c)),
                 'max_contact_force_n': float(np.max(np.abs(contact[:, :3]))),

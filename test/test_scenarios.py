@@ -197,3 +197,23 @@ def test_workpiece_stiffness_override_changes_the_simulated_contact() -> None:
     assert forces[10000.0] == pytest.approx(0.5 * forces[None], rel=0.05)
     with pytest.raises(ConfigError, match='workpiece.stiffness_n_m: expected a positive'):
         load_scenario('exp1', ['workpiece.stiffness_n_m=-5'])
+
+
+def test_ripple_fit_identifies_a_position_periodic_ripple() -> None:
+    from sim_bridge.experiment import _observer_lowpass, ripple_fit, ripple_torque
+
+    t = np.arange(0.0, 4.0, 0.001)
+    w = np.array([0.0, 6 * 80.9656, 6 * 72.4678, 0.0, 0.0, 0.0])
+    q = np.column_stack([0.3 + 0.05 * t] * 6)  # joints moving at 50 mrad/s (about 4 Hz ripple)
+    true = np.zeros((6, 2))
+    true[1] = (0.4, -0.1)
+    true[2] = (-0.05, 0.2)
+    slow = 0.3 * np.sin(0.5 * t)[:, None] * np.ones((1, 6))  # slow model error, not ripple
+    r = _observer_lowpass(ripple_torque(q, true, w) + slow, 50.0)
+    coef = ripple_fit(q, r, w, 50.0, n_avg=300, k_start=100)
+    npt.assert_allclose(coef[1:3], true[1:3], atol=0.02)
+    npt.assert_array_equal(coef[[0, 3, 4, 5]], 0.0)
+    # A ripple too slow to be told from the model error is left alone (joint nearly still).
+    q_slow = np.column_stack([0.3 + 1e-5 * t] * 6)
+    r_slow = _observer_lowpass(ripple_torque(q_slow, true, w), 50.0)
+    npt.assert_array_equal(ripple_fit(q_slow, r_slow, w, 50.0, n_avg=300, k_start=100), 0.0)
