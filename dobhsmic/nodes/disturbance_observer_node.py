@@ -161,7 +161,7 @@ class DisturbanceObserverNode(Node):
         self._joint_msg.name = list(cfg.joint_names)
         self.get_logger().info(
             f'observing {list(cfg.joint_names)} with model {cfg.model_file}, '
-            f'K_I={list(np.asarray(cfg.observer.gains_per_s))} 1/s, wrench in {cfg.tool_frame}')
+            f'K_I={np.asarray(cfg.observer.gains_per_s).tolist()} 1/s, wrench in {cfg.tool_frame}')
 
     def _make_observer(self, cfg: ObserverNodeConfig) -> MomentumObserver:
         comp = TorqueCompensation.load(cfg.compensation_file) if cfg.compensation_file else None
