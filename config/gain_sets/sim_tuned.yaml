@@ -3,7 +3,7 @@
 # controller, rotations in rad, forces in N, moments in N m. Select it with
 # `--set controller.gain_set=sim_tuned`; results name it (metrics.json: gain_set).
 #
-# Design (DESIGN.md sections 7-8; numbers checked on exp2/exp3 in simulation, see the H7 report):
+# Design (DESIGN.md sections 7-8; numbers checked on exp2/exp3 in simulation, see docs/results_notes.md):
 # - Force axis Z (S_z = 0), on the sliding surface eq. 14: M_d z'' + C_d z' = F_hat - F_d,
 #   against the 20 N/mm workpiece: M_d s^2 + C_d s + 20 = 0. M_d = 20 / 16^2 = 0.078125,
 #   C_d = 2 sqrt(20 M_d) = 2.5: critically damped at 16 rad/s (2.5 Hz), well below the 20 Hz
@@ -26,7 +26,7 @@
 #   about the measured-twist noise (1 mm/s, 0.01-0.02 rad/s).
 # - Observer K_I: the paper's (the observer is not retuned here, so exp3/exp4 compare the
 #   controllers on the same estimate).
-# - Tested and NOT adopted (H10, exp2 at -40 N, seed 0): a faster force loop along Z,
+# - Tested and NOT adopted (exp2 at -40 N, seed 0): a faster force loop along Z,
 #   critically damped at 30 rad/s (M_d,z = 20/30^2 = 0.0222, C_d,z = 1.333, A_z = -60). It lowers
 #   the exp2 RMSE from 0.071 to 0.047 N but the end-of-motion excursion only from 0.42 to
 #   0.33 N (the target is 0.2 N): that excursion is a 30-50 ms stick-slip event of the contact
