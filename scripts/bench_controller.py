@@ -174,13 +174,7 @@ def main(argv: list[str] | None = None) -> int:
         return dyn.cartesian_for_control(qs[i], dqs[i])
 
     def raw_cartesian(i: int) -> object:
-        q, dq = qs[i], dqs[i]
-        pin.crba(model, data, q)
-        pin.computeCoriolisMatrix(model, data, q, dq)
-        pin.getFrameJacobian(model, data, fid, pin.LOCAL)
-        pin.getFrameJacobianTimeVariation(model, data, fid, pin.LOCAL)
-        pin.updateFramePlacement(model, data, fid)
-        return pin.computeGeneralizedGravity(model, data, q)
+        return bench_util.raw_cartesian_terms(model, data, fid, qs[i], dqs[i])
 
     def sample(i: int) -> object:
         return traj.sample(float(ts[i]))

@@ -19,7 +19,7 @@ import pinocchio as pin
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from bench_util import timed  # noqa: E402
+from bench_util import raw_cartesian_terms, timed  # noqa: E402
 
 from dobhsmic.core.dynamics import RobotDynamics  # noqa: E402
 from dobhsmic.core.friction import FrictionModel  # noqa: E402
@@ -104,13 +104,7 @@ def main(argv: list[str] | None = None) -> int:
         return dyn.cartesian_for_control(qs[i], dqs[i])
 
     def raw_cartesian(i: int) -> object:
-        q, dq = qs[i], dqs[i]
-        pin.crba(model, data, q)
-        pin.computeCoriolisMatrix(model, data, q, dq)
-        pin.getFrameJacobian(model, data, fid, pin.LOCAL)
-        pin.getFrameJacobianTimeVariation(model, data, fid, pin.LOCAL)
-        pin.updateFramePlacement(model, data, fid)
-        return pin.computeGeneralizedGravity(model, data, q)
+        return raw_cartesian_terms(model, data, fid, qs[i], dqs[i])
 
     rows = [
         ('observer update', observer_update, raw_observer),

@@ -8,6 +8,7 @@ import time
 
 import numpy as np
 from numpy.typing import NDArray
+import pinocchio as pin
 
 
 def timed(fn: Callable[[int], object], samples: int, warmup: int = 200) -> NDArray[np.float64]:
@@ -36,3 +37,25 @@ def timed(fn: Callable[[int], object], samples: int, warmup: int = 200) -> NDArr
     finally:
         gc.enable()
     return out
+
+
+def raw_cartesian_terms(model: pin.Model, data: pin.Data, frame_id: int,
+                        q: NDArray[np.float64], dq: NDArray[np.float64]) -> object:
+    """The bare Pinocchio calls the eq. 6 terms need (the "raw" column of the benchmarks).
+
+    Args:
+        model: Pinocchio model.
+        data: Its data.
+        frame_id: The tool frame.
+        q: Joint positions, rad.
+        dq: Joint velocities, rad/s.
+
+    Returns:
+        The gravity vector (the last call's result).
+    """
+    pin.crba(model, data, q)
+    pin.computeCoriolisMatrix(model, data, q, dq)
+    pin.getFrameJacobian(model, data, frame_id, pin.LOCAL)
+    pin.getFrameJacobianTimeVariation(model, data, frame_id, pin.LOCAL)
+    pin.updateFramePlacement(model, data, frame_id)
+    return pin.computeGeneralizedGravity(model, data, q)

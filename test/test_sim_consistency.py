@@ -23,13 +23,12 @@ def _min_jerk(x: float) -> float:
     return 10 * x ** 3 - 15 * x ** 4 + 6 * x ** 5
 
 
-def test_observer_on_true_model_stays_small_in_free_space() -> None:
-    """|r| < 1e-2 N m over a 5 s motion of all six joints (peak speeds ~0.2-0.5 rad/s).
 
-    The motion is out and back with rest-to-rest minimum-jerk profiles. (A velocity reversal
-    at high acceleration, as in a sine, makes *any* 1 kHz observer mis-sample the steep
-    smooth-sign friction for a cycle or two: that limits the observer, not the bridge.)
-    Observer gains 20 1/s on every joint: faster, hence stricter, than the paper's set.
+def _ideal_free_space_observer() -> tuple[SimulatedRobot, np.ndarray, MomentumObserver]:
+    """`ideal` arm in free space at a tool-down pose and an observer on the TRUE model.
+
+    Observer gains 20 1/s on every joint, friction = the profile's true friction; the
+    observer is reset on the first signals.
     """
     profile = SimProfile.load('ideal')
     sim = SimulatedRobot(WorldConfig(None), profile, seed=0, q_initial=np.zeros(6))
@@ -43,6 +42,17 @@ def test_observer_on_true_model_stays_small_in_free_space() -> None:
                                                friction=friction))
     s = sim.signals()
     obs.reset(s.q_rad, s.dq_rad_s, s.tau_nm)
+    return sim, q0, obs
+
+def test_observer_on_true_model_stays_small_in_free_space() -> None:
+    """|r| < 1e-2 N m over a 5 s motion of all six joints (peak speeds ~0.2-0.5 rad/s).
+
+    The motion is out and back with rest-to-rest minimum-jerk profiles. (A velocity reversal
+    at high acceleration, as in a sine, makes *any* 1 kHz observer mis-sample the steep
+    smooth-sign friction for a cycle or two: that limits the observer, not the bridge.)
+    Observer gains 20 1/s on every joint: faster, hence stricter, than the paper's set.
+    """
+    sim, q0, obs = _ideal_free_space_observer()
     delta = np.array([0.4, -0.3, 0.35, 0.5, -0.4, 0.6])
     r_max = np.zeros(6)
     speed_max = np.zeros(6)
@@ -58,22 +68,11 @@ def test_observer_on_true_model_stays_small_in_free_space() -> None:
 
 def test_observer_detects_a_wrong_effort() -> None:
     """Control: the same check fails if the effort were the drive torque minus friction."""
-    profile = SimProfile.load('ideal')
-    sim = SimulatedRobot(WorldConfig(None), profile, seed=0, q_initial=np.zeros(6))
-    q0 = sim.world.tool_down_pose(0.40, 0.0, 0.30)
-    sim.reset(q0)
-    dyn = RobotDynamics.from_urdf('description/rb03a1_like.urdf')
-    fr = profile.friction
-    friction = FrictionModel(np.array(fr.viscous_nm_s_rad), np.array(fr.coulomb_nm),
-                             fr.sign_velocity_rad_s)
-    obs = MomentumObserver(dyn, ObserverConfig(gains_per_s=np.full(6, 20.0), dt_s=0.001,
-                                               friction=friction))
-    s = sim.signals()
-    obs.reset(s.q_rad, s.dq_rad_s, s.tau_nm)
+    sim, q0, obs = _ideal_free_space_observer()
     r_max = 0.0
     for k in range(1, 1001):
         s = sim.step(q0 + 0.3 * _min_jerk(k / 1000.0))
-        wrong = s.tau_nm - friction.torque(s.dq_true)
+        wrong = s.tau_nm - obs.config.friction.torque(s.dq_true)
         r_max = max(r_max, float(np.abs(obs.update(s.q_rad, s.dq_rad_s, wrong).r_nm).max()))
     assert r_max > 0.5
 
