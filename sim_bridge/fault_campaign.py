@@ -1,0 +1,259 @@
+"""Fault campaigns in real-time mode: the cases of issue 10, run, judged and tabulated.
+
+A campaign runs exp3 (planar workpiece, ``sim_tuned``, -40 N by default) through the three
+nodes in real-time mode (:class:`sim_bridge.fault_session.FaultSession`), injects each fault
+of :data:`FAULTS` once the force loop is steady, and judges every case by the simulator's
+EXACT contact force (never by the estimate the controller uses):
+
+- ``max_dev_n``: max ``|Fz - F_d|`` from the fault's start to the end of its window
+  (``recover_s`` after the fault ended); ``peak_n``: max ``|Fz|`` there (the force limit);
+- ``back_s``: time from the fault's end until ``Fz`` is within ``F_d +- band_n`` and stays
+  there to the end of the window (at least ``in_band_s``), None when it never is;
+- ``moving``: the held joint command moved in the window's last second (the largest joint
+  speed of the command, ``cmd_speed_rad_s``, beside it);
+- ``late_fraction``: late cycles / cycles of the bridge over the window (its 1 kHz clock);
+  ``stale_fraction``: cycles stepped without a new command;
+- ``phases`` seen on ``~/state`` in the window and the ``final_phase``; the controller's
+  log lines of the window.
+
+``isolated=True`` runs each fault in a fresh bring-up (the figures of one fault cannot depend
+on another); otherwise the faults follow each other in one run, each once the previous
+window ended.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import asdict, dataclass, field
+import math
+import os
+from typing import Any, TextIO
+
+import numpy as np
+
+from sim_bridge.fault_session import CONTROLLER, Fault, FaultSession, Injection, Recording
+
+FAULTS: tuple[Fault, ...] = (
+    Fault('hold_0.2s', 'hold', 0.2),
+    Fault('hold_1s', 'hold', 1.0),
+    Fault('hold_5s', 'hold', 5.0),
+    Fault('observer_restart', 'restart'),
+    Fault('observer_stall_1s', 'stall', 1.0),
+    Fault('spoof_-500N_reset', 'spoof_wrench', 1.0, value=-500.0),
+    Fault('future_stamp_1s', 'joint_state', arg='future_stamp'),
+    Fault('effort_1e4Nm', 'joint_state', arg='huge_effort'),
+    Fault('missed_sample', 'joint_state', arg='drop'),
+)
+"""The cases of issue 10, in campaign order."""
+PHASE_NAMES = {-1: 'none', 0: 'waiting', 1: 'ramp', 2: 'active', 3: 'backoff', 4: 'hold',
+               5: 'disabled', 6: 'ik_failed'}
+
+
+@dataclass(frozen=True)
+class CampaignSettings:
+    """What a campaign runs and how it judges (module docstring).
+
+    Attributes:
+        desired_force_n: F_d along tool0 Z, N (pressing < 0).
+        gain_set: Controller gain set.
+        band_n: Half width of the force band, N.
+        first_fault_s: Simulation time of the first fault (the loop is steady then), s.
+        baseline_start_s: Start of the no-fault window (ends at the first fault), s.
+        recover_s: Window after a fault's end in which it is judged, s.
+        in_band_s: Minimum in-band time at the end of a window to count as back, s.
+        length_m: Planned path length along base X, m.
+        speed_m_s: Planned cruise speed, m/s.
+        force_limit_n: The controller's force limit, N.
+        cpu_hogs: CPU-bound processes beside the nodes.
+        overrides: Further ``{node: {parameter: value}}``.
+    """
+
+    desired_force_n: float = -40.0
+    gain_set: str = 'sim_tuned'
+    band_n: float = 3.0
+    first_fault_s: float = 8.0
+    baseline_start_s: float = 6.5
+    recover_s: float = 5.0
+    in_band_s: float = 1.0
+    length_m: float = 0.2
+    speed_m_s: float = 0.004
+    force_limit_n: float = 150.0
+    cpu_hogs: int = 0
+    overrides: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
+
+    def node_overrides(self) -> dict[str, dict[str, Any]]:
+        """Parameters of the three nodes for this campaign."""
+        params: dict[str, dict[str, Any]] = {
+            'servo_bridge': {'scenario': 'exp3', 'duration_s': 0.0},
+            CONTROLLER: {'gain_set': self.gain_set, 'desired_force_n': self.desired_force_n,
+                         'trajectory.length_m': self.length_m,
+                         'trajectory.speed_m_s': self.speed_m_s,
+                         'safety.force_limit_n': self.force_limit_n},
+        }
+        for node, values in self.overrides.items():
+            params.setdefault(node, {}).update(values)
+        return params
+
+
+@dataclass
+class CaseResult:
+    """The figures of one case (module docstring)."""
+
+    name: str
+    sim_start_s: float
+    sim_end_s: float
+    window_end_s: float
+    max_dev_n: float
+    peak_n: float
+    back_s: float | None
+    moving: bool
+    cmd_speed_rad_s: float
+    late_fraction: float
+    stale_fraction: float
+    phases: list[str]
+    final_phase: str
+    logs: list[str]
+
+    def row(self) -> str:
+        """A markdown table row (see :func:`markdown_table`)."""
+        back = 'never' if self.back_s is None else f'{self.back_s:.2f} s'
+        return (f'| {self.name} | {self.max_dev_n:.1f} | {self.peak_n:.1f} | {back} | '
+                f'{"yes" if self.moving else "NO"} | {100 * self.late_fraction:.1f} % | '
+                f'{100 * self.stale_fraction:.1f} % | {",".join(self.phases)} -> '
+                f'{self.final_phase} |')
+
+
+def _window(t: np.ndarray, t0: float, t1: float) -> np.ndarray:
+    return (t >= t0) & (t <= t1)
+
+
+def back_in_band(t: np.ndarray, dev: np.ndarray, t_from: float, t_to: float,
+                 band_n: float, min_s: float) -> float | None:
+    """Time after ``t_from`` from which ``dev <= band_n`` holds until ``t_to``, s.
+
+    Args:
+        t: Sample times, s (sorted).
+        dev: ``|Fz - F_d|`` per sample, N.
+        t_from: Start of the search (the fault's end), s.
+        t_to: End of the window, s.
+        band_n: Band half width, N.
+        min_s: The in-band stretch must last at least this long, s.
+
+    Returns:
+        The delay, or None when the force is not back for ``min_s`` before ``t_to``.
+    """
+    sel = _window(t, t_from, t_to)
+    ts, ds = t[sel], dev[sel]
+    if ts.size == 0:
+        return None
+    outside = np.flatnonzero(ds > band_n)
+    first_in = ts[0] if outside.size == 0 else (
+        ts[outside[-1] + 1] if outside[-1] + 1 < ts.size else math.inf)
+    if t_to - first_in < min_s:
+        return None
+    return float(first_in - t_from)
+
+
+def judge(name: str, rec: Recording, t0: float, t_end: float, settings: CampaignSettings,
+          window_end: float | None = None) -> CaseResult:
+    """Figures of the window ``[t0, t_end + recover_s]`` of a recording (module docstring)."""
+    data = rec.arrays()
+    t1 = t_end + settings.recover_s if window_end is None else window_end
+    t, fz = data['t'], data['fz']
+    sel = _window(t, t0, t1)
+    dev = np.abs(fz - settings.desired_force_n)
+    probe = data['probe']
+    psel = probe[_window(probe[:, 1], t0, t1)] if len(probe) else probe
+    cycles = psel[-1, 2] - psel[0, 2] if len(psel) > 1 else 0.0
+    late = (psel[-1, 3] - psel[0, 3]) / cycles if cycles > 0 else math.nan
+    stale = (psel[-1, 5] - psel[0, 5]) / cycles if cycles > 0 else math.nan
+    last = probe[_window(probe[:, 1], t1 - 1.0, t1)] if len(probe) else probe
+    speed = 0.0
+    if len(last) > 1:
+        q, tt = last[:, 7:13], last[:, 1]
+        speed = float(np.max(np.abs(q[-1] - q[0])) / max(tt[-1] - tt[0], 1e-9))
+    ssel = _window(data['state_t'], t0, t1)
+    codes = data['state_phase'][ssel]
+    phases = [PHASE_NAMES.get(int(c), str(int(c))) for c in sorted(set(codes.tolist()))]
+    final = PHASE_NAMES.get(int(codes[-1]), '?') if codes.size else 'no state'
+    w0, w1 = _wall_of(rec, t0), _wall_of(rec, t1)
+    logs = [f'[{node}] {line}' for wall, node, line in rec.logs if w0 <= wall <= w1]
+    return CaseResult(
+        name=name, sim_start_s=t0, sim_end_s=t_end, window_end_s=t1,
+        max_dev_n=float(dev[sel].max()) if sel.any() else math.nan,
+        peak_n=float(np.abs(fz[sel]).max()) if sel.any() else math.nan,
+        back_s=back_in_band(t, dev, t_end, t1, settings.band_n, settings.in_band_s),
+        moving=speed > 1e-3, cmd_speed_rad_s=speed, late_fraction=float(late),
+        stale_fraction=float(stale), phases=phases, final_phase=final, logs=logs)
+
+
+def _wall_of(rec: Recording, t_sim: float) -> float:
+    w = np.array([p[0] for p in rec.probes])
+    t = np.array([p[1] for p in rec.probes])
+    return float(np.interp(t_sim, t, w)) if len(t) else math.nan
+
+
+@dataclass
+class CampaignResult:
+    """Figures of a campaign: the no-fault window and one row per fault."""
+
+    settings: CampaignSettings
+    baseline: list[CaseResult]
+    cases: list[CaseResult]
+    exit_codes: list[dict[str, int | None]]
+    recordings: list[Recording] = field(default_factory=list, repr=False)
+    load_average: list[float] = field(default_factory=list)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dictionary."""
+        settings = asdict(self.settings)
+        settings['overrides'] = {k: dict(v) for k, v in self.settings.overrides.items()}
+        return {'settings': settings, 'load_average': self.load_average,
+                'baseline': [asdict(c) for c in self.baseline],
+                'cases': [asdict(c) for c in self.cases], 'exit_codes': self.exit_codes}
+
+
+def markdown_table(result: CampaignResult) -> str:
+    """The campaign as a markdown table (one row per no-fault window and fault)."""
+    s = result.settings
+    lines = [f'F_d {s.desired_force_n} N, gain set {s.gain_set}, band +-{s.band_n} N, '
+             f'{s.cpu_hogs} CPU hogs, load average {result.load_average} (start, end)',
+             '', '| case | max \\|Fz - F_d\\| N | max \\|Fz\\| N | back in band | commands '
+             'moving | late cycles | cycles w/o new command | state |',
+             '|---|---|---|---|---|---|---|---|']
+    lines += [c.row() for c in result.baseline + result.cases]
+    return '\n'.join(lines) + '\n'
+
+
+def run_campaign(settings: CampaignSettings, faults: Sequence[Fault] = FAULTS, *,
+                 isolated: bool = False, output: TextIO | None = None) -> CampaignResult:
+    """Run ``faults`` (module docstring) and return the figures."""
+    sessions = [[f] for f in faults] if isolated else [list(faults)]
+    baseline, cases, codes, recordings = [], [], [], []
+    load = [os.getloadavg()[0]]
+    for group in sessions:
+        session = FaultSession(settings.node_overrides(), cpu_hogs=settings.cpu_hogs,
+                               output=output)
+        injections: list[Injection] = []
+        try:
+            session.start()
+            t_next = settings.first_fault_s
+            for fault in group:
+                session.wait_until(t_next)
+                inj = session.inject(fault)
+                session.wait_until(session.recording.sim_time(inj.wall_end)
+                                   + settings.recover_s)
+                injections.append(session.finish(inj))
+                t_next = injections[-1].sim_end + settings.recover_s + 0.2
+        finally:
+            codes.append(session.stop())
+        rec = session.recording
+        recordings.append(rec)
+        first = injections[0].sim_start if injections else session.sim_now
+        baseline.append(judge(f'no fault ({group[0].name} run)' if isolated else 'no fault',
+                              rec, settings.baseline_start_s, settings.baseline_start_s,
+                              settings, window_end=first))
+        cases += [judge(i.fault.name, rec, i.sim_start, i.sim_end, settings)
+                  for i in injections]
+    load.append(os.getloadavg()[0])
+    return CampaignResult(settings, baseline, cases, codes, recordings, load)

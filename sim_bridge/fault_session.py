@@ -1,0 +1,407 @@
+"""A real-time closed-loop session with a fault injector and a recorder (fault campaigns).
+
+:class:`FaultSession` starts the three nodes in **real-time** mode (the bridge wall-clock
+paced, like a hardware driver; the controller on the latest inputs), the bridge being
+:class:`sim_bridge.fault_bridge.FaultInjectingBridge`, plus ``cpu_hogs`` CPU-bound processes
+beside them if asked. In its own process it records, without any 1 kHz subscription of its
+own except ``~/state``:
+
+- the simulator's exact contact force along tool0 Z and the bridge's cycle counters (late
+  cycles, cycles without a new command, the held command) from ``/servo_bridge/probe``;
+- the controller's ``~/state`` (phase code, force error) with its receive time;
+- every log line of the nodes with its receive time.
+
+and injects the faults of :class:`Fault`: ``~/enable`` off for a while, SIGKILL + restart or
+SIGSTOP/SIGCONT of a node, a spoofed wrench then ``~/reset``, a faulty joint-state sample.
+
+Wall times are ``time.monotonic()``; :meth:`Recording.sim_time` maps them to simulation time
+through the probes' receive times.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+import os
+from pathlib import Path
+import signal
+import subprocess
+import sys
+import threading
+import time
+from typing import Any, TextIO
+
+import numpy as np
+
+from dobhsmic.tools.bringup import BringUp
+
+FAULT_BRIDGE_MODULE = 'sim_bridge.fault_bridge'
+CONTROLLER = 'hsmic_controller'
+OBSERVER = 'disturbance_observer'
+SPOOF_LEAD_S = 0.1
+HOG_CODE = 'while True:\n    pass\n'
+
+
+@dataclass(frozen=True)
+class Fault:
+    """One injected fault.
+
+    Attributes:
+        name: Case name (report row).
+        kind: ``hold`` (``~/enable`` off for ``duration_s``), ``restart`` (SIGKILL ``target``,
+            then start it again), ``stall`` (SIGSTOP ``target`` for ``duration_s``, then
+            SIGCONT), ``spoof_wrench`` (``value`` N published as the observer's fz, then
+            ``~/reset`` after ``duration_s``), ``joint_state`` (one faulty sample ``arg`` of
+            :data:`sim_bridge.fault_bridge.JOINT_STATE_FAULTS`).
+        duration_s: Length of the fault, s.
+        target: Node of ``restart`` / ``stall``.
+        arg: Joint-state fault name.
+        value: Spoofed fz, N.
+    """
+
+    name: str
+    kind: str
+    duration_s: float = 0.0
+    target: str = OBSERVER
+    arg: str = ''
+    value: float = 0.0
+
+
+@dataclass
+class Injection:
+    """When a fault was applied, in wall time (``time.monotonic()``) and simulation time.
+
+    Attributes:
+        fault: The fault.
+        wall_start: Wall time the fault began.
+        wall_end: Wall time the fault was removed (the disturbance ended).
+        sim_start: Simulation time at ``wall_start``, s.
+        sim_end: Simulation time at ``wall_end``, s.
+    """
+
+    fault: Fault
+    wall_start: float
+    wall_end: float
+    sim_start: float = float('nan')
+    sim_end: float = float('nan')
+
+
+@dataclass
+class Recording:
+    """What a session recorded (appended to by the ROS callbacks; see the module docstring).
+
+    Attributes:
+        contact: ``(t_s, fz_n)`` of every cycle the probes carried.
+        probes: ``(wall, t_s, cycle, late_cycles, commands, stale_cycles, injected, q(6))``.
+        states: ``(wall, phase_code, force_error_n)`` of ``~/state``.
+        logs: ``(wall, node, line)``.
+    """
+
+    contact: list[tuple[float, float]] = field(default_factory=list)
+    probes: list[tuple[float, ...]] = field(default_factory=list)
+    states: list[tuple[float, float, float]] = field(default_factory=list)
+    logs: list[tuple[float, str, str]] = field(default_factory=list)
+
+    def sim_time(self, wall: float) -> float:
+        """Simulation time at wall time ``wall`` (interpolated over the probes), s."""
+        if not self.probes:
+            return float('nan')
+        w = np.array([p[0] for p in self.probes])
+        t = np.array([p[1] for p in self.probes])
+        return float(np.interp(wall, w, t))
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The recording as arrays sorted by time (``t``/``fz``, ``probe``, ``state``)."""
+        contact = np.array(sorted(set(self.contact)), dtype=float).reshape(-1, 2)
+        probes = np.array(self.probes, dtype=float).reshape(-1, 13)
+        states = np.array(self.states, dtype=float).reshape(-1, 3)
+        state_t = np.array([self.sim_time(w) for w in states[:, 0]]) if len(states) else \
+            np.zeros(0)
+        return {'t': contact[:, 0], 'fz': contact[:, 1], 'probe': probes,
+                'state_t': state_t, 'state_phase': states[:, 1],
+                'state_force_error': states[:, 2]}
+
+
+class _FaultBringUp(BringUp):
+    """:class:`BringUp` with the fault bridge, per-line receive times and node restarts."""
+
+    def __init__(self, recording: Recording, **kwargs: Any) -> None:
+        super().__init__(**kwargs)
+        self.recording = recording
+
+    def command(self, node: str, overrides_file: Path) -> list[str]:
+        argv = super().command(node, overrides_file)
+        if node != 'servo_bridge':
+            return argv
+        ros = argv.index('--ros-args')
+        return [sys.executable, '-m', FAULT_BRIDGE_MODULE, *argv[ros:]]
+
+    def _forward(self, node: str, proc: subprocess.Popen[str]) -> None:
+        assert proc.stdout is not None  # noqa: S101 - set by Popen(stdout=PIPE)
+        for line in proc.stdout:
+            line = line.rstrip('\n')
+            with self._lock:
+                self.lines[node].append(line)
+                self.recording.logs.append((time.monotonic(), node, line))
+                if self.output is not None and (self.log_filter is None
+                                                or self.log_filter(node, line)):
+                    print(f'[{node}] {line}', file=self.output, flush=True)
+
+    def restart(self, node: str) -> None:
+        """Start ``node`` again (after it exited) with the same command and environment."""
+        assert self._tmp is not None  # noqa: S101 - only between start() and stop()
+        env = dict(os.environ)
+        env.update(self.extra_env)
+        env['PYTHONUNBUFFERED'] = '1'
+        env.setdefault('RCUTILS_COLORIZED_OUTPUT', '0')
+        argv = self.command(node, Path(self._tmp.name) / f'{node}_overrides.yaml')
+        proc = subprocess.Popen(argv, env=env, stdout=subprocess.PIPE,
+                                stderr=subprocess.STDOUT, text=True, bufsize=1,
+                                start_new_session=True)
+        self.processes[node] = proc
+        thread = threading.Thread(target=self._forward, args=(node, proc), daemon=True)
+        thread.start()
+        self._threads.append(thread)
+
+
+class FaultSession:
+    """Real-time bring-up + recorder + fault injector (module docstring).
+
+    Args:
+        overrides: ``{node: {parameter: value}}`` for the three nodes.
+        cpu_hogs: CPU-bound processes started beside the nodes.
+        output: Where node logs are forwarded (None: kept in the recording only).
+    """
+
+    def __init__(self, overrides: Mapping[str, Mapping[str, Any]], *, cpu_hogs: int = 0,
+                 output: TextIO | None = None) -> None:
+        self.recording = Recording()
+        params = {k: dict(v) for k, v in overrides.items()}
+        # The bridge waits for the observer, the controller and this recorder's probe.
+        params.setdefault('servo_bridge', {}).setdefault('min_subscribers', 2)
+        self.up = _FaultBringUp(self.recording, mode='realtime', overrides=params,
+                                output=output)
+        self.cpu_hogs = cpu_hogs
+        self.hogs: list[subprocess.Popen[bytes]] = []
+        self._ctx: Any = None
+        self._node: Any = None
+        self._executor: Any = None
+        self._thread: threading.Thread | None = None
+        self._running = False
+        self._clients: dict[str, Any] = {}
+
+    # ------------------------------------------------------------------ life cycle
+
+    def start(self, timeout_s: float = 60.0) -> None:
+        """Start the hogs, the recorder and the nodes; return once probes arrive.
+
+        Raises:
+            RuntimeError: When no probe arrives within ``timeout_s`` (a node failed).
+        """
+        for _ in range(self.cpu_hogs):
+            self.hogs.append(subprocess.Popen([sys.executable, '-S', '-c', HOG_CODE]))
+        self._start_ros()
+        self.up.start()
+        deadline = time.monotonic() + timeout_s
+        while not self.recording.probes:
+            if time.monotonic() > deadline or self.up.crashed():
+                raise RuntimeError(f'fault session: expected probes from the bridge within '
+                                   f'{timeout_s} s, got none (exit codes {self.up.poll()})')
+            time.sleep(0.05)
+
+    def _start_ros(self) -> None:
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+        from std_msgs.msg import Float64MultiArray
+
+        self._ctx = rclpy.Context()
+        rclpy.init(context=self._ctx)
+        self._node = rclpy.create_node('fault_session', context=self._ctx)
+        qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+        self._node.create_subscription(Float64MultiArray, '/servo_bridge/probe',
+                                       self._on_probe, qos)
+        self._node.create_subscription(Float64MultiArray, f'/{CONTROLLER}/state',
+                                       self._on_state, qos)
+        self._executor = SingleThreadedExecutor(context=self._ctx)
+        self._executor.add_node(self._node)
+        self._running = True
+        self._thread = threading.Thread(target=self._spin, daemon=True)
+        self._thread.start()
+
+    def _spin(self) -> None:
+        while self._running and self._ctx.ok():
+            self._executor.spin_once(timeout_sec=0.05)
+
+    def stop(self) -> dict[str, int | None]:
+        """Stop the nodes, the recorder and the hogs; return the nodes' exit codes."""
+        try:
+            codes = self.up.stop()
+        finally:
+            self._running = False
+            if self._thread is not None:
+                self._thread.join(2.0)
+            if self._node is not None:
+                self._executor.shutdown()
+                self._node.destroy_node()
+                self._ctx.try_shutdown()
+            for hog in self.hogs:
+                hog.kill()
+                hog.wait()
+            self.hogs = []
+        return codes
+
+    def __enter__(self) -> FaultSession:
+        self.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop()
+
+    # ------------------------------------------------------------------ recording
+
+    def _on_probe(self, msg: Any) -> None:
+        data = msg.data
+        wall = time.monotonic()
+        self.recording.probes.append((wall, *data[:12]))
+        pairs = data[12:]
+        self.recording.contact.extend(zip(pairs[0::2], pairs[1::2]))
+
+    def _on_state(self, msg: Any) -> None:
+        data = msg.data
+        self.recording.states.append((time.monotonic(), float(data[13]), float(data[0])))
+
+    @property
+    def sim_now(self) -> float:
+        """Simulation time of the latest probe, s."""
+        probes = self.recording.probes
+        return float(probes[-1][1]) if probes else float('nan')
+
+    def wait_until(self, t_sim_s: float, timeout_s: float = 600.0) -> None:
+        """Block until the simulation time reaches ``t_sim_s``.
+
+        Raises:
+            RuntimeError: When the bridge stops advancing (timeout or a crashed bridge).
+        """
+        deadline = time.monotonic() + timeout_s
+        while not self.sim_now >= t_sim_s:
+            if time.monotonic() > deadline or self.up.poll().get('servo_bridge') is not None:
+                raise RuntimeError(f'fault session: expected sim time {t_sim_s} s, got '
+                                   f'{self.sim_now} s (bridge {self.up.poll()})')
+            time.sleep(0.01)
+
+    # ------------------------------------------------------------------ injection
+
+    def inject(self, fault: Fault) -> Injection:
+        """Apply ``fault`` (blocking for its duration) and return when it was applied."""
+        handler = getattr(self, f'_inject_{fault.kind}', None)
+        if handler is None:
+            raise ValueError(f'fault kind: expected hold, restart, stall, spoof_wrench or '
+                             f'joint_state, got {fault.kind!r}')
+        start = handler(fault)
+        return Injection(fault, start, time.monotonic())
+
+    def _inject_hold(self, fault: Fault) -> float:
+        from std_srvs.srv import SetBool
+
+        self._client(SetBool, f'/{CONTROLLER}/enable')  # discovered before the clock starts
+        start = time.monotonic()
+        self.call_enable(False)
+        time.sleep(fault.duration_s)
+        self.call_enable(True)
+        return start
+
+    def _inject_restart(self, fault: Fault) -> float:
+        start = time.monotonic()
+        proc = self.up.processes[fault.target]
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(10.0)
+        n_lines = len(self.up.lines[fault.target])
+        self.up.restart(fault.target)
+        deadline = time.monotonic() + 60.0  # up again: its start-up line was logged
+        while len(self.up.lines[fault.target]) == n_lines and time.monotonic() < deadline:
+            time.sleep(0.01)
+        return start
+
+    def _inject_stall(self, fault: Fault) -> float:
+        start = time.monotonic()
+        proc = self.up.processes[fault.target]
+        proc.send_signal(signal.SIGSTOP)
+        time.sleep(fault.duration_s)
+        proc.send_signal(signal.SIGCONT)
+        return start
+
+    def _inject_spoof_wrench(self, fault: Fault) -> float:
+        from geometry_msgs.msg import WrenchStamped
+        from std_srvs.srv import Trigger
+
+        self._client(Trigger, f'/{CONTROLLER}/reset')
+        pub = self._node.create_publisher(WrenchStamped, f'/{OBSERVER}/wrench', 100)
+        deadline = time.monotonic() + 5.0
+        while pub.get_subscription_count() < 1 and time.monotonic() < deadline:
+            time.sleep(0.01)
+        msg = WrenchStamped()
+        msg.header.frame_id = 'tool0'
+        msg.wrench.force.z = float(fault.value)
+        start = time.monotonic()
+        # Stamped ahead of the latest probe (which lags the bridge by up to a few 10 ms), so
+        # the controller does not drop it as older than the observer's latest wrench.
+        for i in range(10):
+            t_ns = int(round((self.sim_now + SPOOF_LEAD_S + 0.001 * i) * 1e9))
+            msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(t_ns, 1_000_000_000)
+            pub.publish(msg)
+            time.sleep(0.001)
+        time.sleep(fault.duration_s)
+        self.call_reset()
+        self._node.destroy_publisher(pub)
+        return start
+
+    def _inject_joint_state(self, fault: Fault) -> float:
+        from std_msgs.msg import String
+
+        pub = self._node.create_publisher(String, '/servo_bridge/inject/joint_state_fault', 10)
+        deadline = time.monotonic() + 5.0
+        while pub.get_subscription_count() < 1 and time.monotonic() < deadline:
+            time.sleep(0.01)
+        start = time.monotonic()
+        pub.publish(String(data=fault.arg))
+        time.sleep(0.05)
+        self._node.destroy_publisher(pub)
+        return start
+
+    def _client(self, srv_type: Any, name: str, timeout_s: float = 10.0) -> Any:
+        client = self._clients.get(name)
+        if client is None:
+            client = self._node.create_client(srv_type, name)
+            self._clients[name] = client
+        if not client.wait_for_service(timeout_sec=timeout_s):
+            raise RuntimeError(f'fault session: expected the service {name}, got none')
+        return client
+
+    def _call(self, srv_type: Any, name: str, request: Any, timeout_s: float = 5.0) -> Any:
+        future = self._client(srv_type, name).call_async(request)
+        deadline = time.monotonic() + timeout_s
+        while not future.done():
+            if time.monotonic() > deadline:
+                raise RuntimeError(f'fault session: expected a response of {name} within '
+                                   f'{timeout_s} s, got none')
+            time.sleep(0.002)
+        return future.result()
+
+    def call_enable(self, enabled: bool) -> Any:
+        """Call ``/hsmic_controller/enable`` and return the response."""
+        from std_srvs.srv import SetBool
+
+        return self._call(SetBool, f'/{CONTROLLER}/enable', SetBool.Request(data=enabled))
+
+    def call_reset(self) -> Any:
+        """Call ``/hsmic_controller/reset`` and return the response."""
+        from std_srvs.srv import Trigger
+
+        return self._call(Trigger, f'/{CONTROLLER}/reset', Trigger.Request())
+
+    def finish(self, injection: Injection) -> Injection:
+        """Fill the simulation times of ``injection`` (call once probes cover its end)."""
+        injection.sim_start = self.recording.sim_time(injection.wall_start)
+        injection.sim_end = self.recording.sim_time(injection.wall_end)
+        return injection
