@@ -1,0 +1,215 @@
+"""Timing and plausibility of a stream of stamped samples, judged from their stamps.
+
+A driver publishes joint states stamped with its clock; the observer and the controller never
+assume that samples are exactly ``dt`` apart. :class:`SampleTimeline` classifies each sample
+(without changing its state; :meth:`SampleTimeline.commit` records an accepted one):
+
+- ``dt_s`` is the stamp difference to the previous accepted sample; ``missed`` the number of
+  nominal periods missing in between (``round(dt / nominal_dt) - 1``), counted;
+- ``gap`` is true when ``dt_s > gap_s``: the caller documents what a gap does (the observer
+  restarts warm, the controller holds and re-engages);
+- a stamp equal to the last accepted one is a ``duplicate``, an older one ``out_of_order``;
+- a stamp further ahead than the wall time elapsed since the previous accepted sample
+  justifies (by more than ``max_future_s``) is a ``future_stamp``. This needs no clock shared
+  with the driver (sim time, system time or a robot's own clock all work), and it accepts a
+  driver that stalled and resumed (its stamps and the wall clock both advanced);
+- a stream that keeps arriving older than the last accepted stamp (``resync_samples``
+  consecutive ``out_of_order`` samples, increasing among themselves: a driver restarted its
+  clock, or an accepted first sample was itself in the future) is re-synchronised: the
+  sample is accepted with ``resync`` set, and the caller restarts what depends on continuity.
+
+:func:`check_effort` rejects efforts beyond the model's effort limits (URDF) times
+``effort_limit_factor`` (a small margin for the noise of a current-based torque signal).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import math
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import NDArray
+
+from dobhsmic.core.errors import ConfigError, as_float, require
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class SampleCheckConfig:
+    """Thresholds of :class:`SampleTimeline` and :func:`check_effort`.
+
+    Attributes:
+        nominal_dt_s: Nominal sample period (> 0), s.
+        gap_s: A stamp difference above this is a gap (> ``nominal_dt_s``), s.
+        max_future_s: Tolerance of a stamp ahead of the elapsed wall time (> 0), s.
+        resync_samples: Consecutive increasing out-of-order samples that re-synchronise the
+            stream (>= 2).
+        effort_limit_factor: Efforts above this times the URDF effort limit are rejected
+            (>= 1).
+    """
+
+    nominal_dt_s: float = 0.001
+    gap_s: float = 0.05
+    max_future_s: float = 0.1
+    resync_samples: int = 50
+    effort_limit_factor: float = 1.05
+
+    def __post_init__(self) -> None:
+        dt = as_float('nominal_dt_s', self.nominal_dt_s, positive=True)
+        gap = as_float('gap_s', self.gap_s, positive=True)
+        require(gap > dt, ConfigError, f'gap_s: expected more than nominal_dt_s = {dt}, '
+                f'got {gap}')
+        as_float('max_future_s', self.max_future_s, positive=True)
+        require(isinstance(self.resync_samples, int) and self.resync_samples >= 2,
+                ConfigError, f'resync_samples: expected an integer >= 2, got '
+                f'{self.resync_samples!r}')
+        factor = as_float('effort_limit_factor', self.effort_limit_factor, positive=True)
+        require(factor >= 1.0, ConfigError,
+                f'effort_limit_factor: expected a number >= 1, got {factor}')
+
+
+class SampleVerdict(NamedTuple):
+    """How :meth:`SampleTimeline.classify` judged one sample.
+
+    Attributes:
+        accepted: The sample may be used.
+        reason: ``''`` (accepted), ``'duplicate'``, ``'out_of_order'`` or ``'future_stamp'``.
+        stamp_ns: The sample's stamp, ns.
+        arrival_s: Its arrival (wall) time, s.
+        dt_s: Stamp difference to the previous accepted sample (``nominal_dt_s`` for the first
+            or a re-synchronised one), s.
+        missed: Nominal periods missing before this sample.
+        gap: ``dt_s > gap_s``.
+        resync: The stream was re-synchronised at this sample.
+        detail: Figures for a log line ("expected ..., got ...").
+    """
+
+    accepted: bool
+    reason: str
+    stamp_ns: int
+    arrival_s: float
+    dt_s: float
+    missed: int
+    gap: bool
+    resync: bool
+    detail: str
+
+
+class SampleTimeline:
+    """Classifies stamped samples of one stream (module docstring).
+
+    Args:
+        config: Thresholds.
+
+    Attributes:
+        accepted: Samples committed.
+        missed: Nominal periods missing between committed samples.
+        gaps: Committed samples that followed a gap.
+        resyncs: Re-synchronisations.
+        last_dt_s: ``dt_s`` of the last committed sample.
+    """
+
+    def __init__(self, config: SampleCheckConfig | None = None) -> None:
+        self.config = config or SampleCheckConfig()
+        self._nominal_ns = self.config.nominal_dt_s * 1e9
+        self.last_stamp_ns: int | None = None
+        self.last_arrival_s = 0.0
+        self._behind_run = 0
+        self._behind_last_ns: int | None = None
+        self.accepted = 0
+        self.missed = 0
+        self.gaps = 0
+        self.resyncs = 0
+        self.last_dt_s = self.config.nominal_dt_s
+
+    def reset(self) -> None:
+        """Forget the stream (the next sample is accepted as a first one)."""
+        self.last_stamp_ns = None
+        self._behind_run = 0
+        self._behind_last_ns = None
+
+    def classify(self, stamp_ns: int, arrival_s: float) -> SampleVerdict:
+        """Judge a sample (the timeline changes only in :meth:`commit`).
+
+        Only the count of consecutive out-of-order samples, which leads to a
+        re-synchronisation, is updated here.
+
+        Args:
+            stamp_ns: Header stamp, ns.
+            arrival_s: Wall time of its arrival (any monotonic clock), s.
+
+        Returns:
+            The verdict.
+        """
+        cfg = self.config
+        last = self.last_stamp_ns
+        if last is None:
+            return SampleVerdict(True, '', stamp_ns, arrival_s, cfg.nominal_dt_s, 0, False,
+                                 False, '')
+        delta_ns = stamp_ns - last
+        if delta_ns <= 0:
+            return self._behind(stamp_ns, arrival_s, delta_ns)
+        self._behind_run = 0
+        self._behind_last_ns = None
+        elapsed_s = max(arrival_s - self.last_arrival_s, 0.0)
+        dt_s = delta_ns * 1e-9
+        if dt_s > elapsed_s + cfg.max_future_s:
+            return SampleVerdict(False, 'future_stamp', stamp_ns, arrival_s, dt_s, 0, False,
+                                 False, f'expected a stamp at most {elapsed_s:.3f} s + '
+                                 f'{cfg.max_future_s} s after the last one, got {dt_s:.3f} s')
+        missed = max(int(round(delta_ns / self._nominal_ns)) - 1, 0)
+        return SampleVerdict(True, '', stamp_ns, arrival_s, dt_s, missed, dt_s > cfg.gap_s,
+                             False, f'{dt_s * 1e3:.1f} ms since the last sample' if missed
+                             else '')
+
+    def _behind(self, stamp_ns: int, arrival_s: float, delta_ns: int) -> SampleVerdict:
+        cfg = self.config
+        reason = 'duplicate' if delta_ns == 0 else 'out_of_order'
+        if reason == 'out_of_order':
+            if self._behind_last_ns is None or stamp_ns > self._behind_last_ns:
+                self._behind_run += 1
+            else:
+                self._behind_run = 1
+            self._behind_last_ns = stamp_ns
+            if self._behind_run >= cfg.resync_samples:
+                return SampleVerdict(True, '', stamp_ns, arrival_s, cfg.nominal_dt_s, 0, False,
+                                     True, f'{self._behind_run} consecutive samples older '
+                                     f'than the last accepted stamp by {-delta_ns * 1e-9:.3f} s:'
+                                     ' the stream restarted its clock')
+        return SampleVerdict(False, reason, stamp_ns, arrival_s, 0.0, 0, False, False,
+                             f'expected a stamp newer than {self.last_stamp_ns} ns, got '
+                             f'{stamp_ns} ns')
+
+    def commit(self, verdict: SampleVerdict) -> None:
+        """Record an accepted sample (counts missed samples, gaps and re-synchronisations)."""
+        if not verdict.accepted:
+            return
+        self.last_stamp_ns = verdict.stamp_ns
+        self.last_arrival_s = verdict.arrival_s
+        self._behind_run = 0
+        self._behind_last_ns = None
+        self.accepted += 1
+        self.missed += verdict.missed
+        self.gaps += int(verdict.gap)
+        self.resyncs += int(verdict.resync)
+        self.last_dt_s = verdict.dt_s
+
+
+def check_effort(tau_nm: Array, effort_limit_nm: Array, factor: float) -> str:
+    """Return ``''`` when every ``|tau_i| <= factor * limit_i``, else an "expected X, got Y".
+
+    Args:
+        tau_nm: Joint efforts (n,), N m.
+        effort_limit_nm: The model's effort limits (n,), N m (0 or Inf: no limit).
+        factor: Margin factor (>= 1).
+
+    Returns:
+        The reason for rejecting the sample, or ``''``.
+    """
+    for i, (tau, limit) in enumerate(zip(tau_nm.tolist(), effort_limit_nm.tolist())):
+        if limit > 0.0 and math.isfinite(limit) and abs(tau) > factor * limit:
+            return (f'expected |effort[{i}]| <= {factor:g} x {limit:g} N m (URDF effort limit),'
+                    f' got {tau:.6g} N m')
+    return ''
