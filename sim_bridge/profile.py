@@ -21,14 +21,18 @@ import yaml
 from dobhsmic.core.errors import ConfigError, as_vector, require
 from dobhsmic.core.paths import share_file
 
-Vector6 = tuple[float, float, float, float, float, float]
+Vector6 = tuple[float, ...]
+"""One value per joint (six for the RB03A1-like arm the shipped profiles describe)."""
 Vector3 = tuple[float, float, float]
 
 PROFILE_DIR = 'config/profiles'
 
 
-def _vec(name: str, value: Any, size: int, *, positive: bool = False,
+def _vec(name: str, value: Any, size: int | None, *, positive: bool = False,
          nonnegative: bool = False) -> tuple[float, ...]:
+    """Validate a vector of ``size`` values (``None``: one per joint, any length >= 1)."""
+    if size is None:
+        size = max(1, len(value)) if isinstance(value, (list, tuple)) else 1
     arr = as_vector(name, value, size)
     if positive:
         require(bool(np.all(arr > 0.0)), ConfigError,
@@ -102,8 +106,8 @@ class SignalConfig:
     velocity_noise_std_rad_s: float = 0.0
 
     def __post_init__(self) -> None:
-        _vec('signals.torque_noise_std_nm', self.torque_noise_std_nm, 6, nonnegative=True)
-        _vec('signals.torque_ripple_amplitude_nm', self.torque_ripple_amplitude_nm, 6,
+        _vec('signals.torque_noise_std_nm', self.torque_noise_std_nm, None, nonnegative=True)
+        _vec('signals.torque_ripple_amplitude_nm', self.torque_ripple_amplitude_nm, None,
              nonnegative=True)
         require(isinstance(self.torque_ripple_harmonic, int)
                 and self.torque_ripple_harmonic >= 0, ConfigError,
@@ -141,8 +145,8 @@ class FrictionConfig:
     sign_velocity_rad_s: float = 1e-3
 
     def __post_init__(self) -> None:
-        _vec('friction.coulomb_nm', self.coulomb_nm, 6, nonnegative=True)
-        _vec('friction.viscous_nm_s_rad', self.viscous_nm_s_rad, 6, nonnegative=True)
+        _vec('friction.coulomb_nm', self.coulomb_nm, None, nonnegative=True)
+        _vec('friction.viscous_nm_s_rad', self.viscous_nm_s_rad, None, nonnegative=True)
         require(math.isfinite(self.stribeck_peak_ratio) and self.stribeck_peak_ratio >= 1.0,
                 ConfigError, 'friction.stribeck_peak_ratio: expected a number >= 1, got '
                 f'{self.stribeck_peak_ratio!r}')
@@ -209,7 +213,7 @@ class NominalModelConfig:
     viscous_scale: float = 1.0
 
     def __post_init__(self) -> None:
-        _vec('nominal_model.link_mass_scale', self.link_mass_scale, 6, positive=True)
+        _vec('nominal_model.link_mass_scale', self.link_mass_scale, None, positive=True)
         _nonnegative('nominal_model.com_shift_m', self.com_shift_m)
         _positive('nominal_model.tool_mass_kg', self.tool_mass_kg)
         _nonnegative('nominal_model.coulomb_scale', self.coulomb_scale)
@@ -247,6 +251,16 @@ class SimProfile:
                 f'name: expected a non-empty string, got {self.name!r}')
         _positive('physics_dt_s', self.physics_dt_s)
         _positive('control_dt_s', self.control_dt_s)
+        per_joint = {'friction.coulomb_nm': self.friction.coulomb_nm,
+                     'friction.viscous_nm_s_rad': self.friction.viscous_nm_s_rad,
+                     'signals.torque_noise_std_nm': self.signals.torque_noise_std_nm,
+                     'signals.torque_ripple_amplitude_nm': self.signals.torque_ripple_amplitude_nm,
+                     'nominal_model.link_mass_scale': self.nominal_model.link_mass_scale}
+        size = len(self.friction.coulomb_nm)
+        for key, values in per_joint.items():
+            require(len(values) == size, ConfigError,
+                    f'{key}: expected {size} values (one per joint, as friction.coulomb_nm), '
+                    f'got {len(values)}')
         ratio = self.control_dt_s / self.physics_dt_s
         require(abs(ratio - round(ratio)) < 1e-9 and round(ratio) >= 1, ConfigError,
                 f'physics_dt_s: expected a divisor of control_dt_s = {self.control_dt_s} s, '

@@ -71,9 +71,10 @@ Array = NDArray[np.float64]
 
 
 class CascadeServo:
-    """Six cascade drives with shared timing (see module docstring).
+    """One cascade drive per joint with shared timing (see module docstring).
 
-    The per-cycle arithmetic works on Python float lists (6 elements: faster than numpy).
+    The per-cycle arithmetic works on Python float lists (``n`` elements, one per joint:
+    faster than numpy); ``n`` is the length of ``reference_inertia_kg_m2``.
 
     Attributes:
         kp_1_s: Position gain per joint (1/s).
@@ -101,13 +102,14 @@ class CascadeServo:
             ConfigError: On non-positive inertia or saturation.
         """
         inertia = np.asarray(reference_inertia_kg_m2, dtype=np.float64)
-        require(inertia.shape == (6,) and bool(np.all(inertia > 0.0)), ConfigError,
-                f'reference inertia: expected 6 values > 0, got {inertia.tolist()}')
+        require(inertia.ndim == 1 and inertia.size >= 1 and bool(np.all(inertia > 0.0)),
+                ConfigError, f'reference inertia: expected n values > 0, got {inertia.tolist()}')
+        self.n = n = int(inertia.size)
         self.tau_max_nm = np.asarray(tau_max_nm, dtype=np.float64).copy()
-        require(self.tau_max_nm.shape == (6,) and bool(np.all(self.tau_max_nm > 0.0)),
-                ConfigError, f'tau_max_nm: expected 6 values > 0, got {self.tau_max_nm}')
+        require(self.tau_max_nm.shape == (n,) and bool(np.all(self.tau_max_nm > 0.0)),
+                ConfigError, f'tau_max_nm: expected {n} values > 0, got {self.tau_max_nm}')
         self.config = config
-        self.kp_1_s = np.full(6, 2.0 * math.pi * config.position_bandwidth_hz)
+        self.kp_1_s = np.full(n, 2.0 * math.pi * config.position_bandwidth_hz)
         self.kv_nm_s_rad = inertia * 2.0 * math.pi * config.velocity_bandwidth_hz
         self.ti_s = float(config.velocity_integral_time_s)
         self.lower_rad = np.asarray(lower_rad, dtype=np.float64).copy()
@@ -123,11 +125,11 @@ class CascadeServo:
         self._substeps = max(1, int(round(self.control_dt_s / self.physics_dt_s)))
         # v_ff * T recovers the command increment when feed-forward is on.
         self._interp_gain = self.control_dt_s if config.velocity_feedforward else 0.0
-        self._ctrl_steps: list[list[float]] = [[0.0] * 6]
-        self._integral_nm = [0.0] * 6
-        self._q_applied = [0.0] * 6
-        self._v_ff = [0.0] * 6
-        self._ctrl = [0.0] * 6
+        self._ctrl_steps: list[list[float]] = [[0.0] * n]
+        self._integral_nm = [0.0] * n
+        self._q_applied = [0.0] * n
+        self._v_ff = [0.0] * n
+        self._ctrl = [0.0] * n
         self._queue: deque[list[float]] = deque()
         self.clamp_count = 0
 
@@ -152,42 +154,45 @@ class CascadeServo:
         return self._ctrl
 
     def configure_actuators(self, model: mujoco.MjModel) -> None:
-        """Turn the six motor actuators into the affine P part with torque saturation.
+        """Turn the first ``n`` (motor) actuators into the affine P part with saturation.
+
+        Actuators after the first ``n`` (e.g. a gripper's finger holders) are left alone.
 
         Args:
-            model: The MuJoCo model with actuators ``joint_i_motor`` in joint order.
+            model: The MuJoCo model with the arm's motor actuators first, in joint order.
 
         Raises:
-            ConfigError: When the model does not have 6 actuators.
+            ConfigError: When the model has fewer than ``n`` actuators.
         """
-        require(model.nu == 6, ConfigError, f'actuators: expected 6, got {model.nu}')
-        model.actuator_gaintype[:] = mujoco.mjtGain.mjGAIN_FIXED
-        model.actuator_biastype[:] = mujoco.mjtBias.mjBIAS_AFFINE
-        model.actuator_gainprm[:] = 0.0
-        model.actuator_gainprm[:, 0] = 1.0
-        model.actuator_biasprm[:] = 0.0
-        model.actuator_biasprm[:, 1] = -np.array(self._kvkp)
-        model.actuator_biasprm[:, 2] = -self.kv_nm_s_rad
-        model.actuator_ctrllimited[:] = 0
-        model.actuator_forcelimited[:] = 1
-        model.actuator_forcerange[:, 0] = -self.tau_max_nm
-        model.actuator_forcerange[:, 1] = self.tau_max_nm
+        n = self.n
+        require(model.nu >= n, ConfigError, f'actuators: expected at least {n}, got {model.nu}')
+        model.actuator_gaintype[:n] = mujoco.mjtGain.mjGAIN_FIXED
+        model.actuator_biastype[:n] = mujoco.mjtBias.mjBIAS_AFFINE
+        model.actuator_gainprm[:n] = 0.0
+        model.actuator_gainprm[:n, 0] = 1.0
+        model.actuator_biasprm[:n] = 0.0
+        model.actuator_biasprm[:n, 1] = -np.array(self._kvkp)
+        model.actuator_biasprm[:n, 2] = -self.kv_nm_s_rad
+        model.actuator_ctrllimited[:n] = 0
+        model.actuator_forcelimited[:n] = 1
+        model.actuator_forcerange[:n, 0] = -self.tau_max_nm
+        model.actuator_forcerange[:n, 1] = self.tau_max_nm
 
     def reset(self, q_rad: Array, tau_hold_nm: Array | None = None) -> None:
         """Hold ``q_rad``: fill the command FIFO with it and preload the integrator.
 
         Args:
-            q_rad: Position to hold (6,).
+            q_rad: Position to hold (n,).
             tau_hold_nm: Torque the integrator should output at rest (gravity and contact
                 load); zero if omitted.
         """
         q = np.clip(np.asarray(q_rad, dtype=np.float64), self.lower_rad, self.upper_rad)
         self._q_applied = q.tolist()
-        self._v_ff = [0.0] * 6
+        self._v_ff = [0.0] * self.n
         self._queue.clear()
         for _ in range(self.config.command_delay_cycles):
             self._queue.append(q.tolist())
-        hold = np.zeros(6) if tau_hold_nm is None else np.asarray(tau_hold_nm, dtype=float)
+        hold = np.zeros(self.n) if tau_hold_nm is None else np.asarray(tau_hold_nm, dtype=float)
         self._integral_nm = np.clip(hold, -self.tau_max_nm, self.tau_max_nm).tolist()
         self.clamp_count = 0
         self._update_ctrl()
@@ -196,7 +201,7 @@ class CascadeServo:
         """Receive this cycle's command; select and apply the one due in this cycle.
 
         Args:
-            q_command_rad: Commanded joint positions (6 finite floats).
+            q_command_rad: Commanded joint positions (n finite floats).
 
         Returns:
             True when the command was outside the joint limits and was clamped.
@@ -277,7 +282,7 @@ class CascadeServo:
             second_nm: Applied torque of the second.
 
         Returns:
-            ``tau_avg = 0.5 * (first + second)`` (6 floats), the value integrated.
+            ``tau_avg = 0.5 * (first + second)`` (n floats), the value integrated.
         """
         a = self._alpha
         tau_avg: list[float] = []
@@ -294,11 +299,11 @@ class CascadeServo:
         """Drive torque for a state with the current cycle's command (reference formula).
 
         Args:
-            q_rad: Joint positions (6,).
-            dq_rad_s: Joint velocities (6,).
+            q_rad: Joint positions (n,).
+            dq_rad_s: Joint velocities (n,).
 
         Returns:
-            ``clip(ctrl - Kv Kp q - Kv dq, -tau_max, tau_max)`` (6,), N m.
+            ``clip(ctrl - Kv Kp q - Kv dq, -tau_max, tau_max)`` (n,), N m.
         """
         tau = (np.array(self._ctrl) - np.array(self._kvkp) * q_rad
                - self.kv_nm_s_rad * dq_rad_s)

@@ -26,6 +26,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
+from dobhsmic.core.errors import ConfigError, require
 from sim_bridge.profile import FtSensorConfig, SignalConfig
 
 Array = NDArray[np.float64]
@@ -64,7 +65,8 @@ class _NoiseBlock:
 class SignalModel:
     """Encoder, velocity, effort and F/T measurement models with seeded noise.
 
-    The per-cycle methods work on Python float lists of 6 elements (faster than numpy).
+    The per-cycle methods work on Python float lists of ``n`` elements, one per joint
+    (faster than numpy); ``n`` is the length of ``reduction_ratio``.
     """
 
     def __init__(self, signals: SignalConfig, ft_sensor: FtSensorConfig,
@@ -74,16 +76,24 @@ class SignalModel:
         Args:
             signals: Motor-signal configuration.
             ft_sensor: F/T sensor noise.
-            reduction_ratio: N per joint.
+            reduction_ratio: N per joint (its length is the number of joints).
             seed: The one seed of every random draw.
+
+        Raises:
+            ConfigError: When the per-joint profile vectors do not have one value per joint.
         """
+        self.n = n = int(np.asarray(reduction_ratio).shape[0])
+        for key in ('torque_noise_std_nm', 'torque_ripple_amplitude_nm'):
+            size = len(getattr(signals, key))
+            require(size == n, ConfigError,
+                    f'signals.{key}: expected {n} values (one per joint), got {size}')
         self.signals = signals
         self.ft_sensor = ft_sensor
         self.reduction_ratio = np.asarray(reduction_ratio, dtype=np.float64).copy()
         bits = signals.encoder_bits_per_motor_rev
         self._quantize = bits > 0
         self.encoder_resolution_rad = (2.0 * math.pi / (2.0 ** bits * self.reduction_ratio)
-                                       if bits > 0 else np.zeros(6))
+                                       if bits > 0 else np.zeros(n))
         self._res = self.encoder_resolution_rad.tolist()
         self._inv_res = [1.0 / r if r > 0.0 else 0.0 for r in self._res]
         self.ripple_amplitude_nm = np.array(signals.torque_ripple_amplitude_nm)
@@ -99,14 +109,15 @@ class SignalModel:
             self.seed = int(seed)
         children = np.random.SeedSequence(self.seed).spawn(N_STREAMS)
         gens = [np.random.Generator(np.random.PCG64(c)) for c in children]
-        self._torque = _NoiseBlock(gens[STREAMS['torque_noise']], 6,
+        n = self.n
+        self._torque = _NoiseBlock(gens[STREAMS['torque_noise']], n,
                                    np.array(self.signals.torque_noise_std_nm))
-        self._velocity = _NoiseBlock(gens[STREAMS['velocity_noise']], 6,
-                                     np.full(6, self.signals.velocity_noise_std_rad_s))
+        self._velocity = _NoiseBlock(gens[STREAMS['velocity_noise']], n,
+                                     np.full(n, self.signals.velocity_noise_std_rad_s))
         self._ft = _NoiseBlock(gens[STREAMS['ft_noise']], 6,
                                np.array(self.ft_sensor.force_noise_std_n
                                         + self.ft_sensor.torque_noise_std_nm))
-        self.ripple_phase_rad = gens[STREAMS['ripple_phase']].uniform(0.0, 2.0 * math.pi, 6)
+        self.ripple_phase_rad = gens[STREAMS['ripple_phase']].uniform(0.0, 2.0 * math.pi, n)
         self._phase = self.ripple_phase_rad.tolist()
 
     @property
@@ -145,12 +156,12 @@ class SignalModel:
         """``(encoder(q), velocity(dq), effort(tau, q))`` in one pass (same draws, same values).
 
         Args:
-            q_true_rad: True joint positions (6 floats).
-            dq_true_rad_s: True joint velocities (6 floats).
-            tau_drive_nm: Drive torques (6 floats).
+            q_true_rad: True joint positions (n floats).
+            dq_true_rad_s: True joint velocities (n floats).
+            tau_drive_nm: Drive torques (n floats).
 
         Returns:
-            Encoder positions, velocity signal and measured joint torque (lists of 6 floats).
+            Encoder positions, velocity signal and measured joint torque (lists of n floats).
         """
         if not (self._quantize and self._ripple_on):
             return (self.encoder(q_true_rad), self.velocity(dq_true_rad_s),

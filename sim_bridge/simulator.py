@@ -68,7 +68,7 @@ from dobhsmic.core.friction import stribeck_friction
 from sim_bridge.profile import SimProfile
 from sim_bridge.servo import CascadeServo
 from sim_bridge.signals import SignalModel
-from sim_bridge.world import REFERENCE_TOOL_DOWN_Q, SimWorld, WorldConfig, build_world
+from sim_bridge.world import SimWorld, WorldConfig, build_world
 
 Array = NDArray[np.float64]
 
@@ -127,6 +127,8 @@ def _make_signals(t_s: float, rows: Array, clamped: bool, clamp_count: int,
                   in_contact: bool) -> StepSignals:
     """Build a :class:`StepSignals` whose ten array fields are the rows of ``rows`` (10, 6).
 
+    Six-joint arms only (the joint and wrench rows then have the same length).
+
     The same object as ``StepSignals(t_s, *rows, clamped, clamp_count, in_contact)`` (the
     class has no ``__post_init__``), with the slots written directly: about half the cost of
     the frozen ``__init__``, which calls ``object.__setattr__`` per field (this runs every
@@ -156,29 +158,31 @@ class SimulatedRobot:
         Args:
             world: A world configuration (compiled here) or an already compiled world (it
                 must not be shared with another live simulator).
-            profile: The simulation profile.
+            profile: The simulation profile; its per-joint numbers are scaled to the arm
+                (:meth:`sim_bridge.arm.SimArm.scale_profile`, the identity for the
+                RB03A1-like arm), and :attr:`profile` is the scaled one.
             seed: The one seed of every random draw.
-            q_initial: Initial joint positions (6,), rad; the drives hold them.
+            q_initial: Initial joint positions (n,), rad; the drives hold them.
 
         Raises:
-            InputError: When ``q_initial`` is not 6 finite numbers.
+            InputError: When ``q_initial`` is not n finite numbers.
         """
-        self.profile = profile
         self.world = world if isinstance(world, SimWorld) else build_world(world, profile)
+        self.profile = profile = self.world.arm.scale_profile(profile)
         self.model = self.world.model
         self.data = mujoco.MjData(self.model)
         m = self.model
-        spec = self.world.spec
+        self.n = n = self.world.n
         ref = mujoco.MjData(m)
-        ref.qpos[:] = REFERENCE_TOOL_DOWN_Q
+        ref.qpos[:] = self.world.hold_qpos(self.world.arm.reference_q_rad)
         mujoco.mj_forward(m, ref)
         mass = np.zeros((m.nv, m.nv))
         mujoco.mj_fullM(m, ref, mass)
-        self.servo = CascadeServo(profile.servo, np.diag(mass).copy(), self.world.lower_rad,
+        self.servo = CascadeServo(profile.servo, np.diag(mass)[:n].copy(), self.world.lower_rad,
                                   self.world.upper_rad, self.world.effort_limit_nm,
                                   profile.physics_dt_s, profile.control_dt_s)
         self.servo.configure_actuators(m)
-        self.reduction_ratio = np.array(spec.reduction_ratio)
+        self.reduction_ratio = self.world.arm.reduction_ratio.copy()
         self.signal_model = SignalModel(profile.signals, profile.ft_sensor,
                                         self.reduction_ratio, seed)
         fr = profile.friction
@@ -201,12 +205,16 @@ class SimulatedRobot:
         self._inv_substeps = 1.0 / self._substeps
         self._zero6 = [0.0] * 6
         # Views into MjModel/MjData (their buffers never move; each attribute access of the
-        # bindings builds a new numpy view, so the per-cycle code uses these).
+        # bindings builds a new numpy view, so the per-cycle code uses these). The arm's
+        # joints and motors come first; extra joints and their hold actuators follow.
         d = self.data
-        self._dof_damping = m.dof_damping
-        self._qpos, self._qvel = d.qpos, d.qvel
-        self._qfrc_applied = d.qfrc_applied
-        self._ctrl_view, self._force_view = d.ctrl, d.actuator_force
+        arm_only = m.nv == n and m.nu == n
+        self._dof_damping = m.dof_damping if arm_only else m.dof_damping[:n]
+        self._qpos, self._qvel = (d.qpos, d.qvel) if arm_only else (d.qpos[:n], d.qvel[:n])
+        self._qfrc_applied = d.qfrc_applied if arm_only else d.qfrc_applied[:n]
+        self._ctrl_view, self._force_view = ((d.ctrl, d.actuator_force) if arm_only
+                                             else (d.ctrl[:n], d.actuator_force[:n]))
+        self._extra_hold = np.array(self.world.arm.extra_hold_q, dtype=np.float64)
         self._sensordata = d.sensordata
         self._site_xmat, self._site_xpos = d.site_xmat, d.site_xpos
         self._force_adr = int(w.force_adr)
@@ -215,8 +223,8 @@ class SimulatedRobot:
         self._tool_site = int(w.tool_site)
         self._control_dt_s = float(profile.control_dt_s)
         self._opt = m.opt
-        self._tau_sum = np.zeros(6)
-        self._q_hold = np.zeros(6)
+        self._tau_sum = np.zeros(n)
+        self._q_hold = np.zeros(n)
         self._t_s = 0.0
         self._last: StepSignals | None = None
         self.reset(q_initial, seed)
@@ -230,29 +238,31 @@ class SimulatedRobot:
         (gravity plus the contact load at ``q_initial``), so a held pose does not sag.
 
         Args:
-            q_initial: Joint positions (6,), rad (clamped to the joint limits).
+            q_initial: Joint positions (n,), rad (clamped to the joint limits).
             seed: New seed (default: keep the current one); every stream restarts.
 
         Returns:
             The signals at time zero.
         """
         if q_initial is not None:
-            self._q_hold = np.clip(as_vector('q_initial', q_initial, 6, error=InputError),
+            self._q_hold = np.clip(as_vector('q_initial', q_initial, self.n, error=InputError),
                                    self.world.lower_rad, self.world.upper_rad)
         m, d = self.model, self.data
+        n = self.n
         mujoco.mj_resetData(m, d)
-        d.qpos[:] = self._q_hold
+        d.qpos[:] = self.world.hold_qpos(self._q_hold)
         d.qvel[:] = 0.0
-        m.dof_damping[:] = 0.0
+        self._dof_damping[:] = 0.0
         mujoco.mj_forward(m, d)
-        hold = np.asarray(d.qfrc_bias - d.qfrc_constraint)
+        hold = np.asarray(d.qfrc_bias - d.qfrc_constraint)[:n]
         self.servo.reset(self._q_hold, hold)
-        d.ctrl[:] = self.servo.ctrl
+        self._ctrl_view[:] = self.servo.ctrl
+        d.ctrl[n:] = self._extra_hold
         mujoco.mj_forward(m, d)
         self.signal_model.reset(seed)
         self._t_s = 0.0
-        self._last = self._measure(d.qpos.tolist(), d.qvel.tolist(),
-                                   d.actuator_force.tolist(), False)
+        self._last = self._measure(self._qpos.tolist(), self._qvel.tolist(),
+                                   self._force_view.tolist(), False)
         return self._last
 
     @property
@@ -265,6 +275,24 @@ class SimulatedRobot:
         """The pose held by :meth:`settle` (the initial pose)."""
         return self._q_hold.copy()
 
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        """The arm's joints, the order of every joint vector of :class:`StepSignals`."""
+        return self.world.arm.joint_names
+
+    @property
+    def extra_joint_names(self) -> tuple[str, ...]:
+        """Joints of the world beyond the arm's (a gripper's fingers), held in place."""
+        return self.world.arm.extra_joint_names
+
+    def extra_joint_positions(self) -> Array:
+        """True positions of :attr:`extra_joint_names` (rad or m)."""
+        return np.array(self.data.qpos[self.n:], dtype=np.float64)
+
+    def extra_joint_velocities(self) -> Array:
+        """True velocities of :attr:`extra_joint_names`."""
+        return np.array(self.data.qvel[self.n:], dtype=np.float64)
+
     def signals(self) -> StepSignals:
         """The signals of the last cycle (or of the reset) without stepping."""
         assert self._last is not None
@@ -274,21 +302,22 @@ class SimulatedRobot:
         """Advance one control cycle with a joint position command.
 
         Args:
-            q_command: Joint positions (6,), rad; clamped to the joint limits (reported in
+            q_command: Joint positions (n,), rad; clamped to the joint limits (reported in
                 ``command_clamped``).
 
         Returns:
             The signals at the end of the cycle.
 
         Raises:
-            InputError: When the command is not 6 finite numbers.
+            InputError: When the command is not n finite numbers.
         """
-        if isinstance(q_command, np.ndarray) and q_command.shape == (6,):
+        n = self.n
+        if isinstance(q_command, np.ndarray) and q_command.shape == (n,):
             q_cmd = q_command.tolist()
         else:
-            q_cmd = as_vector('q_command', q_command, 6, error=InputError).tolist()
+            q_cmd = as_vector('q_command', q_command, n, error=InputError).tolist()
         if not math.isfinite(sum(q_cmd)):
-            as_vector('q_command', q_cmd, 6, error=InputError)
+            as_vector('q_command', q_cmd, n, error=InputError)
         servo = self.servo
         clamped = servo.command(q_cmd)
         m, d = self.model, self.data
@@ -354,11 +383,11 @@ class SimulatedRobot:
         """True joint friction and its velocity slope (clamped at zero).
 
         Args:
-            dq_rad_s: Joint velocities (6,).
+            dq_rad_s: Joint velocities (n,).
 
         Returns:
-            ``(tau_f, slope)``: friction torque (6,), N m (the joint receives ``-tau_f``),
-            and ``max(dtau_f/ddq, 0)`` (6,), N m s/rad.
+            ``(tau_f, slope)``: friction torque (n,), N m (the joint receives ``-tau_f``),
+            and ``max(dtau_f/ddq, 0)`` (n,), N m s/rad.
         """
         v = np.asarray(dq_rad_s, dtype=np.float64).tolist()
         slope, applied = self._friction_lists(v)
@@ -419,9 +448,20 @@ class SimulatedRobot:
         in_contact = ca >= 0 and sd[ca] > 0.0
         contact = self._contact_wrench_tool0(sd, xmat) if in_contact else self._zero6
         encoder, velocity, effort = sm.joint_signals(q_true, dq_true, tau_drive)
-        rows = np.fromiter(_chain((encoder, velocity, effort, ft, comp, contact, q_true,
-                                   dq_true, tau_drive, raw)), _float64, 60).reshape(10, 6)
-        return _make_signals(self._t_s, rows, clamped, self.servo.clamp_count, in_contact)
+        if self.n == 6:
+            rows = np.fromiter(_chain((encoder, velocity, effort, ft, comp, contact, q_true,
+                                       dq_true, tau_drive, raw)), _float64, 60).reshape(10, 6)
+            return _make_signals(self._t_s, rows, clamped, self.servo.clamp_count, in_contact)
+        arrays = [np.array(r, dtype=np.float64) for r in (
+            encoder, velocity, effort, ft, comp, contact, q_true, dq_true, tau_drive, raw)]
+        signals = _new_object(StepSignals)
+        _SET_T(signals, self._t_s)
+        for setter, row in zip(_ROW_SETTERS, arrays):
+            setter(signals, row)
+        _SET_CLAMPED(signals, clamped)
+        _SET_COUNT(signals, self.servo.clamp_count)
+        _SET_CONTACT(signals, in_contact)
+        return signals
 
     def _contact_wrench_tool0(self, sd: list[float],
                               xmat: list[list[float]]) -> list[float]:

@@ -1,8 +1,14 @@
 """The MuJoCo world: the true robot, its tool and the workpieces, with the contact model.
 
-The robot comes from :func:`dobhsmic.core.description.generate_mjcf` (the *true* model, the
-single source of truth shared with the URDF). The only robot geom that collides is the tool
-tip sphere ``tool_tip`` (``contype=2``), whose lowest point is the ``tool0`` origin.
+The robot is the arm of :attr:`WorldConfig.arm` (:mod:`sim_bridge.arm`): the RB03A1-like arm
+from :func:`dobhsmic.core.description.generate_mjcf` (the *true* model, the single source of
+truth shared with its URDF), or any serial arm compiled from its URDF
+(:mod:`sim_bridge.urdf_world`). Both carry the same names: sites ``tool0`` (the tool tip
+frame) and ``ft_sensor``, sensors ``ft_force``/``ft_torque``, one ``<joint>_motor`` per arm
+joint first. The only robot geom that collides is the tool tip sphere ``tool_tip``
+(``contype=2``), whose lowest point is the ``tool0`` origin. Arm joint vectors have the arm's
+``n`` entries (6 or 7); extra joints (a gripper's fingers) follow the arm's in ``qpos`` and
+are held by their own actuators.
 
 Workpieces
     * :class:`PlanarWorkpiece` (experiments 1-3): a box whose top face is the horizontal plane
@@ -33,7 +39,8 @@ Contact model (one explicit ``<pair>`` tool_tip/workpiece; the workpiece also ha
     over depth because ``d`` is flat) up to the small added-mass term ``d / ((1 - d) A0)``;
     ``d = CONTACT_IMPEDANCE = 0.01`` keeps that term at about 1 % of the tool-tip mass.
     ``m_eff = 1 / (n^T J M^-1 J^T n)`` is the true effective mass of the tool tip along the
-    vertical at the reference working pose :data:`REFERENCE_TOOL_POSITION_M` (3.6 kg), and
+    vertical at the arm's reference working pose (``reference_q_rad`` of the arm YAML; for
+    the RB03A1-like arm :data:`REFERENCE_TOOL_POSITION_M`, 3.6 kg), and
     ``zeta`` is the profile's damping ratio (1 = critical).
 
     Friction: elliptic cone, ``condim=3``, ``mu`` from the profile. With the small impedance
@@ -55,8 +62,9 @@ import mujoco
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from dobhsmic.core.description import JOINT_NAMES, RobotSpec, generate_mjcf, load_spec
+from dobhsmic.core.description import RobotSpec, generate_mjcf, load_spec
 from dobhsmic.core.errors import ConfigError, IKError, as_vector, require
+from sim_bridge.arm import DEFAULT_ARM, SimArm, load_sim_arm
 from sim_bridge.profile import SimProfile
 
 Array = NDArray[np.float64]
@@ -186,11 +194,16 @@ class WorldConfig:
 
     Attributes:
         workpiece: The workpiece, or ``None`` for free space.
-        robot_spec_file: Robot description source (relative to the share directory).
+        robot_spec_file: Robot description source of the ``spec`` builder (relative to the
+            share directory; the RB03A1-like arm's by default).
+        arm: The arm (``config/arms/<name>.yaml`` name or path).
+        visuals: Keep a URDF arm's visual meshes (viewing only; they never collide).
     """
 
     workpiece: Workpiece | None = None
     robot_spec_file: str = 'config/robot/rb03a1_like.yaml'
+    arm: str = DEFAULT_ARM
+    visuals: bool = False
 
     def __post_init__(self) -> None:
         require(self.workpiece is None
@@ -226,15 +239,17 @@ class SimWorld:
 
     Attributes:
         model: The MuJoCo model.
-        spec: The true robot spec it was generated from.
+        spec: The true robot spec it was generated from (``None`` for a URDF arm).
         config: The world configuration.
         contact: The contact parameters (``None`` without a workpiece).
+        arm: The simulated arm (joint names, limits, drive data, reference pose).
     """
 
     model: mujoco.MjModel
-    spec: RobotSpec
+    spec: RobotSpec | None
     config: WorldConfig
     contact: ContactParameters | None
+    arm: SimArm
     tool_site: int = field(init=False)
     sensor_site: int = field(init=False)
     sensor_body: int = field(init=False)
@@ -271,29 +286,39 @@ class SimWorld:
         rot = data.site_xmat[self.sensor_site].reshape(3, 3)
         self.sensor_com_m = rot.T @ (data.xipos[self.sensor_body]
                                      - data.site_xpos[self.sensor_site])
+        n = self.arm.n
         names = tuple(mujoco.mj_id2name(m, obj.mjOBJ_JOINT, i) for i in range(m.njnt))
-        require(names == JOINT_NAMES, ConfigError,
-                f'MJCF joints: expected {list(JOINT_NAMES)}, got {list(names)}')
+        require(names[:n] == self.arm.joint_names and m.nq == m.nv == m.njnt, ConfigError,
+                f'MJCF joints: expected {list(self.arm.joint_names)} first (1-DoF joints), '
+                f'got {list(names)}')
+        self.n = n
 
     @property
     def lower_rad(self) -> Array:
         """Joint lower limits."""
-        return np.array(self.spec.lower_rad)
+        return self.arm.lower_rad.copy()
 
     @property
     def upper_rad(self) -> Array:
         """Joint upper limits."""
-        return np.array(self.spec.upper_rad)
+        return self.arm.upper_rad.copy()
 
     @property
     def effort_limit_nm(self) -> Array:
         """Drive torque saturation (URDF effort limits)."""
-        return np.array(self.spec.max_torque_nm)
+        return self.arm.effort_limit_nm.copy()
+
+    def hold_qpos(self, q_rad: ArrayLike) -> Array:
+        """Full ``qpos`` of an arm configuration with the extra joints at their hold."""
+        qpos = np.array(self.model.qpos0, dtype=np.float64)
+        qpos[:self.n] = as_vector('q_rad', q_rad, self.n)
+        qpos[self.n:] = self.arm.extra_hold_q
+        return qpos
 
     def tool_pose(self, q_rad: ArrayLike) -> Array:
         """``base_T_tool0`` (4x4) of a joint configuration (true kinematics)."""
         data = mujoco.MjData(self.model)
-        data.qpos[:] = as_vector('q_rad', q_rad, 6)
+        data.qpos[:] = self.hold_qpos(q_rad)
         mujoco.mj_kinematics(self.model, data)
         pose = np.eye(4)
         pose[:3, :3] = data.site_xmat[self.tool_site].reshape(3, 3)
@@ -308,10 +333,11 @@ class SimWorld:
             x_m: X of the ``tool0`` origin in ``base_link``.
             y_m: Y of the ``tool0`` origin in ``base_link``.
             z_m: Z of the ``tool0`` origin in ``base_link``.
-            q_seed: Start of the iteration (default: :data:`REFERENCE_TOOL_DOWN_Q`).
+            q_seed: Start of the iteration (default: the arm's reference configuration,
+                :data:`REFERENCE_TOOL_DOWN_Q` for the RB03A1-like arm).
 
         Returns:
-            Joint positions (6,), rad, within the joint limits.
+            Joint positions (n,), rad, within the joint limits.
 
         Raises:
             IKError: When the solve does not converge to 1e-9 m / 1e-9 rad.
@@ -319,8 +345,9 @@ class SimWorld:
         target = np.eye(4)
         target[:3, :3] = TOOL_DOWN_ROTATION
         target[:3, 3] = (x_m, y_m, z_m)
-        seed = REFERENCE_TOOL_DOWN_Q if q_seed is None else q_seed
-        return solve_ik(self.model, self.tool_site, target, as_vector('q_seed', seed, 6))
+        seed = self.arm.reference_q_rad if q_seed is None else q_seed
+        return solve_ik(self.model, self.tool_site, target,
+                        self.hold_qpos(as_vector('q_seed', seed, self.n)), n=self.n)
 
     def contact_pose(self, x_m: float, y_m: float, penetration_m: float,
                      q_seed: ArrayLike | None = None) -> Array:
@@ -333,7 +360,7 @@ class SimWorld:
             q_seed: Optional IK seed.
 
         Returns:
-            Joint positions (6,), rad.
+            Joint positions (n,), rad.
 
         Raises:
             ConfigError: Without a workpiece.
@@ -348,26 +375,31 @@ class SimWorld:
 
 def solve_ik(model: mujoco.MjModel, site: int, target: Array, q_seed: Array, *,
              tolerance: float = 1e-10, max_iterations: int = 200,
-             damping: float = 1e-8) -> Array:
+             damping: float = 1e-8, n: int | None = None) -> Array:
     """Damped least squares on the site Jacobian (position and orientation).
+
+    Only the first ``n`` joints (the arm's) move; with 7 of them the minimum-norm step keeps
+    the solution near the seed in the null space.
 
     Args:
         model: MuJoCo model.
         site: Site id whose pose is driven to ``target``.
         target: Desired ``base_T_site`` (4x4).
-        q_seed: Start configuration (6,).
+        q_seed: Start configuration (``model.nq``,), extra joints included.
         tolerance: Stop when the stacked position/rotation error norm is below this.
         max_iterations: Iteration limit.
         damping: Levenberg damping added to ``J J^T``.
+        n: Number of arm joints (default: every joint).
 
     Returns:
-        Joint positions (6,), rad.
+        Arm joint positions (n,), rad.
 
     Raises:
         IKError: When it does not converge or the solution leaves the joint limits.
     """
+    n = model.nv if n is None else n
     data = mujoco.MjData(model)
-    q = q_seed.copy()
+    q = np.array(q_seed, dtype=np.float64)
     jp = np.zeros((3, model.nv))
     jr = np.zeros((3, model.nv))
     err = np.inf
@@ -384,15 +416,15 @@ def solve_ik(model: mujoco.MjModel, site: int, target: Array, q_seed: Array, *,
         if err < tolerance:
             break
         mujoco.mj_jacSite(model, data, jp, jr, site)
-        jac = np.vstack([jp, jr])
-        q = q + jac.T @ np.linalg.solve(jac @ jac.T + damping * np.eye(6), e)
-    lower = model.jnt_range[:, 0]
-    upper = model.jnt_range[:, 1]
+        jac = np.vstack([jp, jr])[:, :n]
+        q[:n] = q[:n] + jac.T @ np.linalg.solve(jac @ jac.T + damping * np.eye(6), e)
+    lower = model.jnt_range[:n, 0]
+    upper = model.jnt_range[:n, 1]
     if not err < 1e-9:
         raise IKError(f'IK: expected convergence to 1e-9, got error {err:.3g}')
-    if np.any(q < lower) or np.any(q > upper):
-        raise IKError(f'IK: expected a solution inside the joint limits, got {q.tolist()}')
-    return q
+    if np.any(q[:n] < lower) or np.any(q[:n] > upper):
+        raise IKError(f'IK: expected a solution inside the joint limits, got {q[:n].tolist()}')
+    return q[:n].copy()
 
 
 def build_world(config: WorldConfig, profile: SimProfile) -> SimWorld:
@@ -405,20 +437,25 @@ def build_world(config: WorldConfig, profile: SimProfile) -> SimWorld:
     Returns:
         The compiled world.
     """
-    spec = load_spec(config.robot_spec_file)
+    arm = load_sim_arm(config.arm)
     extra = '' if config.workpiece is None else config.workpiece.mjcf()
     sensors = '' if config.workpiece is None else (
         f'    <contact name="{CONTACT_SENSOR}" geom1="{TOOL_TIP_GEOM}" geom2="{WORKPIECE_GEOM}" '
         'num="1" reduce="netforce" data="found force torque pos"/>')
-    xml = generate_mjcf(spec, world_extra=extra, sensors_extra=sensors,
-                        timestep_s=profile.physics_dt_s)
-    if config.workpiece is not None:
-        mu = profile.contact.friction_coefficient
-        pair = (f'  <contact><pair geom1="{TOOL_TIP_GEOM}" geom2="{WORKPIECE_GEOM}" '
-                f'condim="3" friction="{mu!r} {mu!r} 0.0 0.0 0.0" solref="-1 -1" '
-                'solreffriction="-1 -1"/></contact>\n')
-        xml = xml.replace('</mujoco>', pair + '</mujoco>')
-    model = mujoco.MjModel.from_xml_string(xml)
+    spec: RobotSpec | None = None
+    if arm.builder == 'spec':
+        spec = load_spec(config.robot_spec_file)
+        xml = generate_mjcf(spec, world_extra=extra, sensors_extra=sensors,
+                            timestep_s=profile.physics_dt_s)
+        if config.workpiece is not None:
+            mu = profile.contact.friction_coefficient
+            pair = (f'  <contact><pair geom1="{TOOL_TIP_GEOM}" geom2="{WORKPIECE_GEOM}" '
+                    f'condim="3" friction="{mu!r} {mu!r} 0.0 0.0 0.0" solref="-1 -1" '
+                    'solreffriction="-1 -1"/></contact>\n')
+            xml = xml.replace('</mujoco>', pair + '</mujoco>')
+        model = mujoco.MjModel.from_xml_string(xml)
+    else:
+        model = _compile_urdf_arm(arm, config, profile)
     model.opt.impratio = IMPRATIO
     # Semi-implicit Euler: joint damping (the friction slope, see simulator) is implicit,
     # actuator forces are explicit, so the drive torque applied is exactly actuator_force.
@@ -426,18 +463,33 @@ def build_world(config: WorldConfig, profile: SimProfile) -> SimWorld:
     model.opt.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
     contact = None
     if config.workpiece is not None:
-        contact = _set_contact(model, spec, profile)
-    return SimWorld(model, spec, config, contact)
+        contact = _set_contact(model, arm, profile)
+    return SimWorld(model, spec, config, contact, arm)
 
 
-def _set_contact(model: mujoco.MjModel, spec: RobotSpec,
+def _compile_urdf_arm(arm: SimArm, config: WorldConfig, profile: SimProfile) -> mujoco.MjModel:
+    """Compile a URDF arm's world (:mod:`sim_bridge.urdf_world`) with the workpiece."""
+    from sim_bridge.urdf_world import add_workpiece, urdf_robot_spec
+    robot = urdf_robot_spec(arm, timestep_s=profile.physics_dt_s, visuals=config.visuals)
+    if config.workpiece is not None:
+        add_workpiece(robot, config.workpiece.mjcf(), tool_tip=TOOL_TIP_GEOM,
+                      workpiece=WORKPIECE_GEOM, sensor=CONTACT_SENSOR,
+                      friction_coefficient=profile.contact.friction_coefficient)
+    return robot.compile()
+
+
+def _set_contact(model: mujoco.MjModel, arm: SimArm,
                  profile: SimProfile) -> ContactParameters:
     """Write the direct solref/solimp of the tool/workpiece pair (module docstring)."""
     site = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, TOOL_SITE)
-    body = int(model.site_bodyid[site])
+    # A0 of the contact is that of the body carrying the tip geom (for the RB03A1-like arm
+    # also the tool0 site's body; a URDF arm keeps the tip frame as a welded body of its own).
+    tip = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, TOOL_TIP_GEOM)
+    body = int(model.geom_bodyid[tip])
     inverse_weight = float(model.body_invweight0[body, 0])
     data = mujoco.MjData(model)
-    data.qpos[:] = REFERENCE_TOOL_DOWN_Q
+    data.qpos[:arm.n] = arm.reference_q_rad
+    data.qpos[arm.n:] = arm.extra_hold_q
     mujoco.mj_forward(model, data)
     jp = np.zeros((3, model.nv))
     mujoco.mj_jacSite(model, data, jp, None, site)
