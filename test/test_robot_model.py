@@ -95,12 +95,13 @@ def test_base_frame_rebases_poses_and_gravity() -> None:
 
 
 def test_static_wrench_is_recovered_on_the_ur5() -> None:
-    """effort = G(q) - J^T F at rest: the naive estimate returns F exactly."""
+    """At rest with effort G(q) - J^T F the naive estimate returns F exactly."""
     dyn = load_robot_model('ur5').dynamics()
     q = np.array([0.41, -1.73, 2.21, -2.05, -1.57, -1.16])
     wrench = np.array([1.0, -2.0, -30.0, 0.1, 0.2, -0.05])
     tau = dyn.gravity(q) - dyn.jacobian(q).T @ wrench
-    np.testing.assert_allclose(naive_wrench(dyn, q, np.zeros(6), tau, FrictionModel()), wrench, atol=1e-9)
+    estimate = naive_wrench(dyn, q, np.zeros(6), tau, FrictionModel())
+    np.testing.assert_allclose(estimate, wrench, atol=1e-9)
 
 
 def test_errors_name_what_is_wrong() -> None:
