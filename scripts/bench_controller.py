@@ -12,7 +12,7 @@ Printed (microseconds): median and p99 of
 
 1. the cycle: ``MomentumObserver.update``, ``ForceControlPipeline.step`` and their sum;
 2. the parts of ``step`` replayed on the recorded states with fresh objects:
-   ``dynamics.cartesian_for_control``, ``trajectory.sample``, ``HsmicController.update``
+   ``dynamics.cartesian``, ``trajectory.sample``, ``HsmicController.update``
    and the warm-started IK;
 3. beside each, the raw Pinocchio calls it needs on the same states, and the ratio
    ours / raw of the medians.
@@ -146,7 +146,8 @@ def main(argv: list[str] | None = None) -> int:
 
     # Parts of step() and raw Pinocchio calls, replayed on the recorded states.
     dyn = RobotDynamics.from_urdf(URDF)
-    model, data, fid = dyn.model, dyn.data, dyn.tool_frame_id
+    model = dyn.model                       # raw reference on its own data
+    data, fid = model.createData(), model.getFrameId(dyn.tool_frame)
     ik = IKSolver(dyn)
     ik_data = model.createData()
     cfg = ControllerConfig(startup=StartupConfig(engage_delay_s=0.0, ramp_s=0.0))
@@ -171,7 +172,7 @@ def main(argv: list[str] | None = None) -> int:
         return pin.computeGeneralizedGravity(model, data, q)
 
     def cartesian(i: int) -> object:
-        return dyn.cartesian_for_control(qs[i], dqs[i])
+        return dyn.cartesian(qs[i], dqs[i])
 
     def raw_cartesian(i: int) -> object:
         return bench_util.raw_cartesian_terms(model, data, fid, qs[i], dqs[i])
@@ -196,7 +197,7 @@ def main(argv: list[str] | None = None) -> int:
         return pin.log6(cur.actInv(targets[i]))
 
     parts = [
-        ('  dynamics.cartesian_for_control', timed(cartesian, n), timed(raw_cartesian, n)),
+        ('  dynamics.cartesian', timed(cartesian, n), timed(raw_cartesian, n)),
         ('  trajectory.sample', timed(sample, n), None),
         ('  HsmicController.update', timed(controller, n), None),
         ('  IKSolver.solve (warm)', timed(ik_solve, n), timed(raw_ik, n)),

@@ -35,7 +35,8 @@ def main(argv: list[str] | None = None) -> int:
     n = args.samples
 
     dyn = RobotDynamics.from_urdf(args.urdf)
-    model, data, fid = dyn.model, dyn.data, dyn.tool_frame_id
+    model = dyn.model                       # raw reference on its own data
+    data, fid = model.createData(), model.getFrameId(dyn.tool_frame)
     rng = np.random.default_rng(0)
     q0 = np.array([0.1, 0.4, -0.6, 0.2, 0.9, 0.1])
     qs = q0 + 0.01 * np.sin(np.arange(n + 400)[:, None] * 0.01 + np.arange(6))
@@ -100,9 +101,6 @@ def main(argv: list[str] | None = None) -> int:
     def cartesian(i: int) -> object:
         return dyn.cartesian(qs[i], dqs[i])
 
-    def cartesian_control(i: int) -> object:
-        return dyn.cartesian_for_control(qs[i], dqs[i])
-
     def raw_cartesian(i: int) -> object:
         return raw_cartesian_terms(model, data, fid, qs[i], dqs[i])
 
@@ -111,7 +109,6 @@ def main(argv: list[str] | None = None) -> int:
         (f'observer update + compensation ({len(path)} pts)', observer_comp_update, raw_observer),
         ('IK warm start (10 um steps)', ik_solve, raw_ik),
         ('RobotDynamics.cartesian (eq. 6)', cartesian, raw_cartesian),
-        ('RobotDynamics.cartesian_for_control (eq. 6)', cartesian_control, raw_cartesian),
     ]
     print(f'{"call":<50} {"median us":>10} {"p99 us":>9} {"raw med":>8} {"raw p99":>8} '
           f'{"ratio":>6}')

@@ -10,7 +10,7 @@ from numpy.testing import assert_allclose, assert_array_equal
 import pinocchio as pin
 import pytest
 
-from dobhsmic.core.dynamics import RobotDynamics, damped_inverse_transpose, read_transmissions
+from dobhsmic.core.dynamics import RobotDynamics, read_transmissions
 from dobhsmic.core.errors import ConfigError, InputError, ModelError
 from dobhsmic.core.friction import FrictionModel, smooth_sign, stribeck_friction
 
@@ -184,7 +184,7 @@ def test_damped_inverse_near_singularity(dyn: RobotDynamics) -> None:
         qq[4] = q5
         jac = dyn.jacobian(qq)
         s_min = float(np.linalg.svd(jac, compute_uv=False)[-1])
-        inv_t = damped_inverse_transpose(jac, 1e-4, thr)
+        inv_t = dyn.invert_jacobian(jac, 1e-4).J_inv_T
         lam_sq = 0.0 if s_min >= thr else 1e-4 * (1 - (s_min / thr) ** 2)
         expected = np.linalg.solve(jac @ jac.T + lam_sq * np.eye(6), jac)
         assert_allclose(inv_t, expected, rtol=1e-8, atol=1e-10)
@@ -267,3 +267,48 @@ def test_friction_model_values_and_validation() -> None:
         FrictionModel.from_mapping({'viscous': [1.0] * 6})
     with pytest.raises(InputError):
         smooth_sign(1.0, -1.0)
+
+
+def test_results_do_not_depend_on_the_call_order(dyn: RobotDynamics) -> None:
+    """Every method computes from its own inputs: interleaving other calls changes no bit."""
+    from dobhsmic.core.ik import IKSolver
+
+    rng = np.random.default_rng(23)
+    q1, q2 = random_q(dyn, rng), random_q(dyn, rng)
+    dq1, dq2 = rng.uniform(-1.0, 1.0, 6), rng.uniform(-1.0, 1.0, 6)
+    alone = dyn.cartesian(q1, dq1)
+    fresh = RobotDynamics.from_urdf(URDF)
+    ik = IKSolver(fresh)                     # its own workspace on the same model
+    fresh.terms(q2, dq2)
+    fresh.frame_pose(q2, 'ft_sensor')
+    fresh.jacobian_dot(q2, dq2)
+    ik.solve(fresh.frame_pose(q2), q1)
+    fresh.inverse_dynamics(q2, dq2, dq1)
+    after = fresh.cartesian(q1, dq1)
+    for name in ('pose', 'J', 'J_dot', 'M', 'C_r', 'G', 'M_x', 'C_x', 'J_inv', 'G_x'):
+        assert_array_equal(getattr(after, name), getattr(alone, name), err_msg=name)
+
+
+def test_frame_poses_and_tool_kinematics_agree_with_frame_pose(dyn: RobotDynamics) -> None:
+    rng = np.random.default_rng(29)
+    kin = dyn.tool_kinematics()
+    for _ in range(5):
+        q = random_q(dyn, rng)
+        tool, sensor = dyn.frame_poses(q, (None, 'ft_sensor'))
+        assert_array_equal(tool, dyn.frame_pose(q))
+        assert_array_equal(sensor, dyn.frame_pose(q, 'ft_sensor'))
+        kin.update(q, q.tolist())
+        assert kin.q_list == q.tolist()
+        assert_allclose(kin.placement.homogeneous, tool, atol=1e-15)
+        assert_allclose(kin.jacobian(), dyn.jacobian(q), atol=1e-15)
+        assert_allclose(kin.jacobian_at(q), dyn.jacobian(q), atol=1e-15)
+        assert kin.q_list is None            # jacobian_at leaves the workspace unknown
+
+
+def test_inverse_dynamics_is_the_equation_of_motion(dyn: RobotDynamics) -> None:
+    rng = np.random.default_rng(31)
+    q, dq, ddq = random_q(dyn, rng), rng.uniform(-1, 1, 6), rng.uniform(-3, 3, 6)
+    t = dyn.terms(q, dq, kinematics=False)
+    assert t.J_dot is None and t.pose is None
+    assert_allclose(dyn.inverse_dynamics(q, dq, ddq), t.M @ ddq + t.C_r @ dq + t.G,
+                    rtol=1e-10, atol=1e-10)

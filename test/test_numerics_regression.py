@@ -1,8 +1,8 @@
 """The fast paths of the 1 ms loop give the same numbers as the reference formulas.
 
-Speed work on the core (issue #3, Speed) added shortcuts: ``cartesian_for_control`` (LU
-inverse, lazy singular values), the IK's kept kinematics of the warm-start seed, the cached
-constant-orientation branch of ``LinearSegment.sample`` and the observer's inlined ``J^-T``.
+The shortcuts: the LU fast path of :func:`dobhsmic.core.jacobian_inverse.invert_jacobian`
+(lazy singular values) that the observer and the controller share, the IK's kept kinematics of
+the warm-start seed and the cached constant-orientation branch of ``LinearSegment.sample``.
 Each test runs the shortcut against the general formula on seeded inputs.
 """
 
@@ -14,16 +14,13 @@ import pinocchio as pin
 import pytest
 
 from dobhsmic.core.config import ControllerConfig, StartupConfig
-from dobhsmic.core.dynamics import (
-    CartesianDynamics,
-    ControlCartesianDynamics,
-    RobotDynamics,
-    damped_transpose_solve,
-)
+from dobhsmic.core.dynamics import RobotDynamics
 from dobhsmic.core.friction import FrictionModel
 from dobhsmic.core.ik import IKSolver
+from dobhsmic.core.jacobian_inverse import JacobianInverse, damped_inverse
 from dobhsmic.core.observer import MomentumObserver, ObserverConfig
 from dobhsmic.core.pipeline import ForceControlPipeline, make_controller
+from dobhsmic.core.terms import CartesianDynamics
 from dobhsmic.core.trajectory import LinearSegment, _interp
 
 URDF = 'description/rb03a1_like_nominal_paper_like.urdf'
@@ -36,17 +33,24 @@ def dyn() -> RobotDynamics:
     return RobotDynamics.from_urdf(URDF)
 
 
-def test_cartesian_for_control_matches_cartesian(dyn: RobotDynamics) -> None:
+def _reference_cartesian(dyn: RobotDynamics, q: np.ndarray,
+                         dq: np.ndarray) -> CartesianDynamics:
+    """CartesianDynamics on the damped formula alone (no LU fast path)."""
+    terms = dyn.terms(q, dq)
+    return CartesianDynamics(terms, damped_inverse(terms.J, 1e-4, dyn.singular_value_threshold))
+
+
+def test_fast_inverse_matches_the_damped_formula(dyn: RobotDynamics) -> None:
     rng = np.random.default_rng(3)
     fast_count = 0
     for _ in range(40):
         q = Q0 + rng.normal(scale=0.4, size=6)
         dq = rng.normal(scale=0.5, size=6)
-        ref = dyn.cartesian(q, dq)
-        fast = dyn.cartesian_for_control(q, dq)
-        if isinstance(fast, ControlCartesianDynamics):
+        ref = _reference_cartesian(dyn, q, dq)
+        fast = dyn.cartesian(q, dq)
+        if fast.damping_applied == 0.0:
             fast_count += 1
-            assert fast.damping_applied == 0.0 and ref.damping_applied == 0.0
+            assert ref.damping_applied == 0.0
         for name in ('pose', 'J', 'J_dot', 'M', 'C_r', 'G'):
             npt.assert_array_equal(getattr(fast, name), getattr(ref, name))
         for name in ('J_inv', 'M_x', 'C_x', 'G_x', 'F_f'):
@@ -60,11 +64,11 @@ def test_cartesian_for_control_matches_cartesian(dyn: RobotDynamics) -> None:
     assert fast_count >= 30                     # the shortcut is the common case
 
 
-def test_cartesian_for_control_falls_back_near_a_singularity(dyn: RobotDynamics) -> None:
+def test_fast_inverse_falls_back_near_a_singularity(dyn: RobotDynamics) -> None:
     q = np.array([0.0, 0.3, 0.0, 0.0, 0.0, 0.0])          # wrist singular (q5 = 0)
-    fast = dyn.cartesian_for_control(q, np.zeros(6))
-    ref = dyn.cartesian(q, np.zeros(6))
-    assert isinstance(fast, CartesianDynamics) and fast.damping_applied > 0.0
+    fast = dyn.cartesian(q, np.zeros(6))
+    ref = _reference_cartesian(dyn, q, np.zeros(6))
+    assert fast.damping_applied > 0.0
     npt.assert_array_equal(fast.M_x, ref.M_x)
     npt.assert_array_equal(fast.J_inv, ref.J_inv)
 
@@ -80,7 +84,7 @@ def test_ik_kept_kinematics_are_exact(dyn: RobotDynamics) -> None:
         step[:3, 3] = rng.normal(scale=1e-5 if k % 50 else 3e-2, size=3)
         step[:3, :3] = pin.exp3(rng.normal(scale=1e-5, size=3))
         pose = pose @ step
-        fresh._fk_q = None                       # forget: full recomputation
+        fresh._kin.q_list = None                 # forget: full recomputation
         res_a = cached.solve(pose, q_a)
         res_b = fresh.solve(pose, q_b)
         npt.assert_array_equal(res_a.q, res_b.q)
@@ -118,12 +122,12 @@ def test_observer_wrench_matches_damped_solve(dyn: RobotDynamics) -> None:
         tau = dyn.gravity(q) + rng.normal(scale=0.5, size=6)
         est = obs.update(q, dq, tau)
         jac = dyn.jacobian(q)
-        npt.assert_allclose(est.wrench_tool0, damped_transpose_solve(jac, est.r_nm, 1e-4, 0.02),
+        npt.assert_allclose(est.wrench_tool0, damped_inverse(jac, 1e-4, 0.02).J_inv_T @ est.r_nm,
                             rtol=1e-9, atol=1e-12)
 
 
 def test_pipeline_matches_the_reference_cartesian_path(dyn: RobotDynamics) -> None:
-    """The loop with cartesian_for_control equals the loop on dynamics.cartesian (1e-9)."""
+    """The loop on the LU fast path equals the loop on the damped formula alone (1e-9)."""
     cfg = ControllerConfig(startup=StartupConfig(engage_delay_s=0.2, ramp_s=0.3))
     start = dyn.frame_pose(Q0)
     end = start.copy()
@@ -132,11 +136,10 @@ def test_pipeline_matches_the_reference_cartesian_path(dyn: RobotDynamics) -> No
     for reference_path in (False, True):
         d = RobotDynamics.from_urdf(URDF)
         if reference_path:
-            def reference(q: np.ndarray, dq: np.ndarray, damping: float = 1e-4,
-                          validate: bool = True, _d: RobotDynamics = d) -> CartesianDynamics:
-                return _d.cartesian(q, dq, damping)
+            def reference(jacobian: np.ndarray, damping: float = 1e-4) -> JacobianInverse:
+                return damped_inverse(jacobian, damping, 0.02)
 
-            d.cartesian_for_control = reference  # type: ignore[method-assign,assignment]
+            d.invert_jacobian = reference  # type: ignore[method-assign]
         pipe = ForceControlPipeline(d, IKSolver(d), make_controller(cfg),
                                     LinearSegment(start, end, speed_m_s=0.01), cfg)
         pipe.reset(Q0)

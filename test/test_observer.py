@@ -65,7 +65,7 @@ def simulate(dyn: RobotDynamics, observer: MomentumObserver, duration_s: float,
 
     def deriv(t: float, x: np.ndarray, wrench: np.ndarray) -> np.ndarray:
         q, dq, r_ref = x[:6], x[6:12], x[12:]
-        terms = dyn.terms(q, dq, with_jacobian_dot=False)
+        terms = dyn.terms(q, dq, kinematics=False)
         tau_ext = terms.J.T @ wrench
         rhs = applied(t, q, dq) + tau_ext - terms.C_r @ dq - terms.G - FRICTION.torque(dq)
         ddq = np.linalg.solve(terms.M, rhs)
@@ -327,3 +327,18 @@ def test_invalid_inputs_rejected(dyn: RobotDynamics) -> None:
     assert not observer.initialized
     est = observer.update(list(Q0), [0.0] * 6, [0.0] * 6)     # lists are accepted
     assert_allclose(est.r_nm, np.zeros(6))
+
+
+def test_update_from_terms_equals_update(dyn: RobotDynamics) -> None:
+    config = ObserverConfig(gains_per_s=GAINS, friction=FRICTION)
+    a, b = MomentumObserver(dyn, config), MomentumObserver(dyn, config)
+    rng = np.random.default_rng(37)
+    for k in range(50):
+        q = Q0 + 0.01 * np.sin(0.02 * k + np.arange(6))
+        dq = 0.1 * np.cos(0.02 * k + np.arange(6))
+        tau = dyn.gravity(q) + rng.normal(scale=0.2, size=6)
+        est_a = a.update(q, dq, tau)
+        est_b = b.update_from_terms(dyn.terms(q, dq), tau)    # with kinematics: unused here
+        for x, y in zip(est_a, est_b):
+            np.testing.assert_array_equal(x, y)
+    assert np.abs(est_a.r_nm).max() > 0.0

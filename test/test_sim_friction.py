@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import numpy as np
-import pinocchio as pin
 import pytest
 
 from dobhsmic.core.dynamics import RobotDynamics
@@ -44,7 +43,7 @@ def _mean_friction(sim: SimulatedRobot, dyn: RobotDynamics, q0: np.ndarray, join
         qdd = (s.dq_true - prev_dq) / 1e-3
         prev_dq = s.dq_true
         if k > n_settle:
-            model = pin.rnea(dyn.model, dyn.data, s.q_true, s.dq_true, qdd)
+            model = dyn.inverse_dynamics(s.q_true, s.dq_true, qdd)
             tau = s.tau_nm[joint]
             if remove_ripple:
                 tau -= sim.signal_model.ripple(s.q_true.tolist())[joint]

@@ -63,6 +63,34 @@ def as_vector(name: str, value: ArrayLike, size: int, *,
     return np.ascontiguousarray(arr)
 
 
+def check_vector(name: str, value: ArrayLike, size: int) -> NDArray[np.float64]:
+    """Return a runtime input as a finite float64 vector of ``size`` or raise InputError.
+
+    Fast for the common case (an ndarray of the right shape): no copy, one dot product.
+
+    Args:
+        name: Name used in the error message.
+        value: The input.
+        size: Expected number of elements.
+
+    Returns:
+        A float64 array of shape ``(size,)`` (the input itself when it already is one).
+
+    Raises:
+        InputError: On a wrong shape or NaN/Inf entries.
+    """
+    if type(value) is not np.ndarray or value.dtype != np.float64:
+        try:
+            value = np.asarray(value, dtype=np.float64)
+        except (TypeError, ValueError) as exc:
+            raise InputError(f'{name}: expected {size} numbers, got {describe(value)}') from exc
+    if value.shape != (size,):
+        raise InputError(f'{name}: expected shape ({size},), got {value.shape}')
+    if not math.isfinite(value.dot(value)) and not np.all(np.isfinite(value)):
+        raise InputError(f'{name}: expected finite numbers, got {value.tolist()}')
+    return value
+
+
 def as_matrix(name: str, value: ArrayLike, shape: tuple[int, int], *,
               error: type[DobhsmicError] = ConfigError) -> NDArray[np.float64]:
     """Return ``value`` as a finite float matrix of ``shape`` or raise.

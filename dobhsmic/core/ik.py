@@ -14,10 +14,10 @@ more than ``max_step_rad`` from the seed, converged or not. Convergence is
 ``|p_t - p| <= tolerance_m`` and rotation angle ``<= tolerance_rad``.
 
 Speed: the kinematics of the last evaluated ``q`` (joint Jacobians and the tool placement in
-the solver's own ``pin.Data``) are remembered. In the 1 ms loop the seed is the previous
-solution, at which the previous solve ended with its convergence check, so the first
-iteration of a warm start needs no kinematic pass at all: one pass per converged
-one-iteration solve. The results are bit-identical to recomputing.
+the solver's own :class:`dobhsmic.core.dynamics.ToolKinematics`) are remembered. In the 1 ms
+loop the seed is the previous solution, at which the previous solve ended with its convergence
+check, so the first iteration of a warm start needs no kinematic pass at all: one pass per
+converged one-iteration solve. The results are bit-identical to recomputing.
 """
 
 from __future__ import annotations
@@ -33,8 +33,16 @@ from numpy.typing import ArrayLike, NDArray
 import pinocchio as pin
 from scipy.linalg import lapack
 
-from dobhsmic.core.dynamics import RobotDynamics, check_vector
-from dobhsmic.core.errors import ConfigError, InputError, as_float, as_matrix, describe, require
+from dobhsmic.core.dynamics import RobotDynamics
+from dobhsmic.core.errors import (
+    ConfigError,
+    InputError,
+    as_float,
+    as_matrix,
+    check_vector,
+    describe,
+    require,
+)
 
 Array = NDArray[np.float64]
 
@@ -116,7 +124,7 @@ class IKSolver:
     """Damped-least-squares IK of the tool frame (see the module docstring)."""
 
     def __init__(self, dynamics: RobotDynamics, config: IKConfig | None = None) -> None:
-        """Create a solver sharing the model (not the data) of ``dynamics``.
+        """Create a solver with its own kinematics workspace on the model of ``dynamics``.
 
         Args:
             dynamics: Robot model; its tool frame is solved for.
@@ -126,9 +134,7 @@ class IKSolver:
         if not isinstance(self.config, IKConfig):
             raise ConfigError(f'config: expected an IKConfig, got {describe(config)}')
         self.dynamics = dynamics
-        self.model = dynamics.model
-        self.data = dynamics.model.createData()
-        self.frame_id = dynamics.tool_frame_id
+        self._kin = dynamics.tool_kinematics()
         margin = self.config.joint_margin_rad
         self.lower_rad = dynamics.lower_rad + margin
         self.upper_rad = dynamics.upper_rad - margin
@@ -137,12 +143,7 @@ class IKSolver:
                               f'got {margin!r}')
         self._singular_threshold = dynamics.singular_value_threshold
         self._damp_eye = (self.config.damping * np.eye(6)) if self.config.damping > 0.0 else None
-        # Joint positions (as a list) at which self.data holds computeJointJacobians and the
-        # tool placement, or None when unknown.
-        self._fk_q: list[float] | None = None
         self._lower_list: list[float] = self.lower_rad.tolist()
-        # data.oMf[frame_id] as a view into self.data (it follows every kinematic pass).
-        self._current = self.data.oMf[self.frame_id]
         self._upper_list: list[float] = self.upper_rad.tolist()
 
     def solve(self, target_pose: ArrayLike, q_seed: ArrayLike) -> IKResult:
@@ -159,15 +160,16 @@ class IKSolver:
             InputError: On a malformed target or seed.
         """
         target_arr = _check_target(target_pose)
-        if (type(q_seed) is np.ndarray and q_seed.shape == (6,) and q_seed.dtype == np.float64
+        n = self.dynamics.n
+        if (type(q_seed) is np.ndarray and q_seed.shape == (n,) and q_seed.dtype == np.float64
                 and math.isfinite(sum(seed_list := q_seed.tolist()))):
             seed = q_seed                                     # fast path of check_vector
         else:
-            seed = check_vector('q_seed', q_seed)
+            seed = check_vector('q_seed', q_seed, n)
             seed_list = seed.tolist()
         target = pin.SE3(target_arr)
         cfg = self.config
-        model, data, fid = self.model, self.data, self.frame_id
+        kin = self._kin
         lower, upper = self.lower_rad, self.upper_rad
         lower_list, upper_list = self._lower_list, self._upper_list
         max_step = cfg.max_step_rad
@@ -183,11 +185,9 @@ class IKSolver:
             q_list = q.tolist()
         status = IKStatus.MAX_ITERATIONS
         iterations = 0
-        if q_list != self._fk_q:
-            pin.computeJointJacobians(model, data, q)
-            pin.updateFramePlacement(model, data, fid)
-            self._fk_q = q_list
-        current = self._current                               # tracks data: T = T(q)
+        if q_list != kin.q_list:
+            kin.update(q, q_list)
+        current = kin.placement                               # tracks the updates: T = T(q)
         while True:
             delta = current.actInv(target)                    # T^-1 T_t
             err = pin.log6(delta).vector
@@ -201,7 +201,7 @@ class IKSolver:
                 if status is not IKStatus.STEP_LIMITED:
                     status = IKStatus.MAX_ITERATIONS
                 break
-            jac = pin.getFrameJacobian(model, data, fid, pin.LOCAL)
+            jac = kin.jacobian()
             if math.hypot(*e) > _SMALL_ERROR:
                 jac = pin.Jlog6(target.inverse() * current).dot(jac)
             jjt = jac.dot(jac.T)
@@ -227,16 +227,13 @@ class IKSolver:
                 q, q_list = q_new, new_list
             # Kinematics at the new q: convergence check here, Jacobian of the next
             # iteration (or of the next warm start from this solution).
-            pin.computeJointJacobians(model, data, q)
-            pin.updateFramePlacement(model, data, fid)
-            self._fk_q = q_list
+            kin.update(q, q_list)
         if status is IKStatus.MAX_ITERATIONS and self._near_singular(q):
             status = IKStatus.SINGULAR
         return IKResult(q, status is IKStatus.CONVERGED, status, pos_err, rot_err, iterations)
 
     def _near_singular(self, q: Array) -> bool:
-        self._fk_q = None                 # computeFrameJacobian leaves data partly updated
-        jac = pin.computeFrameJacobian(self.model, self.data, q, self.frame_id, pin.LOCAL)
+        jac = self._kin.jacobian_at(q)
         w = np.linalg.eigvalsh(jac.dot(jac.T))
         return bool(w[0] < self._singular_threshold ** 2)
 

@@ -46,22 +46,21 @@ from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-import pinocchio as pin
-from scipy.linalg import lapack
 import yaml
 
-from dobhsmic.core.dynamics import (
-    RobotDynamics,
+from dobhsmic.core.dynamics import DEFAULT_JACOBIAN_DAMPING, JointTerms, RobotDynamics
+from dobhsmic.core.errors import (
+    ConfigError,
+    InputError,
+    as_float,
+    as_vector,
     check_vector,
-    damped_inverse_transpose,
-    damped_transpose_solve,
+    describe,
+    require,
 )
-from dobhsmic.core.errors import ConfigError, InputError, as_float, as_vector, describe, require
 from dobhsmic.core.friction import FrictionModel
 
 Array = NDArray[np.float64]
-_dgetrf = lapack.dgetrf
-_dgetri = lapack.dgetri
 
 N_JOINTS = 6
 
@@ -84,7 +83,7 @@ class ObserverConfig:
     gains_per_s: ArrayLike
     dt_s: float = 0.001
     friction: FrictionModel = field(default_factory=FrictionModel)
-    jacobian_damping: float = 1e-4
+    jacobian_damping: float = DEFAULT_JACOBIAN_DAMPING
     _gains: Array = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -433,12 +432,13 @@ class MomentumObserver:
         one_minus_a = 1.0 - self._a
         self._b_over_dt = one_minus_a / config.dt_s
         self._half_b = 0.5 * one_minus_a
-        self._zero = np.zeros(N_JOINTS)
+        n = dynamics.n
+        self._zero = np.zeros(n)
         self._friction = config.friction
         self._initialized = False
-        self._r = np.zeros(N_JOINTS)
-        self._p_prev = np.zeros(N_JOINTS)
-        self._beta_prev = np.zeros(N_JOINTS)
+        self._r = np.zeros(n)
+        self._p_prev = np.zeros(n)
+        self._beta_prev = np.zeros(n)
         self._beta_valid = False
         self.samples = 0
 
@@ -470,25 +470,20 @@ class MomentumObserver:
                 update integrates ``beta`` with its end value only (rectangle rule) instead of
                 the trapezoid.
         """
-        q = check_vector('q', q)
-        dq = check_vector('dq', dq)
-        model, data = self.dynamics.model, self.dynamics.data
-        mass = pin.crba(model, data, q)
-        self._p_prev = mass.dot(dq)
+        n = self.dynamics.n
+        q, dq = check_vector('q', q, n), check_vector('dq', dq, n)
         if tau_measured_nm is not None:
-            tau = check_vector('tau_measured_nm', tau_measured_nm)
-            coriolis = pin.computeCoriolisMatrix(model, data, q, dq)
-            grav = pin.computeGeneralizedGravity(model, data, q)
-            beta = tau + coriolis.T.dot(dq) - grav - self.config.friction.torque(dq)
-            if self.compensation is not None:
-                beta = beta + self.compensation.torque(q)
-            self._beta_prev = beta
+            tau = check_vector('tau_measured_nm', tau_measured_nm, n)
+            terms = self.dynamics.terms(q, dq, kinematics=False, validate=False)
+            self._p_prev = terms.M.dot(dq)
+            self._beta_prev = self._beta(terms, tau)[1]
             self._beta_valid = True
         else:
+            self._p_prev = self.dynamics.mass_matrix(q).dot(dq)
             self._beta_valid = False
         if self.compensation is not None:
             self.compensation.reset_search()
-        self._r = np.zeros(N_JOINTS)
+        self._r = np.zeros(n)
         self._initialized = True
         self.samples = 0
 
@@ -508,24 +503,25 @@ class MomentumObserver:
         Raises:
             InputError: On invalid inputs.
         """
-        q, dq, tau = _check_inputs(q, dq, tau_measured_nm)
-        dyn = self.dynamics
-        model, data = dyn.model, dyn.data
-        mass = pin.crba(model, data, q)
-        coriolis = pin.computeCoriolisMatrix(model, data, q, dq)
-        jac = pin.getFrameJacobian(model, data, dyn.tool_frame_id, pin.LOCAL)
-        grav = pin.computeGeneralizedGravity(model, data, q)
-        quasi = tau - grav - self._friction.torque(dq)
-        beta = quasi + coriolis.T.dot(dq)
-        if self.compensation is not None:
-            comp = self.compensation.torque(q)
-            beta += comp
-        else:
-            comp = self._zero
-        p = mass.dot(dq)
+        q, dq, tau = self._check_inputs(q, dq, tau_measured_nm)
+        return self.update_from_terms(
+            self.dynamics.terms(q, dq, kinematics=False, validate=False), tau)
+
+    def update_from_terms(self, terms: JointTerms, tau_measured_nm: Array) -> ObserverEstimate:
+        """:meth:`update` on the terms of a pass of ``dynamics.terms`` at the sample's q, dq.
+
+        Args:
+            terms: Joint-space terms at the sample (``dynamics.terms(q, dq)``).
+            tau_measured_nm: Joint torques from the motor currents (n,), N m (validated).
+
+        Returns:
+            :class:`ObserverEstimate`.
+        """
+        comp, beta, quasi = self._beta(terms, tau_measured_nm)
+        p = terms.M.dot(terms.dq)
         if not self._initialized:
             self._initialized = True
-            self._r = np.zeros(N_JOINTS)
+            self._r = np.zeros(self.dynamics.n)
         else:
             beta_prev = self._beta_prev if self._beta_valid else beta
             self._r = (self._a * self._r + self._b_over_dt * (p - self._p_prev)
@@ -534,37 +530,41 @@ class MomentumObserver:
         self._beta_prev = beta
         self._beta_valid = True
         self.samples += 1
-        # Eq. 11, F_hat = J^-T r: the fast path of damped_inverse_transpose inlined (LU inverse
-        # when 1 / ||J^-1||_F proves sigma_min >= threshold, i.e. no damping applies).
-        threshold = dyn.singular_value_threshold
-        j_inv_t: Array | None = None
-        lu, piv, info = _dgetrf(jac)
-        if info == 0:
-            inv, info = _dgetri(lu, piv)
-            flat = inv.ravel()
-            if info == 0 and flat.dot(flat) * threshold * threshold <= 1.0:
-                j_inv_t = inv.T
-        if j_inv_t is None:
-            j_inv_t = damped_inverse_transpose(jac, self.config.jacobian_damping, threshold)
+        j_inv_t = self.dynamics.invert_jacobian(terms.J, self.config.jacobian_damping).J_inv_T
         r = self._r
-        return ObserverEstimate(r.copy(), j_inv_t.dot(r), j_inv_t.dot(coriolis.dot(dq) - quasi),
+        return ObserverEstimate(r.copy(), j_inv_t.dot(r),
+                                j_inv_t.dot(terms.C_r.dot(terms.dq) - quasi),
                                 comp if comp is not self._zero else self._zero.copy())
 
+    def _beta(self, terms: JointTerms, tau: Array) -> tuple[Array, Array, Array]:
+        """``(tau_comp, beta, tau - G - tau_f)`` of eq. 10 at the terms' state."""
+        quasi = tau - terms.G - self._friction.torque(terms.dq)
+        beta = quasi + terms.C_r.T.dot(terms.dq)
+        if self.compensation is not None:
+            comp = self.compensation.torque(terms.q)
+            beta += comp
+        else:
+            comp = self._zero
+        return comp, beta, quasi
 
-def _check_inputs(q: ArrayLike, dq: ArrayLike, tau: ArrayLike) -> tuple[Array, Array, Array]:
-    """Validate the three observer inputs with one finiteness test in the common case."""
-    if (type(q) is np.ndarray and type(dq) is np.ndarray and type(tau) is np.ndarray
-            and q.shape == (N_JOINTS,) and dq.shape == (N_JOINTS,) and tau.shape == (N_JOINTS,)
-            and q.dtype == np.float64 and dq.dtype == np.float64 and tau.dtype == np.float64
-            and math.isfinite(q.dot(q) + dq.dot(dq) + tau.dot(tau))):
-        return q, dq, tau
-    return (check_vector('q', q), check_vector('dq', dq),
-            check_vector('tau_measured_nm', tau))
+    def _check_inputs(self, q: ArrayLike, dq: ArrayLike,
+                      tau: ArrayLike) -> tuple[Array, Array, Array]:
+        """Validate the three inputs with one finiteness test in the common case."""
+        shape = (self.dynamics.n,)
+        if (type(q) is np.ndarray and type(dq) is np.ndarray and type(tau) is np.ndarray
+                and q.shape == shape and dq.shape == shape and tau.shape == shape
+                and q.dtype == np.float64 and dq.dtype == np.float64
+                and tau.dtype == np.float64
+                and math.isfinite(q.dot(q) + dq.dot(dq) + tau.dot(tau))):
+            return q, dq, tau
+        n = shape[0]
+        return (check_vector('q', q, n), check_vector('dq', dq, n),
+                check_vector('tau_measured_nm', tau, n))
 
 
 def naive_wrench(dynamics: RobotDynamics, q: ArrayLike, dq: ArrayLike,
                  tau_measured_nm: ArrayLike, friction: FrictionModel,
-                 damping: float = 1e-4) -> Array:
+                 damping: float = DEFAULT_JACOBIAN_DAMPING) -> Array:
     """The naive estimate ``J^-T ((G + tau_f + C_r dq) - tau)`` alone (6,).
 
     Args:
@@ -578,8 +578,7 @@ def naive_wrench(dynamics: RobotDynamics, q: ArrayLike, dq: ArrayLike,
     Returns:
         Wrench on the robot about tool0 in tool0 (6,).
     """
-    t = dynamics.terms(q, dq, with_jacobian_dot=False)
-    tau = check_vector('tau_measured_nm', tau_measured_nm)
+    t = dynamics.terms(q, dq, kinematics=False)
+    tau = check_vector('tau_measured_nm', tau_measured_nm, dynamics.n)
     model_torque = t.G + friction.torque(t.dq) + t.C_r.dot(t.dq)
-    return damped_transpose_solve(t.J, model_torque - tau, damping,
-                                  dynamics.singular_value_threshold)
+    return np.asarray(dynamics.invert_jacobian(t.J, damping).J_inv_T.dot(model_torque - tau))

@@ -4,9 +4,9 @@ Per cycle :meth:`ForceControlPipeline.step` (``t_s`` = time since motion start):
 
 1. Inputs not finite (t, q, dq or wrench) -> hold the last command (flag
    ``nonfinite_input``); nothing is updated, nothing is extrapolated.
-2. The eq. 6 terms once (``dynamics.cartesian_for_control(q, dq)``: the attributes of
-   ``CartesianDynamics``, the inverse by LU away from singularities), the measured tool0
-   state ``(pose, J_local dq)`` and the reference ``trajectory.sample(t_s)``.
+2. The eq. 6 terms once (``dynamics.cartesian(q, dq)``, the inverse by LU away from
+   singularities), the measured tool0 state ``(pose, J_local dq)`` and the reference
+   ``trajectory.sample(t_s)``.
 3. Force limit: ``|F_hat_z| > safety.force_limit_n`` latches ``backoff`` (until
    :meth:`reset`): the controller is no longer run and the commanded offset retracts along
    -Z of tool0 at ``safety.backoff_speed_m_s``.
@@ -228,7 +228,7 @@ class ForceControlPipeline:
         if not finite:
             return self._hold({'nonfinite_input'}, None, None, 'skipped')
         flags: set[str] = set()
-        dyn = self.dynamics.cartesian_for_control(q_arr, dq_arr, validate=False)
+        dyn = self.dynamics.cartesian(q_arr, dq_arr, validate=False)
         reference = self.trajectory.sample(float(t_s))
         step: ControllerStep | None = None
         if not self.backoff and abs(float(w_arr[2])) > self._force_limit:
