@@ -2,14 +2,17 @@
 
 from __future__ import annotations
 
+import dataclasses
+from types import SimpleNamespace
+
 import numpy as np
 import numpy.testing as npt
 import pytest
 
 from dobhsmic.core.config import ControllerConfig, SafetyConfig, StartupConfig
 from dobhsmic.core.dynamics import RobotDynamics
-from dobhsmic.core.errors import InputError
-from dobhsmic.core.hsmic import apply_offset_tool0, pose_error_tool0
+from dobhsmic.core.errors import ConfigError, InputError
+from dobhsmic.core.hsmic import CartesianState, apply_offset_tool0, pose_error_tool0
 from dobhsmic.core.ik import IKSolver
 from dobhsmic.core.pipeline import ForceControlPipeline, make_controller
 from dobhsmic.core.trajectory import LinearSegment, hold
@@ -158,3 +161,59 @@ def test_pipeline_runs_every_controller_type(dyn: RobotDynamics) -> None:
             out = pipe.step(k * 1e-3, q, np.zeros(6), np.array([0, 0, -20.0, 0, 0, 0]))
             q = out.q_command
         assert out.offset_tool0[2] > 0.0, ctrl
+
+
+STATES = {'hsmic': ('z', 'w'), 'impedance': ('offset', 'w'), 'proportional': ()}
+
+
+def _controller_inputs(k: int) -> tuple[CartesianState, SimpleNamespace, np.ndarray]:
+    pose = np.eye(4)
+    pose[2, 3] = 2e-4 * np.sin(0.02 * k)
+    twist = np.array([0.0, 0.0, 4e-3 * np.cos(0.02 * k), 0.0, 0.0, 0.0])
+    ref = SimpleNamespace(pose=np.eye(4), twist_tool0=np.zeros(6), accel_tool0=np.zeros(6))
+    wrench = np.array([0.1, -0.2, -35.0 - 8.0 * np.sin(0.013 * k), 0.0, 0.01, 0.0])
+    return CartesianState(pose, twist), ref, wrench
+
+
+@pytest.mark.parametrize('kind', sorted(STATES))
+def test_set_desired_wrench_keeps_the_controller_state(kind: str) -> None:
+    """Changing F_d mid-run equals a controller built for the new F_d with the old states."""
+    dyn = SimpleNamespace(M_x=np.diag([8.0, 8.0, 8.0, 0.2, 0.2, 0.05]), C_x=np.zeros((6, 6)))
+    before = ControllerConfig(type=kind, desired_wrench_tool0=(0, 0, -40.0, 0, 0, 0),
+                              startup=StartupConfig(engage_delay_s=0.0, ramp_s=0.1))
+    after = dataclasses.replace(before, desired_wrench_tool0=(0, 0, -60.0, 0, 0, 0))
+    running = make_controller(before)
+    for k in range(300):
+        meas, ref, wrench = _controller_inputs(k)
+        running.update(k * 1e-3, meas, ref, wrench, dyn)
+    reference, restarted = make_controller(after), make_controller(after)
+    for name in STATES[kind]:
+        setattr(reference, name, getattr(running, name).copy())
+        assert np.abs(getattr(running, name)).max() > 0.0, name   # a state worth keeping
+    running.set_desired_wrench(after.desired_wrench_tool0)
+    assert running.config == after
+    for k in range(300, 400):
+        meas, ref, wrench = _controller_inputs(k)
+        got = running.update(k * 1e-3, meas, ref, wrench, dyn)
+        want = reference.update(k * 1e-3, meas, ref, wrench, dyn)
+        fresh = restarted.update(k * 1e-3, meas, ref, wrench, dyn)
+        for a, b in zip(got[:4], want[:4]):
+            npt.assert_array_equal(a, b)
+        assert got.force_error_n[2] == pytest.approx(-60.0 - wrench[2], abs=1e-12)
+        if k == 300 and STATES[kind]:
+            assert np.abs(got.delta_tool0 - fresh.delta_tool0).max() > 1e-9  # not restarted
+
+
+def test_pipeline_set_desired_wrench_reaches_the_controller(dyn: RobotDynamics) -> None:
+    pipe = make(dyn, startup=StartupConfig(engage_delay_s=0.0, ramp_s=0.0))
+    for k in range(20):
+        pipe.step(k * 1e-3, Q0, np.zeros(6), WRENCH)
+    z = pipe.controller.z.copy()  # type: ignore[attr-defined]
+    pipe.set_desired_wrench([0, 0, -10.0, 0, 0, 0])
+    assert pipe.config.desired_force_n == -10.0 == pipe.controller.config.desired_force_n
+    npt.assert_array_equal(pipe.controller.z, z)  # type: ignore[attr-defined]
+    out = pipe.step(0.02, Q0, np.zeros(6), WRENCH)
+    assert out.controller_step is not None
+    assert out.controller_step.force_error_n[2] == pytest.approx(-10.0 + 30.0)
+    with pytest.raises(ConfigError):
+        pipe.set_desired_wrench([0, 0, float('nan'), 0, 0, 0])

@@ -26,7 +26,7 @@ Both use the gain set's translation unit, the start-up phases and adjustment lim
 from __future__ import annotations
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from dobhsmic.core.config import ControllerConfig
 from dobhsmic.core.hsmic import (
@@ -35,6 +35,7 @@ from dobhsmic.core.hsmic import (
     ControllerStep,
     ReferenceLike,
     check_wrench,
+    with_desired_wrench,
 )
 
 Array = NDArray[np.float64]
@@ -66,6 +67,15 @@ class ImpedanceController:
         """Zero the admittance states (offset and its velocity)."""
         self.offset = np.zeros(6)
         self.w = np.zeros(6)
+
+    def set_desired_wrench(self, wrench_tool0: ArrayLike) -> None:
+        """Change F_d from the next cycle on; the admittance states are kept.
+
+        Args:
+            wrench_tool0: Desired wrench ON the robot in tool0 (6,), N and N m.
+        """
+        self.config = with_desired_wrench(self.config, wrench_tool0)
+        self._fd_eff = (1.0 - self._S) * np.array(self.config.desired_wrench_tool0)
 
     def update(self, t_s: float, measured: CartesianState, reference: ReferenceLike,
                wrench_tool0: Array, dyn: CartesianModel) -> ControllerStep:
@@ -116,6 +126,15 @@ class ProportionalForceController:
 
     def reset(self) -> None:
         """Stateless: nothing to reset."""
+
+    def set_desired_wrench(self, wrench_tool0: ArrayLike) -> None:
+        """Change F_d from the next cycle on.
+
+        Args:
+            wrench_tool0: Desired wrench ON the robot in tool0 (6,), N and N m.
+        """
+        self.config = with_desired_wrench(self.config, wrench_tool0)
+        self._fd = np.array(self.config.desired_wrench_tool0)
 
     def update(self, t_s: float, measured: CartesianState, reference: ReferenceLike,
                wrench_tool0: Array, dyn: CartesianModel) -> ControllerStep:

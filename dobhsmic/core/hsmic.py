@@ -29,10 +29,9 @@ are scaled by ``u`` and ``1/u``, so the reaching dynamics ``M_u s_dot = -(C_u + 
 are the similarity transform (by ``U``) of the SI dynamics and ``V = s_SI^T M_x s_SI / 2``
 (eq. 26, ``s_SI = U^-1 s``) is their Lyapunov function. Consequently ``D s`` and
 ``epsilon`` are generalised forces in U-scaled units: mN on translational rows for mm
-(``D``: mN/(mm/s) = N/(m/s)), N m on rotational rows. (Until this fix ``M_x`` multiplied the
-mm-valued vectors directly: the translational sliding term reached the rotational adjustment
-1000 times too strongly, which drove the paper set's rotations to their speed limit and
-tilted the tool by 65 mrad along experiment 2; ``test_regressions_control.py``.)
+(``D``: mN/(mm/s) = N/(m/s)), N m on rotational rows. Multiplying the mm-valued vectors by
+``M_x`` directly would couple the translational sliding term into the rotational adjustment
+1000 times too strongly (``test_regressions_control.py`` checks that it does not).
 
 Algorithm of one cycle (``u`` = unit scale, all vectors in controller units):
 
@@ -59,11 +58,12 @@ Algorithm of one cycle (``u`` = unit scale, all vectors in controller units):
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import NamedTuple, Protocol, runtime_checkable
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 import pinocchio as pin
 from scipy.linalg import lapack
 
@@ -147,6 +147,9 @@ class ForceController(Protocol):
 
     def reset(self) -> None:
         """Return every state to its start value (phase restarts from waiting)."""
+
+    def set_desired_wrench(self, wrench_tool0: ArrayLike) -> None:
+        """Change F_d from the next cycle on, keeping every state (no restart transient)."""
 
     def update(self, t_s: float, measured: CartesianState, reference: ReferenceLike,
                wrench_tool0: Array, dyn: CartesianModel) -> ControllerStep:
@@ -253,6 +256,23 @@ def check_wrench(wrench_tool0: Array) -> Array:
     return w
 
 
+def with_desired_wrench(config: ControllerConfig, wrench_tool0: ArrayLike) -> ControllerConfig:
+    """``config`` with another F_d (validated like any configuration).
+
+    Args:
+        config: The controller configuration.
+        wrench_tool0: The new desired wrench ON the robot in tool0 (6,), N and N m.
+
+    Returns:
+        The new configuration.
+
+    Raises:
+        ConfigError: When the wrench is not 6 finite numbers.
+    """
+    return dataclasses.replace(config, desired_wrench_tool0=tuple(
+        np.asarray(wrench_tool0, dtype=float).reshape(-1).tolist()))
+
+
 def solve_spd(matrix: Array, rhs: Array) -> Array:
     """Solve ``matrix x = rhs`` for a symmetric positive definite matrix (LAPACK dposv).
 
@@ -316,6 +336,19 @@ class HsmicController:
         self.z = np.zeros(6)
         self.w = np.zeros(6)
 
+    def set_desired_wrench(self, wrench_tool0: ArrayLike) -> None:
+        """Change F_d from the next cycle on; ``z`` and the adjustment velocity are kept.
+
+        Args:
+            wrench_tool0: Desired wrench ON the robot in tool0 (6,), N and N m.
+
+        Raises:
+            ConfigError: When the wrench is not 6 finite numbers.
+        """
+        self.config = with_desired_wrench(self.config, wrench_tool0)
+        self._G = linear_stage_matrix(self.gains, self._u, self._ff,
+                                      np.array(self.config.desired_wrench_tool0))
+
     def update(self, t_s: float, measured: CartesianState, reference: ReferenceLike,
                wrench_tool0: Array, dyn: CartesianModel) -> ControllerStep:
         """One control cycle (see the module docstring).
@@ -349,7 +382,7 @@ class HsmicController:
         # Step 1 input x = [err, xdot, xdot_d, xddot_d, F_hat, z, 1] (SI), with the pose error
         # of pose_error_tool0: [R_d^T (p - p_d), log3(R_d^T R)].
         # The measured twist (actual tool0 axes) is rotated into the desired tool0 axes by
-        # R_rel = R_d^T R, the axes of e, of the reference twist and of the offset (fix 2).
+        # R_rel = R_d^T R, the axes of e, of the reference twist and of the offset.
         pose_d, pose = reference.pose, measured.pose
         rdt = pose_d[:3, :3].T
         r_rel = rdt.dot(pose[:3, :3])
@@ -361,7 +394,7 @@ class HsmicController:
         z_dot, s, v_eq_rel, a_eq_rel, e_f = y[0:6], y[6:12], y[12:18], y[18:24], y[24:30]
         if phase == 'waiting':
             return ControllerStep(np.zeros(6), e_f, s, z.copy(), phase)
-        # Step 5/6 in controller units (M_u = U M_x U^-1, C_u = U C_x U^-1, fix 1):
+        # Step 5/6 in controller units (M_u = U M_x U^-1, C_u = U C_x U^-1):
         #   f0 = a_eq_rel + K (v_eq_rel - w) - M_u^-1 (D s + eps sgn(s)), K = M_u^-1 C_u,
         # with M_u^-1 b = U M_x^-1 (U^-1 b): one SPD solve of M_x, rows scaled by U after.
         sw = np.sign(s) if not self._has_phi else switching(s, self._phi)

@@ -40,6 +40,7 @@ from dobhsmic.core.hsmic import (
     HsmicController,
     ReferenceLike,
     apply_offset_tool0,
+    with_desired_wrench,
 )
 from dobhsmic.core.ik import IKConfig, IKSolver, IKStatus
 from dobhsmic.core.trajectory import CartesianReference, Trajectory
@@ -71,6 +72,10 @@ class NoController:
 
     def reset(self) -> None:
         """Nothing to reset."""
+
+    def set_desired_wrench(self, wrench_tool0: ArrayLike) -> None:
+        """Record the new F_d (it is not used)."""
+        self.config = with_desired_wrench(self.config, wrench_tool0)
 
     def update(self, t_s: float, measured: CartesianState, reference: ReferenceLike,
                wrench_tool0: Array, dyn: CartesianModel) -> ControllerStep:
@@ -181,6 +186,18 @@ class ForceControlPipeline:
         if q.shape != (6,) or not np.all(np.isfinite(q)):
             raise InputError(f'q_initial: expected 6 finite numbers, got {q.tolist()}')
         self.last_q_command = q
+
+    def set_desired_wrench(self, wrench_tool0: ArrayLike) -> None:
+        """Change F_d of the running controller from the next cycle on (states kept).
+
+        Args:
+            wrench_tool0: Desired wrench ON the robot in tool0 (6,), N and N m.
+
+        Raises:
+            ConfigError: When the wrench is not 6 finite numbers.
+        """
+        self.controller.set_desired_wrench(wrench_tool0)
+        self.config = self.controller.config
 
     def _hold(self, flags: set[str], step: ControllerStep | None,
               reference: CartesianReference | None, ik_status: str) -> PipelineOutput:

@@ -59,7 +59,6 @@ from dobhsmic.core.pipeline import (
     ForceControlPipeline,
     PipelineOutput,
     build_pipeline as build_core_pipeline,
-    make_controller,
 )
 from dobhsmic.core.trajectory import LinearSegment
 from dobhsmic.nodes.common import (
@@ -249,31 +248,6 @@ def _build(values: dict[str, Any]) -> ControllerNodeConfig:
     return ControllerNodeConfig(dict(values), controller_config_from_values(values), ft)
 
 
-def replace_desired_force(pipeline: ForceControlPipeline, config: ControllerConfig,
-                          kind: str) -> None:
-    """Change F_d of a running pipeline without resetting the controller state.
-
-    A new controller is built from ``config`` and the running controller's public state
-    arrays (``z``, ``w``, ...) are carried over, so the change acts from the next cycle with
-    no restart transient. (Uses ``set_desired_wrench`` when the core provides it.)
-    """
-    old = pipeline.controller
-    setter = getattr(old, 'set_desired_wrench', None)
-    if setter is not None:
-        setter(np.array(config.desired_wrench_tool0))
-        pipeline.config = config
-        return
-    new: Any = make_controller(config, kind)
-    for name, value in vars(old).items():
-        if name.startswith('_') or not isinstance(value, np.ndarray):
-            continue
-        current = getattr(new, name, None)
-        if isinstance(current, np.ndarray) and current.shape == value.shape:
-            setattr(new, name, value.copy())
-    pipeline.controller = new
-    pipeline.config = config
-
-
 class HsmicControllerNode(Node):
     """rclpy adapter around :class:`ForceControlPipeline`."""
 
@@ -324,8 +298,7 @@ class HsmicControllerNode(Node):
     def _on_config(self, cfg: ControllerNodeConfig, changed: set[str]) -> None:
         if changed <= RUNTIME_PARAMS:
             if self.pipeline is not None and 'desired_force_n' in changed:
-                replace_desired_force(self.pipeline, cfg.controller,
-                                      cfg.values['controller_type'])
+                self.pipeline.set_desired_wrench(cfg.controller.desired_wrench_tool0)
             self.get_logger().info(f'parameters {sorted(changed)} changed: desired fz '
                                    f'{cfg.controller.desired_force_n} N')
             return
