@@ -53,39 +53,55 @@ cycle. ``v_ff`` is the
 difference quotient of consecutive *applied* commands over the control cycle (zero when
 ``velocity_feedforward`` is false). Commands outside the joint limits are clamped to them;
 the clamp is reported.
+
+State and per-cycle arithmetic: the drive state lives in float64 arrays written in place
+(:attr:`CascadeServo.state`, :attr:`CascadeServo.counters`) and the per-cycle updates are
+compiled kernels (:func:`servo_command`, :func:`servo_integrate`, :mod:`dobhsmic.core.jit`)
+that the simulator step calls directly (:mod:`sim_bridge.step_kernel`).
 """
 
 from __future__ import annotations
 
-from collections import deque
 import math
 
 import mujoco
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from dobhsmic.core.errors import ConfigError, require
+from dobhsmic.core.jit import njit
 from sim_bridge.profile import ServoConfig
 
 Array = NDArray[np.float64]
+
+HEAD, CLAMPS = 0, 1
+"""Indices in :attr:`CascadeServo.counters`: FIFO head, clamped commands since the reset."""
 
 
 class CascadeServo:
     """One cascade drive per joint with shared timing (see module docstring).
 
-    The per-cycle arithmetic works on Python float lists (``n`` elements, one per joint:
-    faster than numpy); ``n`` is the length of ``reference_inertia_kg_m2``.
+    Layout of the arrays the kernels use (``n`` joints, ``m`` physics steps per cycle,
+    ``d = max(command_delay_cycles, 1)``):
+
+    * :attr:`params`: ``[lower | upper | Kv Kp | Kv]`` (4 n), then ``T / Ti``, the
+      feed-forward gain ``1/T`` (0 when off) and the interpolation gain ``T`` (0 when off);
+    * :attr:`state`: ``[q_applied | T_I | v_ff | ctrl | scratch]`` (5 n), the actuator
+      controls of each physics step (m n), the command FIFO (d n);
+    * :attr:`counters`: ``[FIFO head, clamp count]`` (int64).
 
     Attributes:
         kp_1_s: Position gain per joint (1/s).
         kv_nm_s_rad: Velocity gain per joint.
         ti_s: Integral time.
         tau_max_nm: Torque saturation per joint.
-        clamp_count: Number of clamped commands since the last reset.
+        n: Number of joints.
+        substeps: Physics steps per control cycle.
+        delay_cycles: Command delay, control cycles.
     """
 
-    def __init__(self, config: ServoConfig, reference_inertia_kg_m2: Array,
-                 lower_rad: Array, upper_rad: Array, tau_max_nm: Array,
+    def __init__(self, config: ServoConfig, reference_inertia_kg_m2: ArrayLike,
+                 lower_rad: ArrayLike, upper_rad: ArrayLike, tau_max_nm: ArrayLike,
                  physics_dt_s: float, control_dt_s: float) -> None:
         """Create the drives.
 
@@ -102,9 +118,9 @@ class CascadeServo:
             ConfigError: On non-positive inertia or saturation.
         """
         inertia = np.asarray(reference_inertia_kg_m2, dtype=np.float64)
-        require(inertia.ndim == 1 and inertia.size >= 1 and bool(np.all(inertia > 0.0)),
-                ConfigError, f'reference inertia: expected n values > 0, got {inertia.tolist()}')
-        self.n = n = int(inertia.size)
+        n = self.n = int(inertia.size)
+        require(inertia.ndim == 1 and n >= 1 and bool(np.all(inertia > 0.0)), ConfigError,
+                f'reference inertia: expected n values > 0, got {inertia.tolist()}')
         self.tau_max_nm = np.asarray(tau_max_nm, dtype=np.float64).copy()
         require(self.tau_max_nm.shape == (n,) and bool(np.all(self.tau_max_nm > 0.0)),
                 ConfigError, f'tau_max_nm: expected {n} values > 0, got {self.tau_max_nm}')
@@ -116,42 +132,50 @@ class CascadeServo:
         self.upper_rad = np.asarray(upper_rad, dtype=np.float64).copy()
         self.physics_dt_s = float(physics_dt_s)
         self.control_dt_s = float(control_dt_s)
-        self._lower = self.lower_rad.tolist()
-        self._upper = self.upper_rad.tolist()
-        self._kv = self.kv_nm_s_rad.tolist()
-        self._kvkp = (self.kv_nm_s_rad * self.kp_1_s).tolist()
-        self._alpha = self.control_dt_s / self.ti_s
-        self._ff_gain = 1.0 / self.control_dt_s if config.velocity_feedforward else 0.0
-        self._substeps = max(1, int(round(self.control_dt_s / self.physics_dt_s)))
+        self.substeps = max(1, int(round(self.control_dt_s / self.physics_dt_s)))
+        self.delay_cycles = int(config.command_delay_cycles)
+        ff_gain = 1.0 / self.control_dt_s if config.velocity_feedforward else 0.0
         # v_ff * T recovers the command increment when feed-forward is on.
-        self._interp_gain = self.control_dt_s if config.velocity_feedforward else 0.0
-        self._ctrl_steps: list[list[float]] = [[0.0] * n]
-        self._integral_nm = [0.0] * n
-        self._q_applied = [0.0] * n
-        self._v_ff = [0.0] * n
-        self._ctrl = [0.0] * n
-        self._queue: deque[list[float]] = deque()
-        self.clamp_count = 0
+        interp_gain = self.control_dt_s if config.velocity_feedforward else 0.0
+        self.params = np.concatenate([self.lower_rad, self.upper_rad,
+                                      self.kv_nm_s_rad * self.kp_1_s, self.kv_nm_s_rad,
+                                      [self.control_dt_s / self.ti_s, ff_gain, interp_gain]])
+        self.state = np.zeros((5 + self.substeps + max(self.delay_cycles, 1)) * n)
+        self.counters = np.zeros(2, dtype=np.int64)
+
+    def _slot(self, index: int) -> Array:
+        return self.state[index * self.n:(index + 1) * self.n]
 
     @property
     def integral_torque_nm(self) -> Array:
-        """Integral torque ``T_I = (Kv / Ti) I`` per joint."""
-        return np.array(self._integral_nm)
+        """Integral torque ``T_I = (Kv / Ti) I`` per joint (a copy)."""
+        return self._slot(1).copy()
 
     @property
     def q_applied(self) -> Array:
-        """Command applied in the current cycle."""
-        return np.array(self._q_applied)
+        """Command applied in the current cycle (a copy)."""
+        return self._slot(0).copy()
 
     @property
     def v_ff(self) -> Array:
-        """Velocity feed-forward of the current cycle."""
-        return np.array(self._v_ff)
+        """Velocity feed-forward of the current cycle (a copy)."""
+        return self._slot(2).copy()
 
     @property
     def ctrl(self) -> list[float]:
         """Actuator controls ``Kv (Kp q_c + v_ff) + T_I`` of the current cycle."""
-        return self._ctrl
+        return self._slot(3).tolist()  # type: ignore[no-any-return]
+
+    @property
+    def ctrl_steps(self) -> list[list[float]]:
+        """Actuator controls of each physics step of the current cycle (interpolated)."""
+        n, m = self.n, self.substeps
+        return self.state[5 * n:(5 + m) * n].reshape(m, n).tolist()  # type: ignore
+
+    @property
+    def clamp_count(self) -> int:
+        """Number of clamped commands since the last reset."""
+        return int(self.counters[CLAMPS])
 
     def configure_actuators(self, model: mujoco.MjModel) -> None:
         """Turn the first ``n`` (motor) actuators into the affine P part with saturation.
@@ -171,14 +195,14 @@ class CascadeServo:
         model.actuator_gainprm[:n] = 0.0
         model.actuator_gainprm[:n, 0] = 1.0
         model.actuator_biasprm[:n] = 0.0
-        model.actuator_biasprm[:n, 1] = -np.array(self._kvkp)
+        model.actuator_biasprm[:n, 1] = -self.params[2 * n:3 * n]
         model.actuator_biasprm[:n, 2] = -self.kv_nm_s_rad
         model.actuator_ctrllimited[:n] = 0
         model.actuator_forcelimited[:n] = 1
         model.actuator_forcerange[:n, 0] = -self.tau_max_nm
         model.actuator_forcerange[:n, 1] = self.tau_max_nm
 
-    def reset(self, q_rad: Array, tau_hold_nm: Array | None = None) -> None:
+    def reset(self, q_rad: ArrayLike, tau_hold_nm: ArrayLike | None = None) -> None:
         """Hold ``q_rad``: fill the command FIFO with it and preload the integrator.
 
         Args:
@@ -186,116 +210,41 @@ class CascadeServo:
             tau_hold_nm: Torque the integrator should output at rest (gravity and contact
                 load); zero if omitted.
         """
+        n = self.n
         q = np.clip(np.asarray(q_rad, dtype=np.float64), self.lower_rad, self.upper_rad)
-        self._q_applied = q.tolist()
-        self._v_ff = [0.0] * self.n
-        self._queue.clear()
-        for _ in range(self.config.command_delay_cycles):
-            self._queue.append(q.tolist())
-        hold = np.zeros(self.n) if tau_hold_nm is None else np.asarray(tau_hold_nm, dtype=float)
-        self._integral_nm = np.clip(hold, -self.tau_max_nm, self.tau_max_nm).tolist()
-        self.clamp_count = 0
-        self._update_ctrl()
+        hold = (np.zeros(n) if tau_hold_nm is None
+                else np.asarray(tau_hold_nm, dtype=np.float64))
+        self.state[:] = 0.0
+        self._slot(0)[:] = q
+        self._slot(1)[:] = np.clip(hold, -self.tau_max_nm, self.tau_max_nm)
+        fifo = (5 + self.substeps) * n
+        self.state[fifo:] = np.tile(q, max(self.delay_cycles, 1))
+        self.counters[:] = 0
+        servo_update_ctrl(self.params, self.state, self.substeps)
 
-    def command(self, q_command_rad: list[float]) -> bool:
+    def command(self, q_command_rad: ArrayLike) -> bool:
         """Receive this cycle's command; select and apply the one due in this cycle.
 
         Args:
-            q_command_rad: Commanded joint positions (n finite floats).
+            q_command_rad: Commanded joint positions (n finite values).
 
         Returns:
             True when the command was outside the joint limits and was clamped.
         """
-        q = [lo if v < lo else (hi if v > hi else v)
-             for v, lo, hi in zip(q_command_rad, self._lower, self._upper)]
-        clamped = q != q_command_rad
-        if clamped:
-            self.clamp_count += 1
-        if self.config.command_delay_cycles:
-            self._queue.append(q)
-            q = self._queue.popleft()
-        n = self._substeps
-        if n == 2 and self._interp_gain:
-            # The common case (two physics steps, feed-forward on), fused into one pass with
-            # the same arithmetic as the general path below (bit-identical results).
-            gff = self._ff_gain
-            g = self._interp_gain / n
-            v_ff: list[float] = []
-            ctrl: list[float] = []
-            first: list[float] = []
-            second: list[float] = []
-            for kvkp, kv, a, b, t in zip(self._kvkp, self._kv, q, self._q_applied,
-                                         self._integral_nm):
-                v = (a - b) * gff
-                c = kvkp * a + kv * v + t
-                d = kvkp * v * g
-                v_ff.append(v)
-                ctrl.append(c)
-                first.append(c - 2 * d)
-                second.append(c - 1 * d)
-            self._v_ff = v_ff
-            self._q_applied = q
-            self._ctrl = ctrl
-            self._ctrl_steps = [first, second]
-            return clamped
-        g = self._ff_gain
-        self._v_ff = [(a - b) * g for a, b in zip(q, self._q_applied)]
-        self._q_applied = q
-        self._update_ctrl()
-        return clamped
+        q = np.ascontiguousarray(q_command_rad, dtype=np.float64).reshape(self.n)
+        return bool(servo_command(self.params, self.state, self.counters, q, self.substeps,
+                                  self.delay_cycles))
 
-    def _update_ctrl(self) -> None:
-        ctrl = [kvkp * q + kv * v + t for kvkp, q, kv, v, t in
-                zip(self._kvkp, self._q_applied, self._kv, self._v_ff, self._integral_nm)]
-        self._ctrl = ctrl
-        # Fine interpolation: physics step j of n (starting at t_prev + j * dt_physics) uses
-        # q_prev + j / n * (q_c - q_prev), i.e. ctrl - (n - j) / n * Kv Kp (q_c - q_prev)
-        # with q_c - q_prev = v_ff * T; the command reaches q_c at the end of the cycle.
-        n = self._substeps
-        if n > 1 and self._interp_gain:
-            g = self._interp_gain / n
-            inc = [kvkp * v * g for kvkp, v in zip(self._kvkp, self._v_ff)]
-            self._ctrl_steps = [[c - (n - j) * d for c, d in zip(ctrl, inc)]
-                                for j in range(n)]
-        else:
-            self._ctrl_steps = [ctrl] * n
-
-    @property
-    def ctrl_steps(self) -> list[list[float]]:
-        """Actuator controls of each physics step of the current cycle (interpolated)."""
-        return self._ctrl_steps
-
-    def integrate(self, tau_avg_nm: list[float]) -> None:
+    def integrate(self, tau_avg_nm: ArrayLike) -> None:
         """Advance the integral torque with the cycle-average applied torque.
 
         Args:
             tau_avg_nm: Torque the drive applied, averaged over the cycle's physics steps.
         """
-        a = self._alpha
-        self._integral_nm = [t + a * (u - t) for t, u in zip(self._integral_nm, tau_avg_nm)]
+        tau = np.ascontiguousarray(tau_avg_nm, dtype=np.float64).reshape(self.n)
+        servo_integrate(self.params, self.state, tau)
 
-    def integrate_pair(self, first_nm: list[float], second_nm: list[float]) -> list[float]:
-        """:meth:`integrate` with the average of two physics steps' torques; return it.
-
-        Args:
-            first_nm: Applied torque of the first physics step of the cycle.
-            second_nm: Applied torque of the second.
-
-        Returns:
-            ``tau_avg = 0.5 * (first + second)`` (n floats), the value integrated.
-        """
-        a = self._alpha
-        tau_avg: list[float] = []
-        integral: list[float] = []
-        add_avg, add_int = tau_avg.append, integral.append
-        for t, x, y in zip(self._integral_nm, first_nm, second_nm):
-            u = 0.5 * (x + y)
-            add_avg(u)
-            add_int(t + a * (u - t))
-        self._integral_nm = integral
-        return tau_avg
-
-    def torque(self, q_rad: Array, dq_rad_s: Array) -> Array:
+    def torque(self, q_rad: ArrayLike, dq_rad_s: ArrayLike) -> Array:
         """Drive torque for a state with the current cycle's command (reference formula).
 
         Args:
@@ -305,6 +254,98 @@ class CascadeServo:
         Returns:
             ``clip(ctrl - Kv Kp q - Kv dq, -tau_max, tau_max)`` (n,), N m.
         """
-        tau = (np.array(self._ctrl) - np.array(self._kvkp) * q_rad
-               - self.kv_nm_s_rad * dq_rad_s)
+        n = self.n
+        tau = (self._slot(3) - self.params[2 * n:3 * n] * np.asarray(q_rad)
+               - self.kv_nm_s_rad * np.asarray(dq_rad_s))
         return np.asarray(np.clip(tau, -self.tau_max_nm, self.tau_max_nm))
+
+
+@njit
+def servo_update_ctrl(params: Array, state: Array, substeps: int) -> None:
+    """``ctrl = Kv Kp q_applied + Kv v_ff + T_I`` and the interpolated per-step controls.
+
+    Physics step ``j`` of ``m`` (starting at ``t_prev + j dt_physics``) uses
+    ``q_prev + j / m (q_c - q_prev)``, i.e. ``ctrl - (m - j) Kv Kp v_ff T / m`` (feed-forward
+    on; otherwise every step uses ``ctrl``): the command reaches ``q_c`` at the end of the
+    cycle.
+
+    Args:
+        params: :attr:`CascadeServo.params`.
+        state: :attr:`CascadeServo.state` (written).
+        substeps: Physics steps per cycle.
+    """
+    n = (params.shape[0] - 3) // 4
+    interp = params[4 * n + 2]
+    steps = 5 * n
+    for i in range(n):
+        c = params[2 * n + i] * state[i] + params[3 * n + i] * state[2 * n + i] + state[n + i]
+        state[3 * n + i] = c
+        if substeps > 1 and interp != 0.0:
+            d = params[2 * n + i] * state[2 * n + i] * (interp / substeps)
+            for j in range(substeps):
+                state[steps + j * n + i] = c - (substeps - j) * d
+        else:
+            for j in range(substeps):
+                state[steps + j * n + i] = c
+
+
+@njit
+def servo_command(params: Array, state: Array, counters: Array, q_command: Array,
+                  substeps: int, delay_cycles: int) -> int:
+    """Clamp, queue and apply one command; update ``v_ff`` and the controls (kernel).
+
+    Args:
+        params: :attr:`CascadeServo.params`.
+        state: :attr:`CascadeServo.state` (written).
+        counters: :attr:`CascadeServo.counters` (written).
+        q_command: Commanded joint positions (n), finite.
+        substeps: Physics steps per cycle.
+        delay_cycles: Command delay, cycles.
+
+    Returns:
+        1 when the command was clamped to the joint limits, else 0.
+    """
+    n = q_command.shape[0]
+    cmd = 4 * n
+    clamped = 0
+    for i in range(n):
+        v = q_command[i]
+        lo = params[i]
+        hi = params[n + i]
+        c = lo if v < lo else (hi if v > hi else v)
+        if c != v:
+            clamped = 1
+        state[cmd + i] = c
+    if clamped:
+        counters[CLAMPS] += 1
+    if delay_cycles > 0:
+        head = counters[HEAD]
+        slot = (5 + substeps + head) * n
+        for i in range(n):
+            due = state[slot + i]
+            state[slot + i] = state[cmd + i]
+            state[cmd + i] = due
+        counters[HEAD] = (head + 1) % delay_cycles
+    ff_gain = params[4 * n + 1]
+    for i in range(n):
+        a = state[cmd + i]
+        state[2 * n + i] = (a - state[i]) * ff_gain
+        state[i] = a
+    servo_update_ctrl(params, state, substeps)
+    return clamped
+
+
+@njit
+def servo_integrate(params: Array, state: Array, tau_avg: Array) -> None:
+    """``T_I += (T / Ti) (tau_avg - T_I)`` (anti-windup: ``tau_avg`` is the applied torque).
+
+    Args:
+        params: :attr:`CascadeServo.params`.
+        state: :attr:`CascadeServo.state` (written).
+        tau_avg: Cycle-average applied torque (n), N m.
+    """
+    n = tau_avg.shape[0]
+    alpha = params[4 * n]
+    for i in range(n):
+        t = state[n + i]
+        state[n + i] = t + alpha * (tau_avg[i] - t)

@@ -16,7 +16,12 @@ Every number comes from the profile (:class:`sim_bridge.profile.SignalConfig`,
 Random numbers: one integer seed, a :class:`numpy.random.SeedSequence` spawned into
 independent child streams with a fixed index per signal (:data:`STREAMS`), so adding a new
 signal (a new index) never changes the draws of the existing ones. Noise is drawn in blocks
-of :data:`BLOCK_CYCLES` cycles for speed; the sequence depends only on the seed.
+of :data:`BLOCK_CYCLES` cycles (one vectorised draw per stream and block, one row per cycle);
+the sequence depends only on the seed.
+
+Per cycle, :func:`joint_signals_into` (a compiled kernel, :mod:`dobhsmic.core.jit`) turns
+the true state into the three joint signals, reading this cycle's noise rows; the simulator
+step calls it (:mod:`sim_bridge.step_kernel`).
 """
 
 from __future__ import annotations
@@ -24,9 +29,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from dobhsmic.core.errors import ConfigError, require
+from dobhsmic.core.jit import njit
 from sim_bridge.profile import FtSensorConfig, SignalConfig
 
 Array = NDArray[np.float64]
@@ -35,42 +41,26 @@ STREAMS = {'torque_noise': 0, 'velocity_noise': 1, 'ft_noise': 2, 'ripple_phase'
 """Child-stream index of each random signal (append new signals, never renumber)."""
 N_STREAMS = 16
 BLOCK_CYCLES = 1024
-
-
-class _NoiseBlock:
-    """Scaled standard-normal draws of one stream, delivered one row (a list) per cycle."""
-
-    def __init__(self, rng: np.random.Generator, width: int, scale: Array) -> None:
-        self._rng = rng
-        self._scale = np.asarray(scale, dtype=np.float64)
-        self._buffer = np.zeros((BLOCK_CYCLES, width))
-        self._rows: list[list[float]] = []
-        self._next = BLOCK_CYCLES
-        self.active = bool(np.any(self._scale > 0.0))
-        self._zero = [0.0] * width
-
-    def draw(self) -> list[float]:
-        if not self.active:
-            return self._zero
-        if self._next >= BLOCK_CYCLES:
-            self._rng.standard_normal(out=self._buffer)
-            self._buffer *= self._scale
-            self._rows = self._buffer.tolist()
-            self._next = 0
-        row = self._rows[self._next]
-        self._next += 1
-        return row
+FT_WIDTH = 6
 
 
 class SignalModel:
     """Encoder, velocity, effort and F/T measurement models with seeded noise.
 
-    The per-cycle methods work on Python float lists of ``n`` elements, one per joint
-    (faster than numpy); ``n`` is the length of ``reduction_ratio``.
+    The arrays the step kernel reads (:attr:`params`, the noise blocks, :attr:`cursor`) are
+    allocated once and only ever written in place (their addresses are handed to the kernel).
+
+    Attributes:
+        params: ``[resolution | 1/resolution | ripple amplitude | h N | ripple phase]``
+            (5 n), the per-joint constants of the kernel.
+        noise_torque: This block's torque noise (BLOCK_CYCLES, n), N m.
+        noise_velocity: This block's velocity noise (BLOCK_CYCLES, n), rad/s.
+        noise_ft: This block's F/T noise (BLOCK_CYCLES, 6), sensor frame.
+        cursor: ``[row]``: the block row of the next cycle.
     """
 
     def __init__(self, signals: SignalConfig, ft_sensor: FtSensorConfig,
-                 reduction_ratio: Array, seed: int) -> None:
+                 reduction_ratio: ArrayLike, seed: int) -> None:
         """Create the models.
 
         Args:
@@ -82,105 +72,140 @@ class SignalModel:
         Raises:
             ConfigError: When the per-joint profile vectors do not have one value per joint.
         """
-        self.n = n = int(np.asarray(reduction_ratio).shape[0])
+        self.signals = signals
+        self.ft_sensor = ft_sensor
+        self.reduction_ratio = np.asarray(reduction_ratio, dtype=np.float64).copy()
+        n = self.n = int(self.reduction_ratio.size)
         for key in ('torque_noise_std_nm', 'torque_ripple_amplitude_nm'):
             size = len(getattr(signals, key))
             require(size == n, ConfigError,
                     f'signals.{key}: expected {n} values (one per joint), got {size}')
-        self.signals = signals
-        self.ft_sensor = ft_sensor
-        self.reduction_ratio = np.asarray(reduction_ratio, dtype=np.float64).copy()
         bits = signals.encoder_bits_per_motor_rev
-        self._quantize = bits > 0
+        self.quantize = bits > 0
         self.encoder_resolution_rad = (2.0 * math.pi / (2.0 ** bits * self.reduction_ratio)
                                        if bits > 0 else np.zeros(n))
-        self._res = self.encoder_resolution_rad.tolist()
-        self._inv_res = [1.0 / r if r > 0.0 else 0.0 for r in self._res]
-        self.ripple_amplitude_nm = np.array(signals.torque_ripple_amplitude_nm)
-        self._amp = self.ripple_amplitude_nm.tolist()
-        self._freq = (signals.torque_ripple_harmonic * self.reduction_ratio).tolist()
-        self._ripple_on = bool(np.any(self.ripple_amplitude_nm > 0.0))
+        self.ripple_amplitude_nm = np.array(signals.torque_ripple_amplitude_nm, dtype=float)
+        self.ripple_on = bool(np.any(self.ripple_amplitude_nm > 0.0))
+        res = self.encoder_resolution_rad
+        self.params = np.concatenate([
+            res, [1.0 / r if r > 0.0 else 0.0 for r in res.tolist()], self.ripple_amplitude_nm,
+            signals.torque_ripple_harmonic * self.reduction_ratio, np.zeros(n)])
+        self._scale_torque = np.array(signals.torque_noise_std_nm, dtype=np.float64)
+        self._scale_velocity = np.full(n, signals.velocity_noise_std_rad_s)
+        self._scale_ft = np.array(ft_sensor.force_noise_std_n + ft_sensor.torque_noise_std_nm,
+                                  dtype=np.float64)
+        self.noise_torque = np.zeros((BLOCK_CYCLES, n))
+        self.noise_velocity = np.zeros((BLOCK_CYCLES, n))
+        self.noise_ft = np.zeros((BLOCK_CYCLES, FT_WIDTH))
+        self.cursor = np.zeros(1, dtype=np.int64)
+        # (block, scale, generator index) of each active stream, in STREAMS order.
+        self._blocks = [(buf, scale, i) for i, (buf, scale) in enumerate((
+            (self.noise_torque, self._scale_torque), (self.noise_velocity, self._scale_velocity),
+            (self.noise_ft, self._scale_ft))) if bool(np.any(scale > 0.0))]
+        self._generators: list[np.random.Generator] = []
         self.seed = int(seed)
         self.reset()
 
-    def reset(self, seed: int | None = None) -> None:
-        """Restart every stream from the seed (or a new seed)."""
+    def reset(self, seed: int | None = None, *, keep_ripple_phase: bool = False) -> None:
+        """Restart every stream from the seed (or a new seed) and draw the first block.
+
+        Args:
+            seed: New seed (default: keep the current one).
+            keep_ripple_phase: Keep the ripple phases (a property of the motors) and restart
+                only the noise streams from ``seed``.
+        """
         if seed is not None:
             self.seed = int(seed)
         children = np.random.SeedSequence(self.seed).spawn(N_STREAMS)
         gens = [np.random.Generator(np.random.PCG64(c)) for c in children]
-        n = self.n
-        self._torque = _NoiseBlock(gens[STREAMS['torque_noise']], n,
-                                   np.array(self.signals.torque_noise_std_nm))
-        self._velocity = _NoiseBlock(gens[STREAMS['velocity_noise']], n,
-                                     np.full(n, self.signals.velocity_noise_std_rad_s))
-        self._ft = _NoiseBlock(gens[STREAMS['ft_noise']], 6,
-                               np.array(self.ft_sensor.force_noise_std_n
-                                        + self.ft_sensor.torque_noise_std_nm))
-        self.ripple_phase_rad = gens[STREAMS['ripple_phase']].uniform(0.0, 2.0 * math.pi, n)
-        self._phase = self.ripple_phase_rad.tolist()
+        self._generators = [gens[STREAMS['torque_noise']], gens[STREAMS['velocity_noise']],
+                            gens[STREAMS['ft_noise']]]
+        if not keep_ripple_phase:
+            self.ripple_phase_rad = gens[STREAMS['ripple_phase']].uniform(
+                0.0, 2.0 * math.pi, self.n)
+        self.refill()
+
+    def refill(self) -> None:
+        """Draw the next block of every active noise stream (in place); cursor to row 0.
+
+        An inactive stream (all scales zero) is never drawn: its block stays zeros.
+        """
+        for buf, scale, index in self._blocks:
+            self._generators[index].standard_normal(out=buf)
+            buf *= scale
+        self.cursor[0] = 0
+
+    @property
+    def ripple_phase_rad(self) -> Array:
+        """Ripple phase per joint, rad (a copy)."""
+        return self.params[4 * self.n:].copy()
+
+    @ripple_phase_rad.setter
+    def ripple_phase_rad(self, phase_rad: ArrayLike) -> None:
+        """Set the ripple phases (n values, rad)."""
+        self.params[4 * self.n:] = np.asarray(phase_rad, dtype=np.float64).reshape(self.n)
+
+    # The experiment harness's noise re-seeding (``_reseed_noise``) writes ``_phase`` after
+    # ``reset``; an alias of ``ripple_phase_rad`` until it calls
+    # ``reset(seed, keep_ripple_phase=True)`` (being moved to its own package now).
+    @property
+    def _phase(self) -> list[float]:
+        return self.ripple_phase_rad.tolist()  # type: ignore[no-any-return]
+
+    @_phase.setter
+    def _phase(self, phase_rad: ArrayLike) -> None:
+        self.ripple_phase_rad = phase_rad
 
     @property
     def ft_noise_active(self) -> bool:
         """The F/T sensor has noise."""
-        return self._ft.active
+        return bool(np.any(self._scale_ft > 0.0))
 
-    def encoder(self, q_true_rad: list[float]) -> list[float]:
-        """Quantized joint positions (nearest multiple of the resolution)."""
-        if not self._quantize:
-            return list(q_true_rad)
-        return [math.floor(q * inv + 0.5) * r
-                for q, inv, r in zip(q_true_rad, self._inv_res, self._res)]
-
-    def velocity(self, dq_true_rad_s: list[float]) -> list[float]:
-        """Velocity signal."""
-        return [v + n for v, n in zip(dq_true_rad_s, self._velocity.draw())]
-
-    def ripple(self, q_true_rad: list[float]) -> list[float]:
-        """Torque ripple ``a * sin(h*N*q + phi)``, N m."""
-        sin = math.sin
-        return [a * sin(f * q + p) for a, f, q, p in
-                zip(self._amp, self._freq, q_true_rad, self._phase)]
-
-    def effort(self, tau_drive_nm: list[float], q_true_rad: list[float]) -> list[float]:
-        """Measured joint torque: drive torque + noise + ripple."""
-        noise = self._torque.draw()
-        if not self._ripple_on:
-            return [t + n for t, n in zip(tau_drive_nm, noise)]
-        sin = math.sin
-        return [t + n + a * sin(f * q + p) for t, n, a, f, q, p in
-                zip(tau_drive_nm, noise, self._amp, self._freq, q_true_rad, self._phase)]
-
-    def joint_signals(self, q_true_rad: list[float], dq_true_rad_s: list[float],
-                      tau_drive_nm: list[float]) -> tuple[list[float], list[float], list[float]]:
-        """``(encoder(q), velocity(dq), effort(tau, q))`` in one pass (same draws, same values).
+    def ripple(self, q_true_rad: ArrayLike) -> list[float]:
+        """Torque ripple ``a * sin(h*N*q + phi)``, N m (the term the effort signal adds).
 
         Args:
-            q_true_rad: True joint positions (n floats).
-            dq_true_rad_s: True joint velocities (n floats).
-            tau_drive_nm: Drive torques (n floats).
+            q_true_rad: True joint positions (n), rad.
 
         Returns:
-            Encoder positions, velocity signal and measured joint torque (lists of n floats).
+            The ripple per joint (n floats), N m.
         """
-        if not (self._quantize and self._ripple_on):
-            return (self.encoder(q_true_rad), self.velocity(dq_true_rad_s),
-                    self.effort(tau_drive_nm, q_true_rad))
-        noise_v = self._velocity.draw()
-        noise_t = self._torque.draw()
-        floor, sin = math.floor, math.sin
-        enc: list[float] = []
-        vel: list[float] = []
-        eff: list[float] = []
-        add_enc, add_vel, add_eff = enc.append, vel.append, eff.append
-        for q, dq, t, inv, r, nv, nt, a, f, p in zip(
-                q_true_rad, dq_true_rad_s, tau_drive_nm, self._inv_res, self._res, noise_v,
-                noise_t, self._amp, self._freq, self._phase):
-            add_enc(floor(q * inv + 0.5) * r)
-            add_vel(dq + nv)
-            add_eff(t + nt + a * sin(f * q + p))
-        return enc, vel, eff
+        p, n, sin = self.params.tolist(), self.n, math.sin
+        q = np.asarray(q_true_rad, dtype=np.float64).tolist()
+        return [a * sin(f * x + ph) for a, f, x, ph in
+                zip(p[2 * n:3 * n], p[3 * n:4 * n], q, p[4 * n:])]
 
-    def ft_noise(self) -> list[float]:
-        """This cycle's F/T noise (6 values, sensor frame)."""
-        return self._ft.draw()
+
+@njit
+def joint_signals_into(params: Array, q: Array, dq: Array, tau: Array, noise_v: Array,
+                       noise_t: Array, quantize: bool, ripple_on: bool, encoder_out: Array,
+                       velocity_out: Array, effort_out: Array) -> None:
+    """Encoder, velocity and effort signals of one cycle (compiled kernel).
+
+    ``encoder = floor(q / res + 1/2) res`` (or ``q`` when not quantized),
+    ``velocity = dq + noise_v``, ``effort = tau + noise_t + a sin(h N q + phi)``
+    (evaluated in this order, so the bits do not depend on compilation).
+
+    Args:
+        params: :attr:`SignalModel.params` (5 n).
+        q: True joint positions (n), rad.
+        dq: True joint velocities (n), rad/s.
+        tau: Drive torque (n), N m.
+        noise_v: This cycle's velocity noise row (n).
+        noise_t: This cycle's torque noise row (n).
+        quantize: Encoder quantization on.
+        ripple_on: Torque ripple on.
+        encoder_out: Written: the encoder reading (n).
+        velocity_out: Written: the velocity signal (n).
+        effort_out: Written: the effort signal (n).
+    """
+    n = q.shape[0]
+    for i in range(n):
+        x = q[i]
+        encoder_out[i] = math.floor(x * params[n + i] + 0.5) * params[i] if quantize else x
+        velocity_out[i] = dq[i] + noise_v[i]
+        if ripple_on:
+            effort_out[i] = tau[i] + noise_t[i] + params[2 * n + i] * math.sin(
+                params[3 * n + i] * x + params[4 * n + i])
+        else:
+            effort_out[i] = tau[i] + noise_t[i]

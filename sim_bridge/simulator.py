@@ -55,9 +55,7 @@ the joint signals); both wrenches come from the same instant, so comparing them 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-import itertools
-import math
+from operator import itemgetter
 
 import mujoco
 import numpy as np
@@ -65,21 +63,40 @@ from numpy.typing import ArrayLike, NDArray
 
 from dobhsmic.core.errors import InputError, as_vector
 from dobhsmic.core.friction import stribeck_friction
+from dobhsmic.core.jit import warn_if_interpreted
 from sim_bridge.profile import SimProfile
 from sim_bridge.servo import CascadeServo
 from sim_bridge.signals import SignalModel
+from sim_bridge.step_kernel import (
+    FT_SENSOR_SIGN,
+    StepKernel,
+    between_steps,
+    friction_into,
+    out_offsets,
+    post_step,
+    pre_step,
+)
 from sim_bridge.world import SimWorld, WorldConfig, build_world
 
 Array = NDArray[np.float64]
 
-FT_SENSOR_SIGN = -1.0
-"""MuJoCo's force/torque sensors report what the parent exerts on the sensor body (the
-shaft); the wrench on the robot side is its negative."""
+__all__ = ['FT_SENSOR_SIGN', 'SimulatedRobot', 'StepSignals']
 
 
-@dataclass(frozen=True, slots=True)
-class StepSignals:
+def _vector(index: int, name: str, doc: str) -> property:
+    def get(self: StepSignals) -> Array:
+        return self[1][self[2][index]]  # type: ignore[no-any-return]
+    get.__name__ = name
+    get.__doc__ = doc
+    return property(get)
+
+
+class StepSignals(tuple):  # type: ignore[type-arg]
     """What the simulated hardware reports after one control cycle (module docstring).
+
+    Immutable (a tuple underneath). The ten vectors are views of the cycle's one output
+    vector, made on access: each cycle allocates one vector, and a reader pays only for the
+    fields it reads.
 
     Attributes:
         t_s: Simulation time at the end of the cycle.
@@ -98,50 +115,53 @@ class StepSignals:
         in_contact: The tool tip touches the workpiece.
     """
 
-    t_s: float
-    q_rad: Array
-    dq_rad_s: Array
-    tau_nm: Array
-    ft_wrench_sensor: Array
-    ft_wrench_sensor_compensated: Array
-    contact_wrench_tool0: Array
-    q_true: Array
-    dq_true: Array
-    tau_drive_nm: Array
-    ft_wrench_sensor_true: Array
-    command_clamped: bool
-    clamp_count: int
-    in_contact: bool
+    __slots__ = ()
+
+    def __new__(cls, t_s: float, out: Array, spans: tuple[slice, ...], command_clamped: bool,
+                clamp_count: int, in_contact: bool) -> StepSignals:
+        """Wrap one cycle's output vector.
+
+        Args:
+            t_s: Simulation time at the end of the cycle.
+            out: The output vector (:data:`sim_bridge.step_kernel.OUT_FIELDS` layout).
+            spans: The slice of each field in ``out``.
+            command_clamped: The command was clamped.
+            clamp_count: Clamped commands since the last reset.
+            in_contact: The tool touches the workpiece.
+        """
+        return _tuple_new(cls, (t_s, out, spans, command_clamped, clamp_count, in_contact))
+
+    def __repr__(self) -> str:
+        return (f'StepSignals(t_s={self.t_s!r}, q_rad={self.q_rad.tolist()!r}, '
+                f'in_contact={self.in_contact!r}, ...)')
+
+    t_s = property(itemgetter(0), doc='Simulation time at the end of the cycle, s.')
+    command_clamped = property(itemgetter(3),
+                               doc='The command of this cycle was outside the joint limits.')
+    clamp_count = property(itemgetter(4), doc='Clamped commands since the last reset.')
+    in_contact = property(itemgetter(5), doc='The tool tip touches the workpiece.')
+    q_rad = _vector(0, 'q_rad', 'Encoder joint positions (n,), rad.')
+    dq_rad_s = _vector(1, 'dq_rad_s', 'Velocity signal (n,), rad/s.')
+    tau_nm = _vector(2, 'tau_nm', 'Effort, the measured joint torque (n,), N m.')
+    ft_wrench_sensor = _vector(3, 'ft_wrench_sensor',
+                               'Raw F/T wrench (6,), ``ft_sensor`` frame, on the robot.')
+    ft_wrench_sensor_compensated = _vector(4, 'ft_wrench_sensor_compensated',
+                                           'Raw F/T wrench minus the known shaft weight (6,).')
+    contact_wrench_tool0 = _vector(5, 'contact_wrench_tool0',
+                                   'Exact contact wrench on the robot (6,), ``tool0`` frame.')
+    q_true = _vector(6, 'q_true', 'True joint positions (n,), rad.')
+    dq_true = _vector(7, 'dq_true', 'True joint velocities (n,), rad/s.')
+    tau_drive_nm = _vector(8, 'tau_drive_nm',
+                           'Noise-free torque the drive applied, cycle average (n,), N m.')
+    ft_wrench_sensor_true = _vector(9, 'ft_wrench_sensor_true',
+                                    'Noise-free raw F/T wrench (6,).')
 
 
-_SETTERS = tuple(getattr(StepSignals, name).__set__ for name in StepSignals.__slots__)
-_SET_T, _ROW_SETTERS, (_SET_CLAMPED, _SET_COUNT, _SET_CONTACT) = (
-    _SETTERS[0], _SETTERS[1:11], _SETTERS[11:])
-_new_object = object.__new__
-_float64 = np.float64
-_chain = itertools.chain.from_iterable
+_tuple_new = tuple.__new__
+_empty = np.empty
+_mj_step = mujoco.mj_step
 _SENSOR_OFF = int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
-
-
-def _make_signals(t_s: float, rows: Array, clamped: bool, clamp_count: int,
-                  in_contact: bool) -> StepSignals:
-    """Build a :class:`StepSignals` whose ten array fields are the rows of ``rows`` (10, 6).
-
-    Six-joint arms only (the joint and wrench rows then have the same length).
-
-    The same object as ``StepSignals(t_s, *rows, clamped, clamp_count, in_contact)`` (the
-    class has no ``__post_init__``), with the slots written directly: about half the cost of
-    the frozen ``__init__``, which calls ``object.__setattr__`` per field (this runs every
-    control cycle).
-    """
-    signals = _new_object(StepSignals)
-    _SET_T(signals, t_s)
-    for setter, row in zip(_ROW_SETTERS, rows):
-        setter(signals, row)
-    _SET_CLAMPED(signals, clamped)
-    _SET_COUNT(signals, clamp_count)
-    _SET_CONTACT(signals, in_contact)
-    return signals
+_F64 = np.dtype(np.float64)
 
 
 class SimulatedRobot:
@@ -172,7 +192,7 @@ class SimulatedRobot:
         self.model = self.world.model
         self.data = mujoco.MjData(self.model)
         m = self.model
-        self.n = n = self.world.n
+        n = self.world.n
         ref = mujoco.MjData(m)
         ref.qpos[:] = self.world.hold_qpos(self.world.arm.reference_q_rad)
         mujoco.mj_forward(m, ref)
@@ -188,43 +208,30 @@ class SimulatedRobot:
         fr = profile.friction
         self._fc = np.array(fr.coulomb_nm)
         self._fv = np.array(fr.viscous_nm_s_rad)
-        self._fs_minus_fc = (fr.stribeck_peak_ratio - 1.0) * self._fc
         self._vs = fr.stribeck_velocity_rad_s
         self._sign_scale = fr.sign_velocity_rad_s
-        self._substeps = profile.substeps
+        self._friction_params = np.concatenate([
+            self._fc, self._fv, (fr.stribeck_peak_ratio - 1.0) * self._fc,
+            [1.0 / self._sign_scale, 1.0 / self._vs]])
+        self._substeps = self.servo.substeps
+        self.n = self.servo.n
         w = self.world
         shaft_weight_n = float(m.body_mass[w.sensor_body]) * float(m.opt.gravity[2])
-        self._shaft_weight_n = shaft_weight_n
-        com = w.sensor_com_m
-        self._com = tuple(float(c) for c in com)
-        self._fc_l = self._fc.tolist()
-        self._fv_l = self._fv.tolist()
-        self._dfs_l = self._fs_minus_fc.tolist()
-        self._inv_sign_scale = 1.0 / self._sign_scale
-        self._inv_vs = 1.0 / self._vs
-        self._inv_substeps = 1.0 / self._substeps
-        self._zero6 = [0.0] * 6
-        # Views into MjModel/MjData (their buffers never move; each attribute access of the
-        # bindings builds a new numpy view, so the per-cycle code uses these). The arm's
-        # joints and motors come first; extra joints and their hold actuators follow.
-        d = self.data
-        arm_only = m.nv == n and m.nu == n
-        self._dof_damping = m.dof_damping if arm_only else m.dof_damping[:n]
-        self._qpos, self._qvel = (d.qpos, d.qvel) if arm_only else (d.qpos[:n], d.qvel[:n])
-        self._qfrc_applied = d.qfrc_applied if arm_only else d.qfrc_applied[:n]
-        self._ctrl_view, self._force_view = ((d.ctrl, d.actuator_force) if arm_only
-                                             else (d.ctrl[:n], d.actuator_force[:n]))
-        self._extra_hold = np.array(self.world.arm.extra_hold_q, dtype=np.float64)
-        self._sensordata = d.sensordata
-        self._site_xmat, self._site_xpos = d.site_xmat, d.site_xpos
-        self._force_adr = int(w.force_adr)
-        self._contact_adr = int(w.contact_adr)
-        self._sensor_site = int(w.sensor_site)
-        self._tool_site = int(w.tool_site)
+        self._kernel = StepKernel(m, self.data, self.servo, self.signal_model,
+                                  self._friction_params, shaft_weight_n, w.sensor_com_m,
+                                  (int(w.sensor_site), int(w.tool_site)),
+                                  (int(w.force_adr), int(w.contact_adr)))
+        warn_if_interpreted('simulator step')
+        self._table = self._kernel.table
+        self._out_size = self._kernel.out_size
+        self._spans = tuple(slice(a, b) for a, b in out_offsets(self.n))
         self._control_dt_s = float(profile.control_dt_s)
+        # The arm's joints and motors come first; extra joints (a gripper's fingers) and
+        # their hold actuators follow.
+        self._extra_hold = np.array(self.world.arm.extra_hold_q, dtype=np.float64)
         self._opt = m.opt
-        self._tau_sum = np.zeros(n)
-        self._q_hold = np.zeros(n)
+        self._cycle = (self._table, m, self.data, m.opt, self._substeps)
+        self._q_hold = np.zeros(self.n)
         self._t_s = 0.0
         self._last: StepSignals | None = None
         self.reset(q_initial, seed)
@@ -238,31 +245,31 @@ class SimulatedRobot:
         (gravity plus the contact load at ``q_initial``), so a held pose does not sag.
 
         Args:
-            q_initial: Joint positions (n,), rad (clamped to the joint limits).
+            q_initial: Joint positions (6,), rad (clamped to the joint limits).
             seed: New seed (default: keep the current one); every stream restarts.
 
         Returns:
             The signals at time zero.
         """
         if q_initial is not None:
-            self._q_hold = np.clip(as_vector('q_initial', q_initial, self.n, error=InputError),
+            self._q_hold = np.clip(as_vector('q_initial', q_initial, self.n,
+                                             error=InputError),
                                    self.world.lower_rad, self.world.upper_rad)
         m, d = self.model, self.data
         n = self.n
         mujoco.mj_resetData(m, d)
         d.qpos[:] = self.world.hold_qpos(self._q_hold)
         d.qvel[:] = 0.0
-        self._dof_damping[:] = 0.0
+        m.dof_damping[:n] = 0.0
         mujoco.mj_forward(m, d)
         hold = np.asarray(d.qfrc_bias - d.qfrc_constraint)[:n]
         self.servo.reset(self._q_hold, hold)
-        self._ctrl_view[:] = self.servo.ctrl
+        d.ctrl[:n] = self.servo.ctrl
         d.ctrl[n:] = self._extra_hold
         mujoco.mj_forward(m, d)
         self.signal_model.reset(seed)
         self._t_s = 0.0
-        self._last = self._measure(self._qpos.tolist(), self._qvel.tolist(),
-                                   self._force_view.tolist(), False)
+        self._last = self._measure(False, False)
         return self._last
 
     @property
@@ -311,54 +318,47 @@ class SimulatedRobot:
         Raises:
             InputError: When the command is not n finite numbers.
         """
-        n = self.n
-        if isinstance(q_command, np.ndarray) and q_command.shape == (n,):
-            q_cmd = q_command.tolist()
-        else:
-            q_cmd = as_vector('q_command', q_command, n, error=InputError).tolist()
-        if not math.isfinite(sum(q_cmd)):
-            as_vector('q_command', q_cmd, n, error=InputError)
-        servo = self.servo
-        clamped = servo.command(q_cmd)
-        m, d = self.model, self.data
-        slope, applied = self._friction_lists(self._qvel.tolist())
-        self._dof_damping[...] = slope
-        self._qfrc_applied[...] = applied
-        force = self._force_view
-        ctrl = self._ctrl_view
-        step = mujoco.mj_step
-        ctrl_steps = servo.ctrl_steps
+        q_cmd = q_command
+        if type(q_cmd) is not np.ndarray or q_cmd.dtype is not _F64 or q_cmd.ndim != 1:
+            q_cmd = np.ascontiguousarray(
+                as_vector('q_command', q_command, self.n, error=InputError))
+        table, m, d, opt, substeps = self._cycle
+        clamped = pre_step(table, q_cmd)
+        if clamped < 0:      # wrong size or not finite: nothing was changed
+            as_vector('q_command', q_cmd, self.n, error=InputError)
         # Sensors are read after the last physics step only; they do not act on the
         # dynamics, so the earlier steps skip their evaluation (same results, less work).
-        opt = self._opt
-        flags = opt.disableflags
-        opt.disableflags = flags | _SENSOR_OFF
-        ctrl[...] = ctrl_steps[0]
-        if self._substeps == 2:
-            step(m, d)
-            f0 = force.tolist()
+        if substeps == 2:
+            flags = opt.disableflags
+            opt.disableflags = flags | _SENSOR_OFF
+            _mj_step(m, d)
+            between_steps(table, 1)
             opt.disableflags = flags
-            ctrl[...] = ctrl_steps[1]
-            step(m, d)
-            tau_avg = servo.integrate_pair(f0, force.tolist())
+            _mj_step(m, d)
         else:
-            tau_sum = self._tau_sum
-            last = self._substeps - 1
-            if last == 0:
+            self._physics_steps(table, m, d, opt, substeps)
+        self._t_s = t_s = self._t_s + self._control_dt_s
+        out = _empty(self._out_size)
+        info = post_step(table, out, True)
+        if info & 2:
+            self.signal_model.refill()
+        self._last = last = _tuple_new(StepSignals, (t_s, out, self._spans, clamped > 0,
+                                                     info >> 2, info & 1 == 1))
+        return last
+
+    @staticmethod
+    def _physics_steps(table: Array, m: mujoco.MjModel, d: mujoco.MjData,
+                       opt: mujoco.MjOption, substeps: int) -> None:
+        """Physics steps of a cycle, any count (sensors on in the last one only)."""
+        flags = opt.disableflags
+        if substeps > 1:
+            opt.disableflags = flags | _SENSOR_OFF
+        _mj_step(m, d)
+        for j in range(1, substeps):
+            between_steps(table, j)
+            if j == substeps - 1:
                 opt.disableflags = flags
-            step(m, d)
-            tau_sum[:] = force
-            for j in range(1, self._substeps):
-                if j == last:
-                    opt.disableflags = flags
-                ctrl[...] = ctrl_steps[j]
-                step(m, d)
-                tau_sum += force
-            tau_avg = (tau_sum * self._inv_substeps).tolist()
-            servo.integrate(tau_avg)
-        self._t_s += self._control_dt_s
-        self._last = self._measure(self._qpos.tolist(), self._qvel.tolist(), tau_avg, clamped)
-        return self._last
+            _mj_step(m, d)
 
     def settle(self, n_cycles: int = 500) -> StepSignals:
         """Hold the initial pose for ``n_cycles`` to reach static equilibrium.
@@ -389,29 +389,10 @@ class SimulatedRobot:
             ``(tau_f, slope)``: friction torque (n,), N m (the joint receives ``-tau_f``),
             and ``max(dtau_f/ddq, 0)`` (n,), N m s/rad.
         """
-        v = np.asarray(dq_rad_s, dtype=np.float64).tolist()
-        slope, applied = self._friction_lists(v)
-        tau_f = [s * x - a for s, x, a in zip(slope, v, applied)]
-        return np.array(tau_f), np.array(slope)
-
-    def _friction_lists(self, v: list[float]) -> tuple[list[float], list[float]]:
-        """``(slope, qfrc_applied)`` with ``qfrc_applied = -tau_f(v) + slope * v``."""
-        inv_s = self._inv_sign_scale
-        inv_vs = self._inv_vs
-        tanh, exp = math.tanh, math.exp
-        slope = []
-        applied = []
-        for x, fc, fv, dfs in zip(v, self._fc_l, self._fv_l, self._dfs_l):
-            th = tanh(x * inv_s)
-            u = x * inv_vs
-            excess = dfs * exp(-u * u)
-            level = fc + excess
-            s = fv + level * (1.0 - th * th) * inv_s - 2.0 * u * inv_vs * excess * th
-            if s < 0.0:
-                s = 0.0
-            slope.append(s)
-            applied.append((s - fv) * x - level * th)
-        return slope, applied
+        v = np.ascontiguousarray(dq_rad_s, dtype=np.float64).reshape(self.n)
+        slope, applied = np.empty(self.n), np.empty(self.n)
+        friction_into(self._friction_params, v, slope, applied)
+        return slope * v - applied, slope
 
     def true_friction(self, dq_rad_s: ArrayLike) -> Array:
         """The true friction through :func:`dobhsmic.core.friction.stribeck_friction`."""
@@ -425,63 +406,11 @@ class SimulatedRobot:
 
     # ----------------------------------------------------------------- internals
 
-    def _measure(self, q_true: list[float], dq_true: list[float], tau_drive: list[float],
-                 clamped: bool) -> StepSignals:
-        sm = self.signal_model
-        sd = self._sensordata.tolist()
-        fa = self._force_adr
-        sign = FT_SENSOR_SIGN
-        raw = [sign * x for x in sd[fa:fa + 6]]
-        xmat = self._site_xmat.tolist()
-        # Row 2 of the sensor orientation = world Z in sensor axes (gravity is along -Z).
-        r0, r1, r2 = xmat[self._sensor_site][6:9]
-        wt = self._shaft_weight_n
-        cx, cy, cz = self._com
-        gx, gy, gz = wt * r0, wt * r1, wt * r2
-        f0, f1, f2, m0, m1, m2 = raw
-        n0, n1, n2, n3, n4, n5 = noise = sm.ft_noise()
-        ft = [x + n for x, n in zip(raw, noise)]
-        comp = [(f0 - gx) + n0, (f1 - gy) + n1, (f2 - gz) + n2,
-                (m0 - (cy * gz - cz * gy)) + n3, (m1 - (cz * gx - cx * gz)) + n4,
-                (m2 - (cx * gy - cy * gx)) + n5]
-        ca = self._contact_adr
-        in_contact = ca >= 0 and sd[ca] > 0.0
-        contact = self._contact_wrench_tool0(sd, xmat) if in_contact else self._zero6
-        encoder, velocity, effort = sm.joint_signals(q_true, dq_true, tau_drive)
-        if self.n == 6:
-            rows = np.fromiter(_chain((encoder, velocity, effort, ft, comp, contact, q_true,
-                                       dq_true, tau_drive, raw)), _float64, 60).reshape(10, 6)
-            return _make_signals(self._t_s, rows, clamped, self.servo.clamp_count, in_contact)
-        arrays = [np.array(r, dtype=np.float64) for r in (
-            encoder, velocity, effort, ft, comp, contact, q_true, dq_true, tau_drive, raw)]
-        signals = _new_object(StepSignals)
-        _SET_T(signals, self._t_s)
-        for setter, row in zip(_ROW_SETTERS, arrays):
-            setter(signals, row)
-        _SET_CLAMPED(signals, clamped)
-        _SET_COUNT(signals, self.servo.clamp_count)
-        _SET_CONTACT(signals, in_contact)
-        return signals
-
-    def _contact_wrench_tool0(self, sd: list[float],
-                              xmat: list[list[float]]) -> list[float]:
-        """Net contact wrench on the tool from the netforce contact sensor, in tool0.
-
-        Args:
-            sd: ``sensordata`` as a list.
-            xmat: ``site_xmat`` as a list of rows.
-        """
-        a = self._contact_adr
-        # Sensor: force/torque that geom1 (tool tip) exerts on geom2, global axes, about pos.
-        _, sfx, sfy, sfz, stx, sty, stz, px, py, pz = sd[a:a + 10]
-        fx, fy, fz = -sfx, -sfy, -sfz
-        t0, t1, t2 = self._site_xpos[self._tool_site].tolist()
-        rx, ry, rz = px - t0, py - t1, pz - t2
-        mx = ry * fz - rz * fy - stx
-        my = rz * fx - rx * fz - sty
-        mz = rx * fy - ry * fx - stz
-        r = xmat[self._tool_site]
-        # tool0 axes = columns of R: component = column . vector.
-        return [r[0] * fx + r[3] * fy + r[6] * fz, r[1] * fx + r[4] * fy + r[7] * fz,
-                r[2] * fx + r[5] * fy + r[8] * fz, r[0] * mx + r[3] * my + r[6] * mz,
-                r[1] * mx + r[4] * my + r[7] * mz, r[2] * mx + r[5] * my + r[8] * mz]
+    def _measure(self, stepped: bool, clamped: bool) -> StepSignals:
+        """Signals of the current state (after a cycle, or after a reset)."""
+        out = _empty(self._out_size)
+        info = post_step(self._table, out, stepped)
+        if info & 2:
+            self.signal_model.refill()
+        return _tuple_new(StepSignals, (self._t_s, out, self._spans, clamped, info >> 2,
+                                        info & 1 == 1))
