@@ -20,7 +20,7 @@ import numpy as np
 from sim_bridge.profile import SimProfile
 from sim_bridge.servo import CascadeServo
 from sim_bridge.signals import BLOCK_CYCLES, N_STREAMS, STREAMS
-from sim_bridge.world import REFERENCE_TOOL_DOWN_Q, WorldConfig, build_world
+from sim_bridge.world import WorldConfig, build_world
 
 FIELDS = ('q_rad', 'dq_rad_s', 'tau_nm', 'ft_wrench_sensor', 'ft_wrench_sensor_compensated',
           'contact_wrench_tool0', 'q_true', 'dq_true', 'tau_drive_nm', 'ft_wrench_sensor_true')
@@ -56,16 +56,17 @@ class ReferenceSimulator:
 
     def __init__(self, world: WorldConfig, profile: SimProfile, seed: int,
                  q_initial: Any) -> None:
-        self.profile = profile
         self.world = build_world(world, profile)
+        self.profile = profile = self.world.arm.scale_profile(profile)
         m = self.model = self.world.model
+        self.n = n = self.world.n
         self.data = mujoco.MjData(m)
         ref = mujoco.MjData(m)
-        ref.qpos[:] = REFERENCE_TOOL_DOWN_Q
+        ref.qpos[:] = self.world.hold_qpos(self.world.arm.reference_q_rad)
         mujoco.mj_forward(m, ref)
         mass = np.zeros((m.nv, m.nv))
         mujoco.mj_fullM(m, ref, mass)
-        gains = CascadeServo(profile.servo, np.diag(mass).copy(), self.world.lower_rad,
+        gains = CascadeServo(profile.servo, np.diag(mass)[:n].copy(), self.world.lower_rad,
                              self.world.upper_rad, self.world.effort_limit_nm,
                              profile.physics_dt_s, profile.control_dt_s)
         gains.configure_actuators(m)
@@ -84,9 +85,9 @@ class ReferenceSimulator:
         self.dfs = ((fr.stribeck_peak_ratio - 1.0) * np.array(fr.coulomb_nm)).tolist()
         self.inv_s, self.inv_vs = 1.0 / fr.sign_velocity_rad_s, 1.0 / fr.stribeck_velocity_rad_s
         sig = profile.signals
-        ratio = np.array(self.world.spec.reduction_ratio)
+        ratio = self.world.arm.reduction_ratio.copy()
         bits = sig.encoder_bits_per_motor_rev
-        res = (2.0 * math.pi / (2.0 ** bits * ratio)) if bits > 0 else np.zeros(6)
+        res = (2.0 * math.pi / (2.0 ** bits * ratio)) if bits > 0 else np.zeros(n)
         self.quantize = bits > 0
         self.res = res.tolist()
         self.inv_res = [1.0 / r if r > 0.0 else 0.0 for r in self.res]
@@ -98,43 +99,45 @@ class ReferenceSimulator:
         self.com = tuple(float(c) for c in w.sensor_com_m)
         self.t_s = 0.0
         self.seed = int(seed)
-        self.q_hold = np.zeros(6)
+        self.q_hold = np.zeros(n)
+        self.extra_hold = np.array(self.world.arm.extra_hold_q, dtype=np.float64)
         self.reset(q_initial, seed)
 
     def reset(self, q_initial: Any = None, seed: int | None = None) -> dict[str, Any]:
         if q_initial is not None:
             self.q_hold = np.clip(np.asarray(q_initial, dtype=float), self.world.lower_rad,
                                   self.world.upper_rad)
-        m, d = self.model, self.data
+        m, d, n = self.model, self.data, self.n
         mujoco.mj_resetData(m, d)
-        d.qpos[:] = self.q_hold
+        d.qpos[:] = self.world.hold_qpos(self.q_hold)
         d.qvel[:] = 0.0
-        m.dof_damping[:] = 0.0
+        m.dof_damping[:n] = 0.0
         mujoco.mj_forward(m, d)
-        hold = np.asarray(d.qfrc_bias - d.qfrc_constraint)
+        hold = np.asarray(d.qfrc_bias - d.qfrc_constraint)[:n]
         q = self.q_hold
         self.q_applied = q.tolist()
-        self.v_ff = [0.0] * 6
+        self.v_ff = [0.0] * n
         self.queue: deque[list[float]] = deque(q.tolist() for _ in range(self.delay))
         self.integral = np.clip(hold, -self.tau_max, self.tau_max).tolist()
         self.clamp_count = 0
         self._update_ctrl()
-        d.ctrl[:] = self.ctrl
+        d.ctrl[:n] = self.ctrl
+        d.ctrl[n:] = self.extra_hold
         mujoco.mj_forward(m, d)
         if seed is not None:
             self.seed = int(seed)
         gens = [np.random.Generator(np.random.PCG64(c))
                 for c in np.random.SeedSequence(self.seed).spawn(N_STREAMS)]
         sig, ft = self.profile.signals, self.profile.ft_sensor
-        self.noise_t = _Noise(gens[STREAMS['torque_noise']], 6, sig.torque_noise_std_nm)
-        self.noise_v = _Noise(gens[STREAMS['velocity_noise']], 6,
-                              np.full(6, sig.velocity_noise_std_rad_s))
+        self.noise_t = _Noise(gens[STREAMS['torque_noise']], n, sig.torque_noise_std_nm)
+        self.noise_v = _Noise(gens[STREAMS['velocity_noise']], n,
+                              np.full(n, sig.velocity_noise_std_rad_s))
         self.noise_ft = _Noise(gens[STREAMS['ft_noise']], 6,
                                ft.force_noise_std_n + ft.torque_noise_std_nm)
-        self.phase = gens[STREAMS['ripple_phase']].uniform(0.0, 2.0 * math.pi, 6).tolist()
+        self.phase = gens[STREAMS['ripple_phase']].uniform(0.0, 2.0 * math.pi, n).tolist()
         self.t_s = 0.0
-        return self._measure(d.qpos.tolist(), d.qvel.tolist(), d.actuator_force.tolist(),
-                             False)
+        return self._measure(d.qpos[:n].tolist(), d.qvel[:n].tolist(),
+                             d.actuator_force[:n].tolist(), False)
 
     def _update_ctrl(self) -> None:
         self.ctrl = [kvkp * q + kv * v + t for kvkp, q, kv, v, t in
@@ -177,24 +180,24 @@ class ReferenceSimulator:
     def step(self, q_command: Any) -> dict[str, Any]:
         q_cmd = np.asarray(q_command, dtype=np.float64).tolist()
         clamped = self._command(q_cmd)
-        m, d = self.model, self.data
-        slope, applied = self._friction(d.qvel.tolist())
-        m.dof_damping[:] = slope
-        d.qfrc_applied[:] = applied
+        m, d, n = self.model, self.data, self.n
+        slope, applied = self._friction(d.qvel[:n].tolist())
+        m.dof_damping[:n] = slope
+        d.qfrc_applied[:n] = applied
         flags = m.opt.disableflags
-        tau_sum = np.zeros(6)
+        tau_sum = np.zeros(n)
         for j in range(self.n_sub):
             m.opt.disableflags = flags if j == self.n_sub - 1 else flags | _SENSOR_OFF
-            d.ctrl[:] = self.steps[j]
+            d.ctrl[:n] = self.steps[j]
             mujoco.mj_step(m, d)
             if j == 0:
-                tau_sum[:] = d.actuator_force
+                tau_sum[:] = d.actuator_force[:n]
             else:
-                tau_sum += d.actuator_force
+                tau_sum += d.actuator_force[:n]
         tau_avg = (tau_sum * (1.0 / self.n_sub)).tolist()
         self.integral = [t + self.alpha * (u - t) for t, u in zip(self.integral, tau_avg)]
         self.t_s += self.profile.control_dt_s
-        return self._measure(d.qpos.tolist(), d.qvel.tolist(), tau_avg, clamped)
+        return self._measure(d.qpos[:n].tolist(), d.qvel[:n].tolist(), tau_avg, clamped)
 
     def _measure(self, q: list[float], dq: list[float], tau: list[float],
                  clamped: bool) -> dict[str, Any]:

@@ -50,7 +50,7 @@ def _variant(name: str) -> SimProfile:
 
 def _commands(q0: np.ndarray, upper: np.ndarray, n: int) -> list[Any]:
     """A slow multi-joint motion with a burst of clamped commands; every third as a list."""
-    ramp = np.array([2e-5, -1e-5, 0.0, 1e-5, 0.0, 2e-5])
+    ramp = np.resize([2e-5, -1e-5, 0.0, 1e-5, 0.0, 2e-5], q0.size)
     out: list[Any] = []
     for k in range(n):
         q = q0 + ramp * k + 1e-3 * np.sin(0.01 * k)
@@ -68,8 +68,9 @@ def _record(signals: Any) -> dict[str, Any]:
     return out
 
 
-def _run(sim: Any, n: int, reseed_at: int, seed: int) -> list[dict[str, Any]]:
-    q0 = sim.world.contact_pose(0.40, 0.0, 0.0015)
+def _run(sim: Any, n: int, reseed_at: int, seed: int,
+         q0: np.ndarray | None = None) -> list[dict[str, Any]]:
+    q0 = sim.world.contact_pose(0.40, 0.0, 0.0015) if q0 is None else q0
     rows = [_record(sim.reset(q0))]
     for k, q in enumerate(_commands(q0, sim.world.upper_rad, n)):
         rows.append(_record(sim.step(q)))
@@ -99,6 +100,19 @@ def test_step_bit_identical_to_reference(variant: str) -> None:
     ref = _run(ReferenceSimulator(world, profile, seed=3, q_initial=np.zeros(6)), n, 1100, 3)
     _assert_identical(ours, ref)
     assert any(r['in_contact'] for r in ours) and any(r['command_clamped'] for r in ours)
+
+
+def test_panda_with_held_fingers_bit_identical_to_reference() -> None:
+    """Seven joints and two extra (finger) joints held by their own actuators."""
+    profile = SimProfile.load('paper_like')
+    world = WorldConfig(None, arm='panda')
+    ours_sim = SimulatedRobot(world, profile, seed=4, q_initial=np.zeros(7))
+    q0 = 0.5 * (ours_sim.world.lower_rad + ours_sim.world.upper_rad)
+    ours = _run(ours_sim, 1100, 700, 4, q0)
+    ref = _run(ReferenceSimulator(world, profile, seed=4, q_initial=np.zeros(7)), 1100, 700,
+               4, q0)
+    _assert_identical(ours, ref)
+    assert ours[0]['q_rad'].shape == (7,) and ours_sim.extra_joint_names
 
 
 def test_rejected_command_changes_nothing() -> None:
