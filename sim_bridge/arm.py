@@ -97,11 +97,18 @@ class SimArm:
         """The profile with its per-joint numbers mapped and scaled to this arm.
 
         Returns ``profile`` itself for the RB03A1-like arm (identity map, unit scale), so
-        its runs stay bit-identical.
+        its runs stay bit-identical, and for a profile already scaled to this arm
+        (``profile.arm``), so scaling twice is harmless.
 
         Raises:
-            ConfigError: When the profile's vectors do not have six (RB03A1) values.
+            ConfigError: When the profile's vectors do not have six (RB03A1) values, or it
+                was scaled to another arm.
         """
+        if profile.arm == self.name:
+            return profile
+        require(profile.arm == '', ConfigError,
+                f'profile {profile.name!r}: expected numbers as written (for the RB03A1-like '
+                f'arm), got numbers already scaled to {profile.arm!r}')
         ref = list(self.reference_joint)
         if ref == list(range(len(profile.friction.coulomb_nm))) and bool(
                 np.all(self.profile_scale == 1.0)):
@@ -117,7 +124,7 @@ class SimArm:
 
         sig, fr, nom = profile.signals, profile.friction, profile.nominal_model
         return dataclasses.replace(
-            profile,
+            profile, arm=self.name,
             signals=dataclasses.replace(
                 sig, torque_noise_std_nm=per_joint(sig.torque_noise_std_nm,
                                                    'signals.torque_noise_std_nm', True),

@@ -234,6 +234,8 @@ class SimProfile:
         contact: Workpiece contact.
         nominal_model: Nominal-model perturbation.
         control_dt_s: Control cycle (1 ms, DESIGN.md section 5).
+        arm: The arm the per-joint numbers are scaled to (``''``: as written, for the
+            RB03A1-like arm; see :meth:`sim_bridge.arm.SimArm.scale_profile`).
     """
 
     name: str
@@ -245,6 +247,7 @@ class SimProfile:
     contact: ContactConfig
     nominal_model: NominalModelConfig
     control_dt_s: float = 0.001
+    arm: str = ''
 
     def __post_init__(self) -> None:
         require(isinstance(self.name, str) and bool(self.name), ConfigError,

@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from dobhsmic.core.description import COM_SHIFT_DIRECTIONS
+from dobhsmic.core.errors import ConfigError
 from sim_bridge.arm import load_sim_arm
 from sim_bridge.profile import SimProfile
 from sim_bridge.simulator import SimulatedRobot
@@ -82,6 +83,9 @@ def test_profile_numbers_scale_with_the_effort_limit() -> None:
             paper.signals.torque_noise_std_nm[ref] * k)
         assert scaled.nominal_model.link_mass_scale[j] == paper.nominal_model.link_mass_scale[ref]
     assert scaled.ft_sensor == paper.ft_sensor and scaled.contact == paper.contact
+    assert panda.scale_profile(scaled) is scaled           # idempotent
+    with pytest.raises(ConfigError, match="already scaled to 'panda'"):
+        load_sim_arm('ur5').scale_profile(scaled)
 
 
 def test_nominal_urdf_applies_the_profiles_perturbation() -> None:
