@@ -1,26 +1,41 @@
-"""``dobhsmic record -o BAG TOPIC...``: record topics into a rosbag2 MCAP bag.
+"""``dobhsmic record -o BAG TOPIC...``: record topics into a crash-safe rosbag2 MCAP bag.
 
-Written with ``rosbags.rosbag2.Writer`` (rosbag2 format version 9, storage ``mcap``), so
-``ros2 bag info/play`` reads it: ``metadata.yaml`` holds the message counts, the duration and
-each topic's offered QoS (taken from the publishers found in the graph). Messages are taken
-with generic ``raw=True`` subscriptions (the serialized CDR bytes are written unchanged), one
-per topic as soon as the topic's type appears in the graph. The bag timestamp of a message is
-its receive time in the recorder's clock (system time, or sim time with ``use_sim_time``).
+Written with :class:`dobhsmic.tools.bag_writer.BagWriter`: chunks reach the disk every
+0.25 s, so a SIGKILL loses at most that (``dobhsmic bag repair BAG`` then rebuilds the
+summary and ``metadata.yaml``); Ctrl-C, SIGTERM and SIGHUP finish the bag within
+:data:`STOP_TIMEOUT_S` even while the topics keep publishing (a short bounded drain, then
+the summary is written). Messages are taken with generic ``raw=True`` subscriptions (the
+CDR bytes are written unchanged); the bag timestamp is the receive time in the recorder's
+clock (system time, or ``/clock`` with ``use_sim_time``), the MCAP publish time the sender's
+source timestamp.
+
+Topics are subscribed as early as possible: a topic of the dobhsmic contract
+(:data:`CONTRACT_TOPIC_TYPES`) or given with ``--type`` at once (reliable), before its
+publisher exists, so discovery matches it as the publisher appears; any other topic as soon
+as the graph shows it (polled every :data:`GRAPH_POLL_S`). A reliable subscription that a
+best-effort publisher cannot match is replaced by a best-effort one, as ``ros2 bag record``
+adapts. A bag connection is created at the first message, with the publishers' offered QoS.
+
+The summary printed at the end (:class:`RecordSummary`) gives messages per topic, the bag
+duration, the messages a late subscription missed (the first received message's publisher
+sequence number minus one) and drops (gaps in the sequence numbers while one publisher
+feeds the topic).
 
 Library use::
 
     rec = Recorder('out/run_bag', ['/joint_states', '/disturbance_observer/wrench'])
     rec.start()
     ...
-    summary = rec.stop()     # {'/joint_states': 1234, ...}
-
-The bag is closed cleanly on ``stop()``, on Ctrl-C and on SIGTERM.
+    counts = rec.stop()     # {'/joint_states': 1234, ...}; rec.summary has the rest
 """
 
 from __future__ import annotations
 
 import argparse
+from dataclasses import dataclass, field
+import os
 from pathlib import Path
+import signal
 import sys
 import threading
 import time
@@ -28,41 +43,64 @@ from typing import Any
 
 from dobhsmic.core.errors import ConfigError
 from dobhsmic.tools import SignalStop
+from dobhsmic.tools.bag_writer import BagError, BagWriter
+from dobhsmic.tools.record_topics import CONTRACT_TOPIC_TYPES, TopicSubscriber
 
-QOS_DEPTH = 20000
+#: The recorder's stop (drain, last chunk, summary, metadata) is bounded by this.
+STOP_TIMEOUT_S = 1.6
+#: Messages sent before the stop and still queued are taken for at most this long.
+DRAIN_MAX_S = 1.0
+#: A topic with no message for this long counts as drained.
+DRAIN_QUIET_S = 0.05
+#: Graph poll period (missing topics, unmatched subscriptions).
+GRAPH_POLL_S = 0.05
+__all__ = ['CONTRACT_TOPIC_TYPES', 'RecordSummary', 'Recorder', 'main']
 
 
-def _rosbags_qos(profile: Any) -> Any:
-    """Convert an rclpy QoSProfile into a ``rosbags.interfaces.Qos``."""
-    from rosbags.interfaces import (
-        Qos,
-        QosDurability,
-        QosHistory,
-        QosLiveliness,
-        QosReliability,
-        QosTime,
-    )
+@dataclass
+class RecordSummary:
+    """What a recording holds.
 
-    def dur(d: Any) -> Any:
-        ns = int(d.nanoseconds)
-        if ns >= 0x7FFFFFFFFFFFFFFF or ns <= 0:
-            return QosTime(sec=0x7FFFFFFF if ns else 0, nsec=0x7FFFFFFF if ns else 0)
-        return QosTime(sec=ns // 1_000_000_000, nsec=ns % 1_000_000_000)
+    Attributes:
+        bag_file: The MCAP file.
+        counts: Messages written per requested topic.
+        duration_s: Bag time from the first to the last message.
+        missed_at_start: Per topic, messages its publisher sent before the subscription matched.
+        drops: Per topic, gaps in the publisher's sequence numbers while recording.
+        write_errors: Messages that could not be written (bag already closed).
+        chunks: Chunks written.
+        size_bytes: File size.
+    """
 
-    return Qos(
-        history=QosHistory(int(profile.history)),
-        depth=int(profile.depth),
-        reliability=QosReliability(int(profile.reliability)),
-        durability=QosDurability(int(profile.durability)),
-        deadline=dur(profile.deadline),
-        lifespan=dur(profile.lifespan),
-        liveliness=QosLiveliness(int(profile.liveliness)),
-        liveliness_lease_duration=dur(profile.liveliness_lease_duration),
-        avoid_ros_namespace_conventions=bool(profile.avoid_ros_namespace_conventions))
+    bag_file: Path
+    counts: dict[str, int]
+    duration_s: float = 0.0
+    missed_at_start: dict[str, int] = field(default_factory=dict)
+    drops: dict[str, int] = field(default_factory=dict)
+    write_errors: int = 0
+    chunks: int = 0
+    size_bytes: int = 0
+
+    def lines(self) -> list[str]:
+        """The summary as printed by ``dobhsmic record`` (one ``TOPIC: N messages`` each)."""
+        out = [f'recorded {self.duration_s:.3f} s into {self.bag_file} '
+               f'({self.size_bytes / 1e6:.2f} MB, {self.chunks} chunks)']
+        out += [f'{topic}: {n} messages' for topic, n in self.counts.items()]
+        for topic, n in self.missed_at_start.items():
+            if n:
+                out.append(f'  {topic}: its publisher sent {n} messages before the recorder '
+                           'matched it')
+        lost = {t: n for t, n in self.drops.items() if n}
+        out.append('drops: ' + (', '.join(f'{t} {n}' for t, n in lost.items()) if lost
+                                else "none (no gap in the publishers' sequence numbers)"))
+        if self.write_errors:
+            out.append(f'write errors: {self.write_errors} messages arrived after the bag '
+                       'was closed')
+        return out
 
 
 class Recorder:
-    """Records topics into a rosbag2 MCAP bag from a background thread.
+    """Records topics into a crash-safe rosbag2 MCAP bag from a background thread.
 
     The recorder has its own rclpy context, node and executor, so it can run beside other
     nodes in the same process (tests, ``dobhsmic experiment --ros``).
@@ -73,61 +111,91 @@ class Recorder:
         use_sim_time: Stamp messages with ``/clock`` time instead of system time.
         node_name: Name of the recorder node.
         domain_id: ROS domain, or None for ``ROS_DOMAIN_ID``.
-        types: ``{topic: 'pkg/msg/Type'}`` of topics to subscribe at once (reliable), without
-            waiting for them to appear in the graph.
-        gate_topic: One of ``types``, subscribed only once every other subscription of
-            ``types`` has a matched publisher (or ``gate_timeout_s`` passed). A lockstep
-            bridge that waits for its subscribers then starts only when the recorder is
-            matched to everything (no first messages lost).
+        types: ``{topic: 'pkg/msg/Type'}`` to subscribe at once (besides the contract's).
+        gate_topic: One of the topics subscribed at once, subscribed only once every other
+            such subscription has a matched publisher (or ``gate_timeout_s`` passed). A
+            lockstep bridge that waits for its subscribers then starts only when the
+            recorder is matched to everything (no first messages lost).
         gate_timeout_s: Upper bound of that wait.
+        flush_interval_s: Chunk age after which it is written (the loss bound on SIGKILL).
     """
 
     def __init__(self, bag_path: str | Path, topics: list[str], *, use_sim_time: bool = False,
                  node_name: str = 'dobhsmic_recorder', domain_id: int | None = None,
                  types: dict[str, str] | None = None, gate_topic: str | None = None,
-                 gate_timeout_s: float = 30.0) -> None:
+                 gate_timeout_s: float = 30.0, flush_interval_s: float = 0.25) -> None:
         if not topics:
             raise ConfigError('topics: expected at least one topic, got none')
         self.bag_path = Path(bag_path)
         if self.bag_path.exists():
             raise ConfigError(f'bag path: expected a new path, got existing {self.bag_path}')
-        self.topics = ['/' + t.lstrip('/') for t in topics]
+        self.topics = list(dict.fromkeys('/' + t.lstrip('/') for t in topics))
+        known = dict(CONTRACT_TOPIC_TYPES)
+        known.update({'/' + k.lstrip('/'): v for k, v in (types or {}).items()})
+        self._known = {t: known[t] for t in self.topics if t in known}
+        self._gate = None if gate_topic is None else '/' + gate_topic.lstrip('/')
+        if self._gate is not None and self._gate not in self._known:
+            raise ConfigError(f'gate topic: expected one of the typed topics {list(self._known)},'
+                              f' got {self._gate}')
         self._use_sim_time = use_sim_time
         self._node_name = node_name
         self._domain_id = domain_id
+        self._gate_timeout_s = gate_timeout_s
+        self.writer = BagWriter(self.bag_path, flush_interval_s=flush_interval_s)
         self._thread: threading.Thread | None = None
         self._stop = threading.Event()
         self._ready = threading.Event()
         self._error: BaseException | None = None
-        self.counts: dict[str, int] = {t: 0 for t in self.topics}
-        self._known_types = {'/' + k.lstrip('/'): v for k, v in (types or {}).items()}
-        self._gate = None if gate_topic is None else '/' + gate_topic.lstrip('/')
-        self._gate_timeout_s = gate_timeout_s
-        self._subscriptions: dict[str, Any] = {}
-        self.subscribed: dict[str, str] = {}
+        self._subs: dict[str, TopicSubscriber] = {}
+        self.summary: RecordSummary | None = None
+
+    @property
+    def subscribed(self) -> dict[str, str]:
+        """``{topic: type}`` of the topics subscribed so far."""
+        return {t: s.type_name for t, s in list(self._subs.items())}
+
+    @property
+    def counts(self) -> dict[str, int]:
+        """Messages received per topic so far."""
+        subs = dict(self._subs)
+        return {t: subs[t].count if t in subs else 0 for t in self.topics}
 
     def start(self, wait_for_topics_s: float = 0.0) -> None:
-        """Start recording in a background thread.
+        """Open the bag and start recording in a background thread.
 
         Args:
             wait_for_topics_s: Block until every topic is subscribed (or this timeout).
+
+        Raises:
+            BagError: When the bag cannot be created.
         """
+        self.writer.open()
         self._thread = threading.Thread(target=self._run, name='dobhsmic-recorder',
                                         daemon=True)
         self._thread.start()
-        self._ready.wait(5.0)
+        self._ready.wait(10.0)
         deadline = time.monotonic() + wait_for_topics_s
-        while len(self.subscribed) < len(self.topics) and time.monotonic() < deadline:
+        while len(self._subs) < len(self.topics) and time.monotonic() < deadline:
             time.sleep(0.02)
 
-    def stop(self) -> dict[str, int]:
-        """Stop, close the bag and return the number of messages written per topic."""
+    def stop(self, timeout_s: float = STOP_TIMEOUT_S) -> dict[str, int]:
+        """Stop, finish the bag (within ``timeout_s``) and return the messages per topic.
+
+        When the ROS thread does not finish in time the bag is closed from here all the same
+        (messages arriving later are counted as write errors).
+        """
         self._stop.set()
         if self._thread is not None:
-            self._thread.join(10.0)
+            self._thread.join(timeout_s)
+        self.writer.close()
+        self.summary = self._summarize()
         if self._error is not None:
             raise self._error
-        return dict(self.counts)
+        return dict(self.summary.counts)
+
+    def alive(self) -> bool:
+        """True while the ROS thread still runs (after a timed-out :meth:`stop`)."""
+        return self._thread is not None and self._thread.is_alive()
 
     def __enter__(self) -> Recorder:
         self.start()
@@ -136,22 +204,29 @@ class Recorder:
     def __exit__(self, *exc: object) -> None:
         self.stop()
 
+    def _summarize(self) -> RecordSummary:
+        subs = dict(self._subs)
+        path = self.writer.file_path
+        w = self.writer
+        return RecordSummary(
+            bag_file=path, counts=self.counts,
+            duration_s=max(0, w.end_ns - w.start_ns) * 1e-9 if w.chunks_written else 0.0,
+            missed_at_start={t: s.missed_at_start for t, s in subs.items()},
+            drops={t: s.drops for t, s in subs.items()},
+            write_errors=sum(s.write_errors for s in subs.values()),
+            chunks=w.chunks_written, size_bytes=path.stat().st_size if path.exists() else 0)
+
     def _run(self) -> None:
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.parameter import Parameter
         from rclpy.signals import SignalHandlerOptions
-        from rosbags.rosbag2 import StoragePlugin, Writer
-        from rosbags.typesys import Stores, get_typestore
 
-        typestore = get_typestore(Stores.ROS2_JAZZY)
         context = rclpy.Context()
         kwargs: dict[str, Any] = {}
         if self._domain_id is not None:
             kwargs['domain_id'] = self._domain_id
-        writer = Writer(self.bag_path, version=9, storage_plugin=StoragePlugin.MCAP)
-        node = None
-        ex = None
+        node = ex = None
         try:
             rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO,
                        **kwargs)
@@ -160,102 +235,85 @@ class Recorder:
                 parameter_overrides=[Parameter('use_sim_time', value=self._use_sim_time)])
             ex = SingleThreadedExecutor(context=context)
             ex.add_node(node)
-            writer.open()
+            for topic, type_name in self._known.items():
+                if topic != self._gate:
+                    self._add(node, topic, type_name)
             self._ready.set()
-            connections: dict[str, Any] = {}
-            for topic, type_name in self._known_types.items():
-                if topic in self.topics and topic != self._gate:
-                    self._subscribe(node, writer, typestore, connections, topic, type_name, [])
-            gate_deadline = time.monotonic() + self._gate_timeout_s
-            last_poll = 0.0
-            while not self._stop.is_set() and context.ok():
-                now = time.monotonic()
-                gate = self._gate
-                if gate is not None and gate not in connections and (
-                        now > gate_deadline or all(
-                            sub.get_publisher_count() >= 1
-                            for sub in self._subscriptions.values())):
-                    self._subscribe(node, writer, typestore, connections, gate,
-                                    self._known_types[gate], [])
-                if now - last_poll > 0.1 and len(connections) < len(self.topics):
-                    last_poll = now
-                    graph = dict(node.get_topic_names_and_types())
-                    for topic in self.topics:
-                        if topic in connections or not graph.get(topic):
-                            continue
-                        type_name = graph[topic][0]
-                        infos = node.get_publishers_info_by_topic(topic)
-                        self._subscribe(node, writer, typestore, connections, topic,
-                                        type_name, infos)
-                ex.spin_once(timeout_sec=0.02)
-            # Drain what is already queued: until 0.2 s pass without a new message.
-            total = -1
-            quiet_until = time.monotonic() + 0.2
-            while time.monotonic() < quiet_until and context.ok():
-                ex.spin_once(timeout_sec=0.02)
-                if sum(self.counts.values()) != total:
-                    total = sum(self.counts.values())
-                    quiet_until = time.monotonic() + 0.2
+            self._spin(node, ex, context)
+            self._drain(ex, context)
         except BaseException as exc:  # noqa: BLE001 - reported by stop()
             self._error = exc
-            self._ready.set()
         finally:
+            self._ready.set()
+            for sub in self._subs.values():
+                sub.destroy(node)
+            self.writer.close()
             if ex is not None:
-                ex.shutdown()
+                ex.shutdown(timeout_sec=0.5)
             if node is not None:
                 node.destroy_node()
-            try:
-                writer.close()
-            except Exception as exc:  # noqa: BLE001 - writer never opened
-                self._error = self._error or exc
             context.try_shutdown()
 
-    def _subscribe(self, node: Any, writer: Any, typestore: Any, connections: dict[str, Any],
-                   topic: str, type_name: str, infos: list[Any]) -> None:
-        """Add the bag connection and a raw subscription for one topic.
+    def _add(self, node: Any, topic: str, type_name: str, best_effort: bool = False) -> None:
+        clock = node.get_clock() if self._use_sim_time else None
+        sub = TopicSubscriber(self.writer, topic, type_name, clock)
+        sub.subscribe(node, best_effort)
+        self._subs[topic] = sub
 
-        The subscription is reliable unless a publisher found in the graph is best effort
-        (then best effort), as ``ros2 bag record`` adapts; with no publisher known yet it is
-        reliable (a reliable subscription only matches reliable publishers).
+    def _spin(self, node: Any, ex: Any, context: Any) -> None:
+        gate_deadline = time.monotonic() + self._gate_timeout_s
+        next_poll = 0.0
+        while not self._stop.is_set() and context.ok():
+            ex.spin_once(timeout_sec=0.02)
+            now = time.monotonic()
+            if now < next_poll:
+                continue
+            next_poll = now + GRAPH_POLL_S
+            self.writer.flush_if_due()
+            gate = self._gate
+            if gate is not None and gate not in self._subs and (
+                    now > gate_deadline or all(s.matched() for s in self._subs.values())):
+                self._add(node, gate, self._known[gate])
+            if len(self._subs) < len(self.topics):
+                self._poll_graph(node)
+            for sub in list(self._subs.values()):
+                sub.refresh(node)
+
+    def _poll_graph(self, node: Any) -> None:
+        graph = dict(node.get_topic_names_and_types())
+        for topic in self.topics:
+            if topic not in self._subs and topic != self._gate and graph.get(topic):
+                infos = node.get_publishers_info_by_topic(topic)
+                best_effort = bool(infos) and all(
+                    int(i.qos_profile.reliability) == 2 for i in infos)  # BEST_EFFORT
+                self._add(node, topic, graph[topic][0], best_effort)
+
+    def _drain(self, ex: Any, context: Any) -> None:
+        """Take what was sent before the stop and is still queued.
+
+        A topic is drained once a message sent at or after the stop arrived (source
+        timestamps: the same clock on one host) or none arrived for :data:`DRAIN_QUIET_S`;
+        the drain ends when every topic is, or after :data:`DRAIN_MAX_S`.
         """
-        from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+        stop_ns = time.time_ns()
+        end = time.monotonic() + DRAIN_MAX_S
+        while context.ok() and time.monotonic() < end:
+            now = time.monotonic()
+            if all(s.last_source_ns >= stop_ns or now - s.last_receive_s > DRAIN_QUIET_S
+                   for s in self._subs.values()):
+                return
+            ex.spin_once(timeout_sec=0.01)
 
-        from dobhsmic.tools import import_message_type
 
-        offered = [_rosbags_qos(i.qos_profile) for i in infos]
-        reliable = all(i.qos_profile.reliability == ReliabilityPolicy.RELIABLE for i in infos)
-        latched = bool(infos) and all(
-            i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos)
-        qos = QoSProfile(
-            history=HistoryPolicy.KEEP_LAST, depth=QOS_DEPTH,
-            reliability=(ReliabilityPolicy.RELIABLE if reliable
-                         else ReliabilityPolicy.BEST_EFFORT),
-            durability=(DurabilityPolicy.TRANSIENT_LOCAL if latched
-                        else DurabilityPolicy.VOLATILE))
-        if not offered:
-            offered = [_rosbags_qos(qos)]
-        conn = writer.add_connection(topic, type_name, typestore=typestore,
-                                     offered_qos_profiles=offered)
-        connections[topic] = conn
-        self._subscriptions[topic] = node.create_subscription(
-            import_message_type(type_name), topic,
-            self._make_callback(writer, conn, topic, node), qos, raw=True)
-        self.subscribed[topic] = type_name
-
-    def _make_callback(self, writer: Any, conn: Any, topic: str, node: Any) -> Any:
-        clock = node.get_clock()
-
-        def callback(data: bytes) -> None:
-            writer.write(conn, clock.now().nanoseconds, data)
-            self.counts[topic] += 1
-
-        return callback
+class _RecordSignals(SignalStop):
+    SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``dobhsmic record``: record until Ctrl-C / SIGTERM / ``--duration``."""
     parser = argparse.ArgumentParser(prog='dobhsmic record',
-                                     description='Record topics into a rosbag2 MCAP bag.')
+                                     description='Record topics into a rosbag2 MCAP bag '
+                                     '(crash-safe: `dobhsmic bag repair` recovers a killed one).')
     parser.add_argument('-o', '--output', required=True, help='bag directory to create')
     parser.add_argument('topics', nargs='+')
     parser.add_argument('--use-sim-time', action='store_true',
@@ -264,32 +322,43 @@ def main(argv: list[str] | None = None) -> int:
                         help='stop after this many wall-clock seconds')
     parser.add_argument('--type', dest='types', action='append', default=[],
                         metavar='TOPIC=TYPE', help='subscribe TOPIC as TYPE at once, without '
-                        'waiting for the graph (repeatable)')
+                        'waiting for the graph (repeatable; dobhsmic topics are known)')
     parser.add_argument('--gate', default=None, metavar='TOPIC',
-                        help='subscribe this --type topic last, once the others are matched')
+                        help='subscribe this typed topic last, once the others are matched')
+    parser.add_argument('--flush-interval', type=float, default=0.25, metavar='S',
+                        help='write the open chunk at least this often (default 0.25 s)')
     args = parser.parse_args(sys.argv[1:] if argv is None else argv)
     try:
         types = dict(t.split('=', 1) for t in args.types)
         rec = Recorder(args.output, args.topics, use_sim_time=args.use_sim_time, types=types,
-                       gate_topic=args.gate)
-    except ConfigError as exc:
+                       gate_topic=args.gate, flush_interval_s=args.flush_interval)
+        signals = _RecordSignals()
+        rec.start()
+    except (ConfigError, BagError, ValueError) as exc:
         print(f'dobhsmic record: {exc}', file=sys.stderr)
         return 2
-    signals = SignalStop()
-    stop = signals.event
-    rec.start()
     print(f'recording {", ".join(rec.topics)} into {rec.bag_path} (Ctrl-C to stop)',
           file=sys.stderr, flush=True)
     deadline = None if args.duration is None else time.monotonic() + args.duration
+    stop = signals.event
+    code = 0
     try:
         while not stop.is_set() and (deadline is None or time.monotonic() < deadline):
             stop.wait(0.1)
     finally:
+        try:
+            rec.stop()
+        except Exception as exc:  # noqa: BLE001 - reported, the bag is closed regardless
+            print(f'dobhsmic record: recording failed: {exc!r}', file=sys.stderr)
+            code = 1
         signals.restore()
-        counts = rec.stop()
-    for topic, n in counts.items():
-        print(f'{topic}: {n} messages', file=sys.stderr, flush=True)
-    return 0
+    if rec.summary is not None:
+        print('\n'.join(rec.summary.lines()), file=sys.stderr, flush=True)
+    if rec.alive():  # the ROS thread is stuck: the bag is closed, leave without its teardown
+        print('dobhsmic record: the ROS thread did not stop in time; bag closed, exiting',
+              file=sys.stderr, flush=True)
+        os._exit(1)
+    return code
 
 
 if __name__ == '__main__':
