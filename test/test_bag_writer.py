@@ -46,7 +46,7 @@ def _array(store: Any, i: int) -> bytes:
 
 
 def _write_bag(store: Any, path: Path, n: int, **kwargs: Any) -> BagWriter:
-    """n wrenches on /w and n/2 arrays on /a (a late topic), 1 ms apart, small chunks."""
+    """Write ``n`` wrenches on /w, from n/2 arrays on /a (a late topic), 1 ms apart."""
     w = BagWriter(path, chunk_size_bytes=kwargs.pop('chunk_size_bytes', 2048), **kwargs).open()
     cw = w.add_connection('/w', WRENCH, typestore=store)
     ca = None

@@ -168,10 +168,17 @@ def _run(tmp_path: Path, sig: signal.Signals, seed: int) -> tuple[Path, Traffic,
     return bag, traffic, t_signal, err, stop_s
 
 
-def _check_contiguous(got: dict[str, list[int]]) -> None:
+def _check_contiguous(got: dict[str, list[int]], err: str) -> None:
+    """No gap, no duplicate; in order unless the topic was subscribed twice."""
     for topic, idx in got.items():
         assert idx, topic
-        assert idx == list(range(idx[0], idx[0] + len(idx))), topic  # no gap, no duplicate
+        full = set(range(idx[0], max(idx) + 1))
+        missing = sorted(full - set(idx))
+        dup = len(idx) - len(set(idx))
+        swapped = sum(1 for a, b in zip(idx, idx[1:]) if b < a)
+        assert (missing, dup) == ([], 0), (topic, missing[:20], dup)
+        if f'{topic}: subscribed a second time' not in err:
+            assert swapped == 0, topic
 
 
 @pytest.mark.parametrize('seed', [1, 2, 3])
@@ -181,7 +188,7 @@ def test_sigint_finishes_a_readable_bag_and_loses_nothing(tmp_path: Path, seed: 
     assert scan_mcap(next(bag.glob('*.mcap'))).complete  # no repair needed
     got = _indices_rosbags(bag)
     assert _counts_mcap(bag) == {t: len(v) for t, v in got.items()}
-    _check_contiguous(got)
+    _check_contiguous(got, err)
     # Nothing sent before the signal (after the subscription matched) is missing.
     lost = {t: sum(1 for s in traffic.sent[t][got[t][0]:] if s < t_signal)
             - sum(1 for n in got[t] if traffic.sent[t][n] < t_signal) for t in TOPICS}
@@ -202,7 +209,7 @@ def test_sigint_finishes_a_readable_bag_and_loses_nothing(tmp_path: Path, seed: 
 
 @pytest.mark.parametrize('seed', [4, 5, 6])
 def test_sigkill_loses_at_most_the_last_second_after_repair(tmp_path: Path, seed: int) -> None:
-    bag, traffic, t_kill, _, _ = _run(tmp_path, signal.SIGKILL, seed)
+    bag, traffic, t_kill, err, _ = _run(tmp_path, signal.SIGKILL, seed)
     mcap_file = next(bag.glob('*.mcap'))
     assert not scan_mcap(mcap_file).complete and not (bag / 'metadata.yaml').exists()
     report = repair_bag(bag)
@@ -210,7 +217,7 @@ def test_sigkill_loses_at_most_the_last_second_after_repair(tmp_path: Path, seed
     got = _indices_rosbags(bag)
     assert _counts_mcap(bag) == {t: len(v) for t, v in got.items()}
     assert report.messages == {t: len(v) for t, v in got.items()}
-    _check_contiguous(got)
+    _check_contiguous(got, err)
     lost_s = {t: t_kill - traffic.sent[t][got[t][-1]] for t in TOPICS}
     lost_n = {t: sum(1 for s in traffic.sent[t] if s < t_kill) - (got[t][-1] + 1)
               for t in TOPICS}

@@ -44,7 +44,7 @@ from typing import Any
 from dobhsmic.core.errors import ConfigError
 from dobhsmic.tools import SignalStop
 from dobhsmic.tools.bag_writer import BagError, BagWriter
-from dobhsmic.tools.record_topics import CONTRACT_TOPIC_TYPES, TopicSubscriber
+from dobhsmic.tools.record_topics import CONTRACT_TOPIC_TYPES, RESUBSCRIBE_S, TopicSubscriber
 
 #: The recorder's stop (drain, last chunk, summary, metadata) is bounded by this.
 STOP_TIMEOUT_S = 1.6
@@ -67,6 +67,8 @@ class RecordSummary:
         duration_s: Bag time from the first to the last message.
         missed_at_start: Per topic, messages its publisher sent before the subscription matched.
         drops: Per topic, gaps in the publisher's sequence numbers while recording.
+        resubscribed: Per topic, second subscriptions added (a slow discovery match; while
+            two exist, messages of the topic may be written slightly out of order).
         write_errors: Messages that could not be written (bag already closed).
         chunks: Chunks written.
         size_bytes: File size.
@@ -77,6 +79,7 @@ class RecordSummary:
     duration_s: float = 0.0
     missed_at_start: dict[str, int] = field(default_factory=dict)
     drops: dict[str, int] = field(default_factory=dict)
+    resubscribed: dict[str, int] = field(default_factory=dict)
     write_errors: int = 0
     chunks: int = 0
     size_bytes: int = 0
@@ -90,6 +93,10 @@ class RecordSummary:
             if n:
                 out.append(f'  {topic}: its publisher sent {n} messages before the recorder '
                            'matched it')
+        for topic, n in self.resubscribed.items():
+            if n:
+                out.append(f'  {topic}: subscribed a second time ({n}x; the first subscription '
+                           'had not matched its publisher)')
         lost = {t: n for t, n in self.drops.items() if n}
         out.append('drops: ' + (', '.join(f'{t} {n}' for t, n in lost.items()) if lost
                                 else "none (no gap in the publishers' sequence numbers)"))
@@ -213,6 +220,7 @@ class Recorder:
             duration_s=max(0, w.end_ns - w.start_ns) * 1e-9 if w.chunks_written else 0.0,
             missed_at_start={t: s.missed_at_start for t, s in subs.items()},
             drops={t: s.drops for t, s in subs.items()},
+            resubscribed={t: s.resubscriptions for t, s in subs.items()},
             write_errors=sum(s.write_errors for s in subs.values()),
             chunks=w.chunks_written, size_bytes=path.stat().st_size if path.exists() else 0)
 
@@ -277,7 +285,10 @@ class Recorder:
             if len(self._subs) < len(self.topics):
                 self._poll_graph(node)
             for sub in list(self._subs.values()):
-                sub.refresh(node)
+                if sub.refresh(node):
+                    print(f'{sub.topic}: subscribed a second time (the first subscription had '
+                          f'not matched its publisher {RESUBSCRIBE_S} s after the graph showed '
+                          'it)', file=sys.stderr, flush=True)
 
     def _poll_graph(self, node: Any) -> None:
         graph = dict(node.get_topic_names_and_types())

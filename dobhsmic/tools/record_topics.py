@@ -32,8 +32,9 @@ CONTRACT_TOPIC_TYPES: dict[str, str] = {
 }
 #: Queue depth of a recording subscription (messages the recorder may lag behind).
 QOS_DEPTH = 20000
-#: A second subscription is added this long after an unmatched one (publisher known).
-RESUBSCRIBE_S = 0.05
+#: A second subscription is added when the first matched nothing this long after the graph
+#: showed a publisher.
+RESUBSCRIBE_S = 0.1
 #: With two subscriptions, the other one is removed once one has been matched this long.
 RETIRE_S = 1.0
 
@@ -53,7 +54,7 @@ class TopicSubscriber:
     announced to it as old discovery history, which on a loaded host arrived up to 1.6 s
     late (measured); one created once the graph knows the publisher is announced at once.
     So :meth:`refresh` adds a second subscription when the first has matched nothing
-    :data:`RESUBSCRIBE_S` after the graph shows a publisher (best effort when every
+    :data:`RESUBSCRIBE_S` after the graph showed a publisher (best effort when every
     publisher is: a reliable subscription cannot match those, as ``ros2 bag record``
     adapts); while two exist, messages are de-duplicated by (source timestamp, sequence
     number), and once one has been matched for :data:`RETIRE_S` the other is removed. No
@@ -95,6 +96,7 @@ class TopicSubscriber:
         self._first_seq: int | None = None
         self._last_seq: int | None = None
         self._single_publisher = True
+        self._publisher_seen: float | None = None
 
     @property
     def best_effort(self) -> bool:
@@ -148,12 +150,17 @@ class TopicSubscriber:
                 self._seen.clear()
                 self._seen_set.clear()
             return False
-        if (not self._subs or self._subs[0].matched_since is not None
-                or now - self._subs[0].created < RESUBSCRIBE_S):
+        if not self._subs or self._subs[0].matched_since is not None:
+            self._publisher_seen = None
             return False
         infos = node.get_publishers_info_by_topic(self.topic)
         if not infos:
+            self._publisher_seen = None
             return False
+        self._publisher_seen = self._publisher_seen or now
+        if now - self._publisher_seen < RESUBSCRIBE_S:
+            return False
+        self._publisher_seen = None
         self.resubscriptions += 1
         self.subscribe(node, all(int(i.qos_profile.reliability) == 2 for i in infos))
         return True
