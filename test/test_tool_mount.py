@@ -50,3 +50,9 @@ def test_clashing_or_missing_links_are_rejected() -> None:
         ToolMount.from_mapping({'flange_link': 'flange', 'shaft_lenght_m': 0.1})
     with pytest.raises(ConfigError, match='> 0'):
         ToolMount(flange_link='flange', shaft_mass_kg=0.0)
+
+
+def test_a_urdf_that_carries_the_tool_is_used_as_it_is() -> None:
+    mount = ToolMount(flange_link='flange', tool_frame='tip')
+    once = mount.attach(URDF)
+    assert mount.attach(once) == once

@@ -71,6 +71,16 @@ class ToolMount:
         """Name of the housing link (``<ft_sensor_frame>_housing``)."""
         return f'{self.ft_sensor_frame}_housing'
 
+    def _mounted(self, root: ET.Element, links: set[str | None]) -> bool:
+        """The tool's links are all there, chained tool -> sensor -> housing -> flange."""
+        names = (self.tool_frame, self.ft_sensor_frame, self.housing_link)
+        if not all(n in links for n in names):
+            return False
+        parent = _parents(root)
+        chain = [parent.get(self.tool_frame), parent.get(self.ft_sensor_frame),
+                 parent.get(self.housing_link)]
+        return chain == [self.ft_sensor_frame, self.housing_link, self.flange_link]
+
     @property
     def mass_kg(self) -> float:
         """Total tool mass (housing + shaft)."""
@@ -121,14 +131,20 @@ class ToolMount:
     def attach(self, urdf_xml: str) -> str:
         """Return ``urdf_xml`` with the tool appended to :attr:`flange_link`.
 
+        A URDF that carries the tool already (all three links, the tool frame's parent chain
+        reaching the flange: e.g. the simulator's nominal model on ``/robot_description``) is
+        returned unchanged.
+
         Raises:
-            ModelError: When the flange link is missing or a tool link name exists already.
+            ModelError: When the flange link is missing or only some tool links exist.
         """
         try:
             root = ET.fromstring(urdf_xml)
         except ET.ParseError as exc:
             raise ModelError(f'URDF: expected well-formed XML, got {exc}') from exc
         links = {link.get('name') for link in root.iter('link')}
+        if self._mounted(root, links):
+            return urdf_xml
         require(self.flange_link in links, ModelError,
                 f'tool_mount.flange_link: expected a link of the URDF, got '
                 f'{self.flange_link!r} (links: {sorted(str(x) for x in links)})')
@@ -139,6 +155,15 @@ class ToolMount:
         end = urdf_xml.rstrip().rfind('</robot>')
         require(end >= 0, ModelError, 'URDF: expected a closing </robot>, got none')
         return urdf_xml[:end] + self.urdf_links() + '\n</robot>\n'
+
+
+def _parents(root: ET.Element) -> dict[str, str]:
+    out = {}
+    for joint in root.findall('joint'):
+        parent, child = joint.find('parent'), joint.find('child')
+        if parent is not None and child is not None:
+            out[str(child.get('link'))] = str(parent.get('link'))
+    return out
 
 
 def _cylinder_inertial(mass_kg: float, radius_m: float, length_m: float) -> str:
