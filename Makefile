@@ -6,6 +6,7 @@ BIN := $(VENV)/bin
 OUT ?= results/exp3_-40N
 GAIN_SET ?= sim_tuned
 CALIBRATE ?= true
+BENCH_ARGS ?=
 
 .PHONY: setup run test test-fast bench report description clean
 
@@ -24,10 +25,7 @@ test-fast: setup
 	@$(BIN)/python -m pytest -q -m 'not ros and not slow'
 
 bench: setup
-	@$(BIN)/python scripts/bench_core_model.py
-	@$(BIN)/python scripts/bench_controller.py
-	@$(BIN)/python scripts/bench_sim.py
-	@$(BIN)/python scripts/bench_lockstep.py
+	@$(BIN)/python -m benchmarks $(BENCH_ARGS)
 
 report: setup
 	@$(BIN)/dobhsmic report

@@ -26,7 +26,7 @@ Modes:
     ``realtime``: wall-clock paced at 1 kHz with the latest command; a cycle that starts
     more than one period late is counted as late (``late_cycles``).
 
-Timing report (the final log lines, parsed by ``scripts/bench_lockstep.py``): lockstep: the
+Timing report (the final log lines, parsed by ``benchmarks/ros_loop.py``): lockstep: the
 wall time of the cycles after the start-up handshake, sim time over wall time, and the
 round-trip latency of each cycle, from ``/joint_states`` published to the first command
 received (observer + controller + DDS); real time: the late-cycle count.

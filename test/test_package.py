@@ -14,7 +14,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 EXECUTABLES = ('servo_bridge', 'disturbance_observer', 'hsmic_controller', 'dobhsmic')
-LINTED = ['dobhsmic', 'sim_bridge', 'test', 'scripts', 'launch', 'setup.py']
+LINTED = ['dobhsmic', 'sim_bridge', 'test', 'scripts', 'benchmarks', 'launch', 'setup.py']
 
 
 def _imports(path: Path) -> set[str]:

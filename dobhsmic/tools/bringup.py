@@ -17,7 +17,7 @@ outputs do not depend on it; ``overrides`` can still set ``use_sim_time`` per no
 CPU affinity (``cpus`` / ``--cpus``): the lockstep ring is a serial chain (bridge -> observer
 -> controller -> bridge), so confining the three processes to one core costs no parallelism;
 on a shared machine it keeps the Python interpreters' caches warm and their wake-ups cheap
-(see ``scripts/bench_lockstep.py``). Default: no pinning.
+(see ``benchmarks/ros_loop.py``). Default: no pinning.
 
 ``ROS_AUTOMATIC_DISCOVERY_RANGE`` defaults to ``LOCALHOST`` and ``ROS_DOMAIN_ID`` to a random
 domain in 1..101 when the user has not set them (printed, so another shell can join).

@@ -1,0 +1,1 @@
+"""Benchmarks of issue 12 (``make bench`` runs ``python -m benchmarks``; see ``__main__``)."""
