@@ -77,11 +77,15 @@ def _inprocess(args: argparse.Namespace, hogs: int) -> list[tuple[Figure, str, s
 
     plain = Figure('in-process exp3, sim/wall (no calibration)', 'x', '>= 8 idle',
                    meets=_ge(8.0) if hogs == 0 else None, judged_on='value')
+    cpu = Figure('  sim time / CPU time of the command (start-up included)', 'x', 'reported',
+                 judged_on='value')
     calib = Figure('  with its calibration pass', 'x', 'reported', judged_on='value')
     for _ in range(args.repeat):
-        plain.values.append(batch.experiment(False)['sim_over_wall'])
+        run = batch.experiment(False)
+        plain.values.append(run['sim_over_wall'])
+        cpu.values.append(run['sim_over_cpu'])
         calib.values.append(batch.experiment(True)['sim_over_wall'])
-    return [(plain, 'plain', ''), (calib, 'calibrated', '')]
+    return [(plain, 'plain', ''), (cpu, 'cpu', ''), (calib, 'calibrated', '')]
 
 
 def _report(args: argparse.Namespace, hogs: int) -> list[tuple[Figure, str, str]]:

@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import os
 from pathlib import Path
+import resource
 import shutil
 import subprocess
 import sys
@@ -42,7 +43,9 @@ def experiment(calibrate: bool, scenario: str = 'exp3', seed: int = 0,
 
     Returns:
         ``sim_over_wall`` (the run's sim time over its wall time), ``wall_s`` (the run),
-        ``process_s`` (the whole command), ``sim_s``.
+        ``process_s`` (the whole command), ``sim_s``, ``sim_over_cpu`` (sim time over the
+        command's CPU time, start-up included: what an idle core would give at the least,
+        little affected by other load).
     """
     with tempfile.TemporaryDirectory(prefix='dobhsmic-bench-') as tmp:
         out = Path(tmp) / 'run'
@@ -52,14 +55,21 @@ def experiment(calibrate: bool, scenario: str = 'exp3', seed: int = 0,
             '--set', f'observer.free_space_calibration={"true" if calibrate else "false"}',
             '--out', str(out)]
         t0 = time.perf_counter()
+        cpu0 = _children_cpu_s()
         subprocess.run(cmd, check=True, cwd=ROOT, stdout=subprocess.DEVNULL,
                        stderr=subprocess.PIPE, timeout=timeout_s, env=dict(os.environ))
+        cpu_s = _children_cpu_s() - cpu0
         process_s = time.perf_counter() - t0
         metrics = json.loads((out / 'metrics.json').read_text())
     sim_s = float(metrics['sim_time_s'])
     wall_s = float(metrics['wall_time_s'])
     return {'sim_over_wall': sim_s / wall_s, 'wall_s': wall_s, 'process_s': process_s,
-            'sim_s': sim_s}
+            'sim_s': sim_s, 'sim_over_cpu': sim_s / cpu_s}
+
+
+def _children_cpu_s() -> float:
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return float(usage.ru_utime + usage.ru_stime)
 
 
 def report(seeds: str = '0-4', workers: int = 2, timeout_s: float = 7200.0) -> dict[str, float]:
