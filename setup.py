@@ -23,8 +23,10 @@ setup(
     version='0.1.0',
     packages=[
         'dobhsmic', 'dobhsmic.core', 'dobhsmic.nodes', 'dobhsmic.tools', 'sim_bridge',
+        'sim_experiments', 'sim_experiments.report',
     ],
-    package_data={'dobhsmic': ['py.typed'], 'sim_bridge': ['py.typed']},
+    package_data={'dobhsmic': ['py.typed'], 'sim_bridge': ['py.typed'],
+                  'sim_experiments': ['py.typed']},
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE]),
         ('share/' + PACKAGE, ['package.xml']),
@@ -42,7 +44,7 @@ setup(
             'servo_bridge = sim_bridge.servo_bridge_node:main',
             'disturbance_observer = dobhsmic.nodes.disturbance_observer_node:main',
             'hsmic_controller = dobhsmic.nodes.hsmic_controller_node:main',
-            'dobhsmic = sim_bridge.cli:main',
+            'dobhsmic = sim_experiments.cli:main',
         ],
     },
 )

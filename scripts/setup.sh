@@ -42,7 +42,7 @@ stamp="$VENV/.dobhsmic-setup-stamp"
 want=$(cat requirements.txt requirements-dev.txt requirements-ros.txt setup.py setup.cfg \
        package.xml | sha256sum | cut -d' ' -f1)
 if [ -f "$stamp" ] && [ "$(cat "$stamp")" = "$want" ] \
-   && "$PYV" -c 'import rclpy, pinocchio, mujoco, dobhsmic, sim_bridge' >/dev/null 2>&1; then
+   && "$PYV" -c 'import rclpy, pinocchio, mujoco, dobhsmic, sim_bridge, sim_experiments' >/dev/null 2>&1; then
   echo "[setup] up to date ($VENV)"
   exit 0
 fi
@@ -57,6 +57,6 @@ else
 fi
 echo "[setup] installing dobhsmic (editable)"
 "$PYV" -m pip install --disable-pip-version-check -q --no-deps --no-build-isolation -e .
-"$PYV" -c 'import rclpy, pinocchio, mujoco, dobhsmic, sim_bridge' 
+"$PYV" -c 'import rclpy, pinocchio, mujoco, dobhsmic, sim_bridge, sim_experiments' 
 echo "$want" > "$stamp"
 echo "[setup] done ($VENV)"

@@ -34,18 +34,14 @@ received (observer + controller + DDS); real time: the late-cycle count.
 The run ends at ``duration_s`` of sim time (0: never): the final state is published, then
 the node exits (``on_finish: exit``) or stays idle rejecting commands (``on_finish: idle``).
 
-Initial pose and world: from the scenario (:func:`sim_bridge.experiment.build_world`);
-``q_initial`` overrides the initial joints.
+Initial pose and world: from the scene sections (profile, seed, workpiece, start) of the
+``scenario`` file (:func:`sim_bridge.scene.load_scene`); ``q_initial`` overrides the initial
+joints.
 """
 
 from __future__ import annotations
 
 import math
-import os
-from pathlib import Path
-import re
-import signal
-import subprocess
 import sys
 import time
 from typing import Any
@@ -116,14 +112,14 @@ PARAMS = (
 
 def _scenario_world(values: dict[str, Any]) -> tuple[Any, Any, np.ndarray, int]:
     """Return ``(world_config, profile, q_initial, seed)`` for the bridge parameters."""
-    from sim_bridge.experiment import build_world, load_scenario, scenario_profile
+    from sim_bridge.scene import initial_world, load_scene, scene_profile
 
-    scenario = load_scenario(values['scenario'])
-    profile = scenario_profile(scenario, values['profile'] or None)
-    world, q0 = build_world(scenario, profile)
+    scene = load_scene(values['scenario'])
+    profile = scene_profile(values['profile'] or scene.profile, scene.workpiece)
+    world, q0 = initial_world(scene.workpiece, scene.start, profile)
     if values['q_initial']:
         q0 = np.array(values['q_initial'], dtype=float)
-    seed = scenario.seed if values['seed'] < 0 else values['seed']
+    seed = scene.seed if values['seed'] < 0 else values['seed']
     return world, profile, q0, int(seed)
 
 
@@ -394,180 +390,3 @@ def main(args: list[str] | None = None) -> int:
 
 if __name__ == '__main__':
     sys.exit(main())
-
-
-# ---------------------------------------------------------------------------- scenario runs
-
-
-def scenario_node_parameters(scenario: Any) -> dict[str, dict[str, Any]]:
-    """Parameters of the three nodes that reproduce ``run_experiment(scenario)`` over ROS.
-
-    Observer and controller get the same model, gains, friction, start-up timing, start pose
-    (``q_start`` = the scenario's initial joints) and straight-line trajectory as the
-    in-process runner builds (:mod:`sim_bridge.experiment`).
-
-    Args:
-        scenario: A :class:`sim_bridge.experiment.Scenario`.
-
-    Returns:
-        ``{node: {parameter: value}}`` (the bridge's ``scenario`` is set by the caller).
-    """
-    from sim_bridge import experiment as exp
-
-    profile = exp.scenario_profile(scenario)
-    urdf = str(exp.nominal_urdf(scenario.profile, scenario.observer.model))
-    friction = exp.nominal_friction(profile, scenario.observer.model)
-    _, q0 = exp.build_world(scenario, profile)
-    motion = scenario.motion
-    duration = float(exp._default_trajectory(scenario, np.eye(4)).duration_s) if \
-        motion.length_m > 0 else 0.0
-    t_end = duration + float(getattr(motion, 'hold_after_s', 0.0))
-    comp = scenario.observer.compensation_file or ''
-    ctrl = scenario.controller
-    return {
-        'servo_bridge': {'profile': scenario.profile, 'seed': int(scenario.seed),
-                         'duration_s': t_end, 'on_finish': 'exit'},
-        'disturbance_observer': {
-            'model_file': urdf, 'gains_per_s': [float(v) for v in exp.observer_gains(scenario)],
-            'dt_s': exp.CONTROL_DT_S,
-            'friction.viscous_nm_s_rad': [float(v) for v in friction.viscous_nm_s_rad],
-            'friction.coulomb_nm': [float(v) for v in friction.coulomb_nm],
-            'friction.sign_velocity_rad_s': float(friction.sign_velocity_rad_s),
-            'compensation_file': str(comp)},
-        'hsmic_controller': {
-            'model_file': urdf, 'controller_type': ctrl.type, 'gain_set': ctrl.gain_set,
-            'desired_force_n': float(ctrl.desired_force_n), 'dt_s': exp.CONTROL_DT_S,
-            'q_start': [float(v) for v in q0],
-            'trajectory.direction': [float(v) for v in motion.unit_direction],
-            'trajectory.length_m': float(motion.length_m),
-            'trajectory.speed_m_s': float(motion.speed_m_s),
-            'startup.engage_delay_s': float(scenario.timing.engage_delay_s),
-            'startup.ramp_s': float(scenario.timing.ramp_s),
-            'wrench_source': ctrl.force_source},
-    }
-
-
-RECORD_TOPICS = {
-    '/joint_states': 'sensor_msgs/msg/JointState',
-    '/disturbance_observer/wrench': 'geometry_msgs/msg/WrenchStamped',
-    '/disturbance_observer/naive_wrench': 'geometry_msgs/msg/WrenchStamped',
-    '/ft_sensor/wrench': 'geometry_msgs/msg/WrenchStamped',
-    '/servo_bridge/contact_wrench': 'geometry_msgs/msg/WrenchStamped',
-    '/forward_position_controller/commands': 'std_msgs/msg/Float64MultiArray',
-    '/hsmic_controller/state': 'std_msgs/msg/Float64MultiArray',
-    '/clock': 'rosgraph_msgs/msg/Clock',
-}
-
-
-def run_scenario(scenario: Any, out_dir: str | Path, *, timeout_s: float = 3600.0,
-                 output: Any = None, plots: bool = True, attempts: int = 3) -> dict[str, Any]:
-    """Run a scenario through the three node processes in lockstep, record and analyse it.
-
-    Writes ``out_dir/run.mcap`` (bag folder with ``run_info.json``), ``metrics.json``,
-    ``series.npz`` and the plots (:mod:`dobhsmic.tools.analyze`). A run whose bag misses
-    messages (seen rarely on this host: the in-process recorder matched to the observer and
-    controller but received nothing from them) is repeated, up to ``attempts`` times; the
-    lockstep run is deterministic, so a repeat gives the same result.
-
-    Args:
-        scenario: A :class:`sim_bridge.experiment.Scenario` (overrides included).
-        out_dir: Output directory.
-        timeout_s: Wall-clock limit of one run.
-        output: Where node logs go (default: stderr).
-        plots: Write the plots.
-        attempts: Runs tried before giving up on an incomplete bag.
-
-    Returns:
-        The metrics dictionary (``wall_time_s`` is the ROS run's).
-
-    Raises:
-        ConfigError: When a node crashed, the run timed out or every bag was incomplete.
-    """
-    import json
-    import shutil
-    import tempfile
-
-    import yaml
-
-    from dobhsmic.tools.analyze import RUN_INFO, analyze
-    from dobhsmic.tools.bringup import BringUp, ensure_ros_environment
-
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    bag = out / 'run.mcap'
-    # One ROS domain for the nodes AND the recorder process, chosen before either starts.
-    ensure_ros_environment(announce=sys.stderr if output is None else output)
-    params = scenario_node_parameters(scenario)
-    expected = int(round(params['servo_bridge']['duration_s'] * 1000.0)) + 1
-    counts: dict[str, int] = {}
-    codes: dict[str, int | None] = {}
-    finished = False
-    wall = 0.0
-    for attempt in range(max(1, attempts)):
-        if bag.exists():
-            shutil.rmtree(bag) if bag.is_dir() else bag.unlink()
-        with tempfile.TemporaryDirectory(prefix='dobhsmic_scn_') as tmp:
-            scn_file = Path(tmp) / f'{scenario.name}.yaml'
-            data = scenario.to_dict()
-            data.pop('source_file', None)
-            scn_file.write_text(yaml.safe_dump(data, sort_keys=False))
-            params['servo_bridge']['scenario'] = str(scn_file)
-            # The recorder is a third /joint_states subscriber the bridge waits for; it
-            # subscribes /joint_states only once its other subscriptions are matched.
-            params['servo_bridge']['min_subscribers'] = 3
-            up = BringUp(mode='lockstep', overrides=params,
-                         output=sys.stderr if output is None else output)
-            # The recorder runs as its own process (``dobhsmic record``), like the nodes.
-            rec_cmd = [sys.executable, '-m', 'dobhsmic.tools.record', '-o', str(bag),
-                       '--use-sim-time', '--gate', '/joint_states']
-            for topic, type_name in RECORD_TOPICS.items():
-                rec_cmd += ['--type', f'{topic}={type_name}']
-            rec_cmd += list(RECORD_TOPICS)
-            rec = subprocess.Popen(rec_cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                                   text=True, env=dict(os.environ, PYTHONUNBUFFERED='1'))
-            wall0 = time.perf_counter()
-            try:
-                up.start()
-                finished = up.wait(timeout_s=timeout_s)
-                wall = time.perf_counter() - wall0
-                time.sleep(2.0)  # let the recorder drain what the observer/controller sent last
-            finally:
-                codes = up.stop()
-                rec.send_signal(signal.SIGINT)
-                try:
-                    rec_out, _ = rec.communicate(timeout=30.0)
-                except subprocess.TimeoutExpired:
-                    rec.kill()
-                    rec_out, _ = rec.communicate()
-        counts = {m.group(1): int(m.group(2))
-                  for m in re.finditer(r'^(/\S+): (\d+) messages$', rec_out, re.MULTILINE)}
-        counts = {t: counts.get(t, 0) for t in RECORD_TOPICS}
-        if not finished:
-            break
-        short = {t: n for t, n in counts.items() if n < expected}
-        if not short:
-            break
-        print(f'run {attempt + 1} of {scenario.name}: bag incomplete {short} (expected '
-              f'{expected} each); repeating', file=sys.stderr)
-    if not finished:
-        raise ConfigError(f'ROS run of {scenario.name}: expected the bridge to finish, got '
-                          f'exit codes {codes} (timeout {timeout_s} s or a node crashed)')
-    if any(n < expected for n in counts.values()):
-        raise ConfigError(f'ROS run of {scenario.name}: expected {expected} messages per '
-                          f'topic in the bag, got {counts}')
-    ctrl = scenario.controller
-    motion_end = params['servo_bridge']['duration_s'] - float(
-        getattr(scenario.motion, 'hold_after_s', 0.0))
-    has_ctrl = ctrl.type != 'none'
-    info = {'scenario': scenario.name, 'profile': scenario.profile, 'seed': scenario.seed,
-            'controller': ctrl.type, 'force_source': ctrl.force_source if has_ctrl else None,
-            'gain_set': ctrl.gain_set if has_ctrl else None,
-            'desired_force_n': ctrl.desired_force_n if has_ctrl else None,
-            'window_s': [scenario.timing.window_start_s, motion_end],
-            'sim_time_s': params['servo_bridge']['duration_s'], 'wall_time_s': wall,
-            'urdf': params['hsmic_controller']['model_file'], 'exit_codes': codes}
-    (bag / RUN_INFO).write_text(json.dumps(info, indent=2) + '\n')
-    metrics = analyze(bag, out, plots=plots)
-    metrics['ros'] = True
-    (out / 'metrics.json').write_text(json.dumps(metrics, indent=2, allow_nan=True) + '\n')
-    return metrics

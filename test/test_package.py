@@ -1,4 +1,4 @@
-"""Package-level checks: colcon install layout, the core/ROS split, lint and types (issue #2)."""
+"""Package-level checks: colcon install layout, the layers and their imports, lint and types."""
 
 from __future__ import annotations
 
@@ -14,7 +14,8 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 EXECUTABLES = ('servo_bridge', 'disturbance_observer', 'hsmic_controller', 'dobhsmic')
-LINTED = ['dobhsmic', 'sim_bridge', 'test', 'scripts', 'benchmarks', 'launch', 'setup.py']
+LINTED = ['dobhsmic', 'sim_bridge', 'sim_experiments', 'test', 'scripts', 'benchmarks', 'launch',
+          'setup.py']
 
 
 def _imports(path: Path) -> set[str]:
@@ -32,10 +33,21 @@ def test_core_never_imports_ros_or_the_simulator() -> None:
     files = sorted((ROOT / 'dobhsmic' / 'core').glob('*.py'))
     assert len(files) >= 5
     for path in files:
-        bad = _imports(path) & {'rclpy', 'sim_bridge', 'launch', 'launch_ros'}
+        bad = _imports(path) & {'rclpy', 'sim_bridge', 'sim_experiments', 'launch',
+                                'launch_ros', 'mujoco'}
         assert not bad, f'{path.relative_to(ROOT)} imports {sorted(bad)}'
-    for path in sorted((ROOT / 'dobhsmic').rglob('*.py')):
-        assert 'sim_bridge' not in _imports(path), f'{path.relative_to(ROOT)} imports sim_bridge'
+
+
+def test_dependencies_run_one_way_harness_simulator_dobhsmic() -> None:
+    """sim_experiments -> sim_bridge -> dobhsmic, never back."""
+    forbidden = {'dobhsmic': {'sim_bridge', 'sim_experiments'},
+                 'sim_bridge': {'sim_experiments'}}
+    for package, bad_imports in forbidden.items():
+        files = sorted((ROOT / package).rglob('*.py'))
+        assert files, package
+        for path in files:
+            bad = _imports(path) & bad_imports
+            assert not bad, f'{path.relative_to(ROOT)} imports {sorted(bad)}'
 
 
 def test_core_imports_without_rclpy_on_the_path() -> None:
@@ -45,7 +57,8 @@ def test_core_imports_without_rclpy_on_the_path() -> None:
         'import sys\n'
         'class Block:\n'
         '    def find_spec(self, name, path=None, target=None):\n'
-        '        if name.split(".")[0] in ("rclpy", "rosidl_runtime_py", "sim_bridge"):\n'
+        '        if name.split(".")[0] in ("rclpy", "rosidl_runtime_py", "sim_bridge",\n'
+        '                                  "sim_experiments", "mujoco"):\n'
         '            raise ImportError("blocked " + name)\n'
         'sys.meta_path.insert(0, Block())\n'
         'import importlib\n'

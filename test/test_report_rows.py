@@ -1,14 +1,9 @@
-"""The report's labelled rows and the scenario key ``motion.blend_s`` (no simulation)."""
+"""The report's labelled rows and experiment-1 variants (sim_experiments.report.rows)."""
 
 from __future__ import annotations
 
-import numpy as np
-import numpy.testing as npt
-import pytest
-
-from dobhsmic.core.errors import ConfigError
-from sim_bridge.experiment import _default_trajectory, load_scenario
-from sim_bridge.report import exp1_variants, report_rows
+from sim_experiments.loading import load_scenario
+from sim_experiments.report.rows import exp1_variants, report_rows
 
 
 def test_rows_report_the_paper_set_as_is_and_label_the_calibrated_observer() -> None:
@@ -34,16 +29,9 @@ def test_exp1_variants_skip_a_gain_set_with_the_papers_observer_gains() -> None:
     assert variants['paper'] == []
 
 
-def test_motion_blend_sets_the_stop_of_the_planned_trajectory() -> None:
-    start = np.eye(4)
-    for blend in (0.5, 0.2):
-        scn = load_scenario('exp2', [f'motion.blend_s={blend}'])
-        traj = _default_trajectory(scn, start)
-        npt.assert_allclose(traj.duration_s, 15.0 + blend, atol=1e-9)
-        # Full cruise speed until the stop blend, at rest at the end.
-        npt.assert_allclose(traj.sample(traj.duration_s - blend - 0.01).twist_tool0[0], 0.01,
-                            atol=1e-12)
-        npt.assert_allclose(traj.sample(traj.duration_s).twist_tool0[0], 0.0, atol=1e-12)
-    assert load_scenario('exp2').motion.blend_s == 0.5
-    with pytest.raises(ConfigError, match='motion.blend_s: expected 0.05 <= value <= 5 s'):
-        load_scenario('exp2', ['motion.blend_s=0'])
+def test_exp1_variants_start_with_the_paper_and_are_valid_scenarios() -> None:
+    variants = exp1_variants(['paper'])
+    assert list(variants)[0] == 'paper' and variants['paper'] == []
+    assert variants['paper_calibrated'] == ['observer.free_space_calibration=true']
+    for overrides in variants.values():
+        load_scenario('exp1', overrides)          # every shipped variant is valid

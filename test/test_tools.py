@@ -221,9 +221,10 @@ def test_ft_sensor_adapter_matches_the_exact_contact_wrench() -> None:
     """Static ideal contact: raw F/T -> payload removed -> eq. 12 = exact contact wrench."""
     from dobhsmic.core.dynamics import RobotDynamics
     from dobhsmic.core.ft_sensor import FtSensorAdapter
-    from sim_bridge.experiment import build_world, load_scenario
     from sim_bridge.profile import SimProfile
     from sim_bridge.simulator import SimulatedRobot
+    from sim_experiments.loading import load_scenario
+    from sim_experiments.world import build_world
 
     scenario = load_scenario('exp3', ['profile=ideal'])
     profile = SimProfile.load('ideal')

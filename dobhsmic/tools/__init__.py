@@ -1,7 +1,7 @@
 """Command-line tools for machines without ros2cli, launch or rosbag2.
 
 Each module has ``main(argv: list[str]) -> int``; the ``dobhsmic`` command
-(:mod:`sim_bridge.cli`) dispatches to them:
+(:mod:`sim_experiments.cli`) dispatches to them:
 
 - :mod:`dobhsmic.tools.echo`: ``dobhsmic echo TOPIC`` (as ``ros2 topic echo``).
 - :mod:`dobhsmic.tools.record`: ``dobhsmic record -o BAG TOPIC...`` (rosbag2 MCAP).

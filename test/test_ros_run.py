@@ -1,10 +1,10 @@
 """The three node executables in lockstep against the in-process run of the same scenario.
 
 One short ``ideal`` scenario (exp3 geometry, 1 s of sim time with the controller engaged at
-0.2 s) runs twice: in-process (:func:`sim_bridge.experiment.run_experiment`) and through
+0.2 s) runs twice: in-process (:func:`sim_experiments.runner.run_experiment`) and through
 ``servo_bridge``, ``disturbance_observer`` and ``hsmic_controller`` as separate processes
-(:func:`sim_bridge.servo_bridge_node.run_scenario`, recorded by a subscriber in this test
-process). Sample by sample they must agree.
+(:func:`sim_experiments.ros_run.run_scenario`, recorded by a ``dobhsmic record`` process).
+Sample by sample they must agree.
 """
 
 from __future__ import annotations
@@ -25,8 +25,9 @@ N_SAMPLES = 1001  # 1 s at 1 ms, k = 0 .. 1000
 @pytest.fixture(scope='module')
 def runs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
     """In-process result, ROS metrics and the ROS output directory."""
-    from sim_bridge.experiment import load_scenario, run_experiment
-    from sim_bridge.servo_bridge_node import run_scenario
+    from sim_experiments.loading import load_scenario
+    from sim_experiments.ros_run import run_scenario
+    from sim_experiments.runner import run_experiment
 
     scenario = load_scenario('exp3', OVERRIDES)
     inproc = run_experiment(scenario, None, progress=False)

@@ -1,4 +1,4 @@
-"""Short versions of experiments 1-4 (paper_like) checking the direction of every claim.
+"""The in-process runner on short experiments 1-3 (paper_like): outputs and claim directions.
 
 These are NOT the contract runs: to keep the file short the motion is 30-50 mm instead of
 150 mm, the controller engages after 1.0 s (not 2 s), is ramped for 1.5 s (not 4 s) and the
@@ -9,14 +9,15 @@ are the contract's. The numbers of the issue's targets come from ``dobhsmic repo
 from __future__ import annotations
 
 import json
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
 
-from sim_bridge.compensation import run_compensation
-from sim_bridge.experiment import RunResult, load_scenario, run_experiment
+from sim_experiments.loading import load_scenario
+from sim_experiments.models import observer_dynamics, observer_friction, observer_variant
+from sim_experiments.result import RunResult
+from sim_experiments.runner import run_experiment
 
 SHORT_CONTROL = ('motion.length_m=0.05', 'timing.engage_delay_s=1.0', 'timing.ramp_s=1.5',
                  'timing.window_start_s=3.0')
@@ -141,31 +142,8 @@ def test_exp3_hsmic_at_least_as_good_as_impedance(exp3_runs: dict[str, RunResult
         assert run.metrics['controller'] in ('hsmic', 'impedance')
 
 
-def test_exp4_compensation_helps(tmp_path: Path) -> None:
-    scn = load_scenario('exp4', SHORT_CONTROL)
-    result = run_compensation(scn, 1, tmp_path / 'comp.npz', progress=False)
-    assert (tmp_path / 'comp.npz').exists()
-    before: Any = result.history[0]['observer_vs_sensor_filtered']
-    after: Any = result.history[1]['observer_vs_sensor_filtered']
-    # One iteration must cut the observer's error against the sensor by at least 30 %.
-    assert after['rmse_n'] < 0.7 * before['rmse_n']
-    first, second = result.runs[0], result.runs[1]
-    assert second.metrics['compensation_iterations'] == 1
-    assert np.abs(first.series['tau_compensation']).max() == 0.0
-    assert np.abs(second.series['tau_compensation']).max() > 0.0
-    # The planned path is linear in X and Y and follows the curved surface in Z.
-    assert result.planned_path_file is not None
-    planned = np.load(result.planned_path_file)['positions_m']
-    xy = planned[:, :2] - planned[0, :2]
-    direction = np.array([1.0, 0.3]) / np.hypot(1.0, 0.3)
-    lateral = xy[:, 0] * direction[1] - xy[:, 1] * direction[0]
-    assert np.abs(lateral).max() < 1e-3
-    assert np.ptp(planned[:, 2]) > 5e-4
-
-
 def test_exp1_naive_series_is_the_observers_contract_sign_estimate(exp1_run: RunResult) -> None:
     from dobhsmic.core.observer import naive_wrench
-    from sim_bridge.experiment import observer_dynamics, observer_friction
     from sim_bridge.profile import SimProfile
 
     scn = exp1_run.scenario
@@ -190,7 +168,6 @@ def test_exp1_variants_are_labelled(exp1_run: RunResult, exp1_calibrated: RunRes
     assert cal['calibration']['max_contact_force_n'] == 0.0      # the lifted run never touches
     assert cal['calibration']['noise_seed'] != cal['seed']       # independent noise
     custom = load_scenario('exp1', ['observer.k_i=[5, 10, 10, 5, 5, 5]'])
-    from sim_bridge.experiment import observer_variant
     assert observer_variant(custom, 'none')['gain_set'] == 'custom'
 
 

@@ -125,17 +125,19 @@ def _scenario_overrides(args: argparse.Namespace) -> list[str]:
 
 
 def _cmd_experiment(args: argparse.Namespace) -> int:
-    from sim_bridge import experiment
+    from sim_experiments.loading import load_scenario
+    from sim_experiments.outputs import format_metrics
+    from sim_experiments.runner import run_experiment
 
-    scenario = experiment.load_scenario(args.scenario, _scenario_overrides(args))
+    scenario = load_scenario(args.scenario, _scenario_overrides(args))
     out = Path(args.out)
     if args.ros:
         metrics = _run_through_ros(scenario, out)
     else:
-        result = experiment.run_experiment(scenario, out, progress=True,
-                                           plots=not args.no_plots, bag=not args.no_bag)
+        result = run_experiment(scenario, out, progress=True, plots=not args.no_plots,
+                                bag=not args.no_bag)
         metrics = result.metrics
-    print(experiment.format_metrics(metrics))
+    print(format_metrics(metrics))
     print(f'wrote {out / "metrics.json"}')
     bag = out / 'run.mcap'
     if bag.exists():
@@ -150,15 +152,15 @@ def _run_through_ros(scenario: Any, out: Path) -> dict[str, Any]:
 
     A free-space calibration (sensor-free, in-process) is computed first when the scenario
     asks for one and handed to the observer node as its compensation file. The run itself is
-    :func:`sim_bridge.servo_bridge_node.run_scenario`: bridge, observer and controller as
+    :func:`sim_experiments.ros_run.run_scenario`: bridge, observer and controller as
     separate processes, the bag recorded by a ``dobhsmic record`` process, then analysed.
     """
-    from sim_bridge import experiment
-    from sim_bridge.servo_bridge_node import run_scenario
+    from sim_experiments.calibration_run import free_space_calibration
+    from sim_experiments.ros_run import run_scenario
 
     out.mkdir(parents=True, exist_ok=True)
     if scenario.observer.free_space_calibration:
-        table, _ = experiment.free_space_calibration(scenario, out_dir=out / 'calibration')
+        table, _ = free_space_calibration(scenario, out_dir=out / 'calibration')
         table_file = table.save(out / 'calibration' / 'calibration_table.npz')
         scenario = scenario.replace(observer__free_space_calibration=False,
                                     observer__compensation_file=str(table_file.resolve()))
@@ -168,9 +170,10 @@ def _run_through_ros(scenario: Any, out: Path) -> dict[str, Any]:
 
 
 def _cmd_compensate(args: argparse.Namespace) -> int:
-    from sim_bridge import compensation, experiment
+    from sim_experiments import compensation
+    from sim_experiments.loading import load_scenario
 
-    scenario = experiment.load_scenario(args.scenario, _scenario_overrides(args))
+    scenario = load_scenario(args.scenario, _scenario_overrides(args))
     iterations = (scenario.compensation.iterations if args.iterations is None
                   else args.iterations)
     if iterations < 0:
@@ -185,15 +188,17 @@ def _cmd_compensate(args: argparse.Namespace) -> int:
 
 
 def _cmd_calibrate(args: argparse.Namespace) -> int:
-    from sim_bridge import experiment
+    from sim_experiments.calibration_run import free_space_calibration
+    from sim_experiments.loading import load_scenario
+    from sim_experiments.planned_path import record_planning_path
 
-    scenario = experiment.load_scenario(args.scenario, _scenario_overrides(args))
+    scenario = load_scenario(args.scenario, _scenario_overrides(args))
     planned = None
     out = Path(args.out)
     if scenario.planning.enabled:
-        planned = experiment.record_planning_path(scenario, out.parent / f'{out.stem}_planning',
-                                                  progress=True)
-    table, info = experiment.free_space_calibration(
+        planned = record_planning_path(scenario, out.parent / f'{out.stem}_planning',
+                                       progress=True)
+    table, info = free_space_calibration(
         scenario, planned=planned, out_dir=out.parent / f'{out.stem}_run', progress=True)
     path = table.save(out)
     print(json.dumps(info))
@@ -218,7 +223,7 @@ def _parse_seeds(text: str) -> list[int]:
 
 
 def _cmd_report(args: argparse.Namespace) -> int:
-    from sim_bridge import report
+    from sim_experiments.report.run import run_report
 
     try:
         seeds = _parse_seeds(args.seeds)
@@ -226,10 +231,10 @@ def _cmd_report(args: argparse.Namespace) -> int:
         raise DobhsmicError(f'--seeds: expected e.g. 0-4 or 0,2,3, got {args.seeds!r}') \
             from None
     gain_sets = args.gain_sets.split(',') if args.gain_sets else None
-    path = report.run_report(seeds=seeds, quick=args.quick, workers=args.workers,
-                             out_file=Path(args.out) if args.out else None,
-                             work_dir=Path(args.work_dir) if args.work_dir else None,
-                             gain_sets=gain_sets, progress=True)
+    path = run_report(seeds=seeds, quick=args.quick, workers=args.workers,
+                      out_file=Path(args.out) if args.out else None,
+                      work_dir=Path(args.work_dir) if args.work_dir else None,
+                      gain_sets=gain_sets, progress=True)
     print(f'wrote {path}')
     return 0
 

@@ -36,6 +36,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from dobhsmic.core.errors import ConfigError, require
+from dobhsmic.core.observer import TorqueCompensation, compensation_increment
+from sim_experiments.calibration_run import free_space_calibration
+from sim_experiments.models import observer_dynamics
+from sim_experiments.planned_path import record_planning_path
+from sim_experiments.runner import run_experiment
 
 Array = NDArray[np.float64]
 SETTLE_S = 2.0
@@ -80,8 +85,6 @@ def binned_increment(dynamics: Any, t_s: Array, q: Array, wrench_observer_tool0:
     Raises:
         ConfigError: When no sample is left after ``settle_s``.
     """
-    from dobhsmic.core.observer import compensation_increment
-
     use = t_s >= settle_s
     require(int(np.count_nonzero(use)) >= 2, ConfigError,
             f'compensation: expected samples after {settle_s} s, got none')
@@ -140,9 +143,6 @@ def run_compensation(scenario: Any, iterations: int, out_file: Path, *,
     Raises:
         ConfigError: When the controller is fed by the sensor or iterations < 0.
     """
-    from dobhsmic.core.observer import TorqueCompensation
-    from sim_bridge import experiment
-
     require(iterations >= 0, ConfigError, f'iterations: expected >= 0, got {iterations}')
     require(scenario.controller.force_source == 'observer', ConfigError,
             'compensation: expected an observer-fed controller (the sensor is used offline '
@@ -155,21 +155,19 @@ def run_compensation(scenario: Any, iterations: int, out_file: Path, *,
         out_file.stem + '_runs')
     work.mkdir(parents=True, exist_ok=True)
     if planned is None:
-        planned = experiment.record_planning_path(scenario, work / 'planning',
-                                                  progress=progress)
+        planned = record_planning_path(scenario, work / 'planning', progress=progress)
     result = CompensationResult(table_file=out_file, planned_path_file=planned.file)
     table: TorqueCompensation | None = None
     kind = 'iterative_ft'
     if scenario.observer.free_space_calibration:
         # Start from the sensor-free free-space calibration instead of zero.
-        table, _ = experiment.free_space_calibration(scenario, planned=planned,
-                                                     out_dir=work / 'calibration',
-                                                     progress=progress)
+        table, _ = free_space_calibration(scenario, planned=planned,
+                                          out_dir=work / 'calibration', progress=progress)
         kind = 'calibrated_iterative_ft'
-    dyn = experiment.observer_dynamics(scenario)
+    dyn = observer_dynamics(scenario)
     for it in range(iterations + 1):
         run_dir = work / f'iter_{it}'
-        run = experiment.run_experiment(
+        run = run_experiment(
             scenario, run_dir, progress=progress, plots=False, bag=False, planned=planned,
             compensation=table, compensation_iterations=it,
             compensation_kind=kind if table is not None else None,
@@ -199,7 +197,7 @@ def run_compensation(scenario: Any, iterations: int, out_file: Path, *,
     for controller_type in controller_types:
         # The table's kind (``kind``, not the controller type) labels the observer variant.
         comp_scn = scenario.replace(controller__type=controller_type)
-        run = experiment.run_experiment(
+        run = run_experiment(
             comp_scn, work / f'final_{controller_type}', progress=progress, plots=False,
             bag=False, planned=planned, compensation=TorqueCompensation.load(out_file),
             compensation_iterations=iterations, compensation_kind=kind,

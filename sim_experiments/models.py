@@ -1,0 +1,224 @@
+"""What a scenario's observer and controller are built from.
+
+The nominal model (URDF) and eq. 2 friction of the observer, its K_I, the controller's
+:class:`dobhsmic.core.config.ControllerConfig`, the straight planned motion, the torque
+compensation file, and the labels that name the observer variant of a run in metrics.json.
+The in-process runner and the ROS run (:mod:`sim_experiments.ros_run`) both use these, so
+both build the same pipeline.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from dobhsmic.core.errors import ConfigError, require
+from dobhsmic.core.paths import share_file
+from sim_experiments.scenario import CONTROL_DT_S, Scenario
+
+Array = NDArray[np.float64]
+
+COMPENSATION_KINDS = ('none', 'free_space_calibration', 'iterative_ft',
+                      'calibrated_iterative_ft', 'file', 'given')
+
+
+def nominal_urdf(profile_name: str, model: str = 'nominal') -> Path:
+    """URDF of the observer/controller model for a profile.
+
+    ``'true'`` (or a profile whose nominal model equals the true one, such as ``ideal``) gives
+    ``description/rb03a1_like.urdf``; otherwise ``description/rb03a1_like_nominal_<name>.urdf``
+    (shipped for ``paper_like``), generated into ``results/description/`` when missing.
+
+    Args:
+        profile_name: Profile name or YAML path.
+        model: ``'nominal'`` or ``'true'``.
+
+    Returns:
+        The URDF path.
+    """
+    from dobhsmic.core import description
+
+    if model == 'true':
+        return share_file('description/rb03a1_like.urdf')
+    pert = description.load_profile_perturbation(profile_name)
+    if pert.link_mass_scale == (1.0,) * 6 and pert.com_shift_m == 0.0 and (
+            pert.tool_mass_kg is None
+            or abs(pert.tool_mass_kg - description.load_spec().tool.mass_kg) < 1e-12):
+        return share_file('description/rb03a1_like.urdf')
+    stem = Path(profile_name).stem
+    try:
+        return share_file(f'description/rb03a1_like_nominal_{stem}.urdf')
+    except ConfigError:
+        out = Path('results/description') / f'rb03a1_like_nominal_{stem}.urdf'
+        out.parent.mkdir(parents=True, exist_ok=True)
+        spec = description.nominal_spec(description.load_spec(), pert)
+        out.write_text(description.generate_urdf(spec), encoding='utf-8')
+        return out
+
+
+def nominal_friction(profile: Any, model: str = 'nominal') -> Any:
+    """Eq. 2 friction of the observer: f2 = coulomb_scale f_c, f1 = viscous_scale f_v.
+
+    For ``paper_like`` that is f2 = 0.8 f_c and f1 = 1.2 f_v (DESIGN.md section 7); with
+    ``model='true'`` the scales are 1 (no Stribeck, which eq. 2 cannot express).
+
+    Args:
+        profile: A loaded ``SimProfile``.
+        model: ``'nominal'`` or ``'true'``.
+
+    Returns:
+        A :class:`dobhsmic.core.friction.FrictionModel`.
+    """
+    from dobhsmic.core.friction import FrictionModel
+
+    nom = profile.nominal_model
+    cs, vs = (1.0, 1.0) if model == 'true' else (nom.coulomb_scale, nom.viscous_scale)
+    return FrictionModel(viscous_nm_s_rad=vs * np.asarray(profile.friction.viscous_nm_s_rad),
+                         coulomb_nm=cs * np.asarray(profile.friction.coulomb_nm))
+
+
+def observer_friction(scenario: Scenario, profile: Any) -> Any:
+    """The observer's eq. 2 friction: :func:`nominal_friction` with the scenario's sign scale.
+
+    Args:
+        scenario: The scenario (``observer.model``, ``observer.sign_velocity_rad_s``).
+        profile: A loaded ``SimProfile``.
+
+    Returns:
+        A :class:`dobhsmic.core.friction.FrictionModel` (f1, f2 unchanged).
+    """
+    from dobhsmic.core.friction import FrictionModel
+
+    base = nominal_friction(profile, scenario.observer.model)
+    scale = scenario.observer.sign_velocity_rad_s
+    if scale is None:
+        return base
+    return FrictionModel(viscous_nm_s_rad=base.viscous, coulomb_nm=base.coulomb,
+                         sign_velocity_rad_s=scale)
+
+
+def observer_gain_label(scenario: Scenario) -> str:
+    """Name of the observer's K_I: the gain set's name, or ``custom`` for ``observer.k_i``."""
+    if scenario.observer.k_i is not None:
+        return 'custom'
+    return scenario.observer.gain_set or scenario.controller.gain_set
+
+
+def observer_variant(scenario: Scenario, compensation_kind: str,
+                     compensation_iterations: int = 0) -> dict[str, Any]:
+    """The label of the observer variant of a run (recorded in metrics.json).
+
+    Args:
+        scenario: The scenario.
+        compensation_kind: One of :data:`COMPENSATION_KINDS`.
+        compensation_iterations: Iterations of an ``iterative_ft`` compensation.
+
+    Returns:
+        ``{label, gain_set, k_i_per_s, sign_velocity_rad_s, compensation}``; ``label`` reads
+        e.g. ``'K_I paper, sgn scale 0.001 rad/s, free-space calibration'``.
+    """
+    from dobhsmic.core.friction import FrictionModel
+
+    gains = observer_gains(scenario)
+    scale = (scenario.observer.sign_velocity_rad_s
+             if scenario.observer.sign_velocity_rad_s is not None
+             else FrictionModel().sign_velocity_rad_s)
+    gain_label = observer_gain_label(scenario)
+    if gain_label == 'custom':
+        gain_label = 'custom [' + ', '.join(f'{g:g}' for g in gains) + ']'
+    comp_text = {'none': 'no compensation',
+                 'free_space_calibration': 'free-space calibration',
+                 'iterative_ft': f'iterative F/T compensation ({compensation_iterations} it.)',
+                 'calibrated_iterative_ft': 'free-space calibration + iterative F/T '
+                 f'compensation ({compensation_iterations} it.)',
+                 'file': 'compensation file', 'given': 'compensation table'}[compensation_kind]
+    return {'label': f'K_I {gain_label}, sgn scale {scale:g} rad/s, {comp_text}',
+            'gain_set': observer_gain_label(scenario), 'k_i_per_s': gains.tolist(),
+            'sign_velocity_rad_s': float(scale), 'compensation': compensation_kind}
+
+
+def observer_dynamics(scenario: Scenario) -> Any:
+    """The observer's :class:`RobotDynamics` (nominal URDF of the scenario's profile)."""
+    from dobhsmic.core.dynamics import RobotDynamics
+
+    return RobotDynamics.from_urdf(nominal_urdf(scenario.profile, scenario.observer.model))
+
+
+def controller_config(scenario: Scenario, controller_type: str | None = None,
+                      desired_force_n: float | None = None,
+                      gain_set: str | None = None) -> Any:
+    """The :class:`ControllerConfig` of a scenario (the controller node builds the same).
+
+    Args:
+        scenario: The scenario.
+        controller_type: Override of ``controller.type`` (``'none'`` maps to ``'hsmic'``;
+            the runner then uses no controller at all).
+        desired_force_n: Override of ``controller.desired_force_n``.
+        gain_set: Override of ``controller.gain_set``.
+
+    Returns:
+        The validated configuration.
+    """
+    from dobhsmic.core.config import ControllerConfig, StartupConfig, load_gain_set
+
+    kind = scenario.controller.type if controller_type is None else controller_type
+    force = scenario.controller.desired_force_n if desired_force_n is None else desired_force_n
+    gains = load_gain_set(scenario.controller.gain_set if gain_set is None else gain_set)
+    return ControllerConfig(
+        type='hsmic' if kind == 'none' else kind, gain_set=gains,
+        desired_wrench_tool0=(0.0, 0.0, float(force), 0.0, 0.0, 0.0), dt_s=CONTROL_DT_S,
+        startup=StartupConfig(engage_delay_s=scenario.timing.engage_delay_s,
+                              ramp_s=scenario.timing.ramp_s))
+
+
+def observer_gains(scenario: Scenario) -> Array:
+    """K_I of the observer (6,), 1/s.
+
+    ``observer.k_i``, else ``observer.gain_set`` (default: the controller's gain set; a set
+    without an observer section falls back to ``paper``).
+    """
+    from dobhsmic.core.config import load_gain_set
+
+    if scenario.observer.k_i is not None:
+        return np.asarray(scenario.observer.k_i, dtype=np.float64)
+    gains = load_gain_set(scenario.observer.gain_set or scenario.controller.gain_set)
+    if gains.observer_k_i is None:
+        gains = load_gain_set('paper')
+    require(gains.observer_k_i is not None, ConfigError,
+            f'observer gain set: expected observer.k_i in {gains.name!r}, got none')
+    return np.asarray(gains.observer_k_i, dtype=np.float64)
+
+
+def default_trajectory(scenario: Scenario, start_pose: Array) -> Any:
+    """The straight motion of ``motion`` from ``start_pose`` (no planning run).
+
+    Args:
+        scenario: The scenario (``motion.length_m``, ``direction``, ``speed_m_s``,
+            ``blend_s``).
+        start_pose: ``base_T_tool0`` at the start (4, 4).
+
+    Returns:
+        A :class:`dobhsmic.core.trajectory.LinearSegment`.
+    """
+    from dobhsmic.core.trajectory import LinearSegment
+
+    end = start_pose.copy()
+    end[:3, 3] = start_pose[:3, 3] + scenario.motion.length_m * scenario.motion.unit_direction
+    return LinearSegment(start_pose, end, speed_m_s=scenario.motion.speed_m_s,
+                         blend_s=scenario.motion.blend_s)
+
+
+def load_compensation(scenario: Scenario) -> Any:
+    """The scenario's ``observer.compensation_file`` as a TorqueCompensation (or None)."""
+    from dobhsmic.core.observer import TorqueCompensation
+
+    if not scenario.observer.compensation_file:
+        return None
+    path = Path(scenario.observer.compensation_file)
+    if not path.exists():
+        raise ConfigError(f'observer.compensation_file: expected an existing file, got '
+                          f'{str(path)!r}')
+    return TorqueCompensation.load(path)

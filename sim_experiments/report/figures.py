@@ -1,0 +1,82 @@
+"""The report's figures, like the paper's Figs. 7, 8, 10 and 13 (first seed)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from sim_experiments.plots import plot_force, plot_six_axes, pyplot
+
+
+def figure_exp1(results: dict[tuple[Any, ...], dict[str, Any]], seed: int,
+                fig_dir: Path, variant: str = 'paper') -> Path | None:
+    """Fig. 7 analog of one experiment-1 variant (first seed), or None without its series."""
+    r = results.get(('exp1', variant, seed))
+    if not r or r.get('series') is None:
+        return None
+    s = r['series']
+    m = r['metrics']
+    suffix = '' if variant == 'paper' else f'_{variant}'
+    label = (m.get('observer_variant') or {}).get('label', variant)
+    return plot_six_axes(fig_dir / f'fig07_exp1_observer_vs_sensor{suffix}.png', s['t_s'],
+                         s['sensor_tool0'], s['sensor_filtered_tool0'], s['observer_wrench'],
+                         m['window_s'], f'Experiment 1 (Fig. 7 analog), {m["profile"]}, seed '
+                         f'{seed}\n{label}', naive_tool0=s['naive_wrench'])
+
+
+def figure_forces(results: dict[tuple[Any, ...], dict[str, Any]], exp: str, gs: str,
+                  forces: list[float], seed: int, fig_dir: Path,
+                  kind: str | None) -> Path | None:
+    """Fig. 8 (exp2) or Fig. 10 (exp3) analog: one Fz panel per desired force."""
+    keys = []
+    for f in forces:
+        key = (exp, gs, seed, f) + ((kind,) if kind else ())
+        if key in results and results[key].get('series') is not None:
+            keys.append((f, key))
+    if not keys:
+        return None
+    plt = pyplot()
+    fig, axes = plt.subplots(len(keys), 1, figsize=(9, 3.2 * len(keys)))
+    axes = np.atleast_1d(axes)
+    for ax, (f, key) in zip(axes, keys):
+        s = results[key]['series']
+        m = results[key]['metrics']
+        plot_force(Path('unused'), s['t_s'], s['sensor_tool0'][:, 2],
+                   s['sensor_filtered_tool0'][:, 2],
+                   s['observer_wrench'][:, 2] if exp == 'exp3' else None, f, m['window_s'],
+                   f'{exp} F_d = {f:g} N, {m["controller"]} ({m["force_source"]}-fed), gain set '
+                   f'{gs}, seed {seed}', ax=ax)
+    fig.tight_layout()
+    name = {'exp2': 'fig08_exp2_sensor_fed', 'exp3': 'fig10_exp3_observer_fed'}[exp]
+    path = fig_dir / f'{name}_{gs}.png'
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
+def figure_exp4(results: dict[tuple[Any, ...], dict[str, Any]], gs: str, seed: int,
+                fig_dir: Path) -> Path | None:
+    """Fig. 13 analog: planned path without control, HSMIC before/after, impedance."""
+    r = results.get(('exp4', gs, seed))
+    if not r or r.get('series') is None:
+        return None
+    plt = pyplot()
+    fig, axes = plt.subplots(4, 1, figsize=(9, 12))
+    titles = (('no_controller', '(a) planned trajectory, no force controller'),
+              ('uncompensated', '(b) HSMIC without compensation'),
+              ('compensated', f'(c) HSMIC, {r["iterations"]} compensation iterations'),
+              ('impedance', f'(d) ordinary impedance, {r["iterations"]} iterations'))
+    for ax, (key, title) in zip(axes, titles):
+        s = r['series'][key]
+        m = r['metrics'][key]
+        plot_force(Path('unused'), s['t_s'], s['sensor_tool0'][:, 2],
+                   s['sensor_filtered_tool0'][:, 2], s['observer_wrench'][:, 2],
+                   None if key == 'no_controller' else -10.0, m['window_s'],
+                   f'{title} (gain set {gs}, seed {seed})', ax=ax)
+    fig.tight_layout()
+    path = fig_dir / f'fig13_exp4_curved_{gs}.png'
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path

@@ -1,0 +1,238 @@
+"""A scenario through the three ROS node processes in lockstep (``dobhsmic experiment --ros``).
+
+:func:`scenario_node_parameters` gives the parameters with which ``servo_bridge``,
+``disturbance_observer`` and ``hsmic_controller`` reproduce the in-process run
+(:func:`sim_experiments.runner.run_experiment`) of the same scenario; :func:`run_scenario`
+starts them (:class:`dobhsmic.tools.bringup.BringUp`) with a ``dobhsmic record`` process
+beside them, then analyses the bag (:func:`dobhsmic.tools.analyze.analyze`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+import json
+import os
+from pathlib import Path
+import re
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from typing import Any
+
+import numpy as np
+import yaml
+
+from dobhsmic.core.errors import ConfigError
+from sim_experiments.models import (
+    default_trajectory,
+    nominal_friction,
+    nominal_urdf,
+    observer_gains,
+)
+from sim_experiments.scenario import CONTROL_DT_S, Scenario
+from sim_experiments.world import build_world, scenario_profile
+
+RECORD_TOPICS = {
+    '/joint_states': 'sensor_msgs/msg/JointState',
+    '/disturbance_observer/wrench': 'geometry_msgs/msg/WrenchStamped',
+    '/disturbance_observer/naive_wrench': 'geometry_msgs/msg/WrenchStamped',
+    '/ft_sensor/wrench': 'geometry_msgs/msg/WrenchStamped',
+    '/servo_bridge/contact_wrench': 'geometry_msgs/msg/WrenchStamped',
+    '/forward_position_controller/commands': 'std_msgs/msg/Float64MultiArray',
+    '/hsmic_controller/state': 'std_msgs/msg/Float64MultiArray',
+    '/clock': 'rosgraph_msgs/msg/Clock',
+}
+"""What the recorder of a ROS run records, with the message types."""
+
+DRAIN_S = 2.0
+"""Wall time the recorder keeps running after the bridge finished (last deliveries)."""
+
+
+def scenario_node_parameters(scenario: Scenario) -> dict[str, dict[str, Any]]:
+    """Parameters of the three nodes that reproduce ``run_experiment(scenario)`` over ROS.
+
+    Observer and controller get the same model, gains, friction, start-up timing, start pose
+    (``q_start`` = the scenario's initial joints) and straight-line trajectory as the
+    in-process runner builds (:mod:`sim_experiments.models`).
+
+    Args:
+        scenario: The scenario.
+
+    Returns:
+        ``{node: {parameter: value}}`` (the bridge's ``scenario`` is set by the caller).
+    """
+    profile = scenario_profile(scenario)
+    urdf = str(nominal_urdf(scenario.profile, scenario.observer.model))
+    friction = nominal_friction(profile, scenario.observer.model)
+    _, q0 = build_world(scenario, profile)
+    motion = scenario.motion
+    duration = float(default_trajectory(scenario, np.eye(4)).duration_s) if \
+        motion.length_m > 0 else 0.0
+    t_end = duration + float(getattr(motion, 'hold_after_s', 0.0))
+    comp = scenario.observer.compensation_file or ''
+    ctrl = scenario.controller
+    return {
+        'servo_bridge': {'profile': scenario.profile, 'seed': int(scenario.seed),
+                         'duration_s': t_end, 'on_finish': 'exit'},
+        'disturbance_observer': {
+            'model_file': urdf, 'gains_per_s': [float(v) for v in observer_gains(scenario)],
+            'dt_s': CONTROL_DT_S,
+            'friction.viscous_nm_s_rad': [float(v) for v in friction.viscous_nm_s_rad],
+            'friction.coulomb_nm': [float(v) for v in friction.coulomb_nm],
+            'friction.sign_velocity_rad_s': float(friction.sign_velocity_rad_s),
+            'compensation_file': str(comp)},
+        'hsmic_controller': {
+            'model_file': urdf, 'controller_type': ctrl.type, 'gain_set': ctrl.gain_set,
+            'desired_force_n': float(ctrl.desired_force_n), 'dt_s': CONTROL_DT_S,
+            'q_start': [float(v) for v in q0],
+            'trajectory.direction': [float(v) for v in motion.unit_direction],
+            'trajectory.length_m': float(motion.length_m),
+            'trajectory.speed_m_s': float(motion.speed_m_s),
+            'startup.engage_delay_s': float(scenario.timing.engage_delay_s),
+            'startup.ramp_s': float(scenario.timing.ramp_s),
+            'wrench_source': ctrl.force_source},
+    }
+
+
+@dataclass
+class _Attempt:
+    """One lockstep run: did the bridge finish, wall time, exit codes, messages per topic."""
+
+    finished: bool = False
+    wall_s: float = 0.0
+    codes: dict[str, int | None] = field(default_factory=dict)
+    counts: dict[str, int] = field(default_factory=dict)
+
+
+def _recorder_command(bag: Path) -> list[str]:
+    """The ``dobhsmic record`` process of a run (sim time, gated on ``/joint_states``)."""
+    cmd = [sys.executable, '-m', 'dobhsmic.tools.record', '-o', str(bag),
+           '--use-sim-time', '--gate', '/joint_states']
+    for topic, type_name in RECORD_TOPICS.items():
+        cmd += ['--type', f'{topic}={type_name}']
+    return cmd + list(RECORD_TOPICS)
+
+
+def _message_counts(recorder_output: str) -> dict[str, int]:
+    """Messages per recorded topic, from the recorder's summary lines."""
+    counts = {m.group(1): int(m.group(2))
+              for m in re.finditer(r'^(/\S+): (\d+) messages$', recorder_output, re.MULTILINE)}
+    return {t: counts.get(t, 0) for t in RECORD_TOPICS}
+
+
+def _run_once(scenario: Scenario, params: dict[str, dict[str, Any]], bag: Path,
+              timeout_s: float, output: Any) -> _Attempt:
+    """Start the nodes and the recorder, wait for the bridge to finish, stop everything."""
+    from dobhsmic.tools.bringup import BringUp
+
+    if bag.exists():
+        shutil.rmtree(bag) if bag.is_dir() else bag.unlink()
+    attempt = _Attempt()
+    with tempfile.TemporaryDirectory(prefix='dobhsmic_scn_') as tmp:
+        scn_file = Path(tmp) / f'{scenario.name}.yaml'
+        data = scenario.to_dict()
+        data.pop('source_file', None)
+        scn_file.write_text(yaml.safe_dump(data, sort_keys=False))
+        params['servo_bridge']['scenario'] = str(scn_file)
+        # The recorder is a third /joint_states subscriber the bridge waits for; it
+        # subscribes /joint_states only once its other subscriptions are matched.
+        params['servo_bridge']['min_subscribers'] = 3
+        up = BringUp(mode='lockstep', overrides=params, output=output)
+        rec = subprocess.Popen(_recorder_command(bag), stdout=subprocess.PIPE,
+                               stderr=subprocess.STDOUT, text=True,
+                               env=dict(os.environ, PYTHONUNBUFFERED='1'))
+        wall0 = time.perf_counter()
+        try:
+            up.start()
+            attempt.finished = up.wait(timeout_s=timeout_s)
+            attempt.wall_s = time.perf_counter() - wall0
+            time.sleep(DRAIN_S)
+        finally:
+            attempt.codes = up.stop()
+            rec.send_signal(signal.SIGINT)
+            try:
+                rec_out, _ = rec.communicate(timeout=30.0)
+            except subprocess.TimeoutExpired:
+                rec.kill()
+                rec_out, _ = rec.communicate()
+    attempt.counts = _message_counts(rec_out)
+    return attempt
+
+
+def _run_info(scenario: Scenario, params: dict[str, dict[str, Any]],
+              attempt: _Attempt) -> dict[str, Any]:
+    """``run_info.json`` of the bag: what ``dobhsmic analyze`` needs besides the messages."""
+    ctrl = scenario.controller
+    motion_end = params['servo_bridge']['duration_s'] - float(
+        getattr(scenario.motion, 'hold_after_s', 0.0))
+    has_ctrl = ctrl.type != 'none'
+    return {'scenario': scenario.name, 'profile': scenario.profile, 'seed': scenario.seed,
+            'controller': ctrl.type, 'force_source': ctrl.force_source if has_ctrl else None,
+            'gain_set': ctrl.gain_set if has_ctrl else None,
+            'desired_force_n': ctrl.desired_force_n if has_ctrl else None,
+            'window_s': [scenario.timing.window_start_s, motion_end],
+            'sim_time_s': params['servo_bridge']['duration_s'], 'wall_time_s': attempt.wall_s,
+            'urdf': params['hsmic_controller']['model_file'], 'exit_codes': attempt.codes}
+
+
+def run_scenario(scenario: Scenario, out_dir: str | Path, *, timeout_s: float = 3600.0,
+                 output: Any = None, plots: bool = True, attempts: int = 3) -> dict[str, Any]:
+    """Run a scenario through the three node processes in lockstep, record and analyse it.
+
+    Writes ``out_dir/run.mcap`` (bag folder with ``run_info.json``), ``metrics.json``,
+    ``series.npz`` and the plots (:mod:`dobhsmic.tools.analyze`). A run whose bag misses
+    messages (seen rarely on this host: the in-process recorder matched to the observer and
+    controller but received nothing from them) is repeated, up to ``attempts`` times; the
+    lockstep run is deterministic, so a repeat gives the same result.
+
+    Args:
+        scenario: The scenario (overrides included).
+        out_dir: Output directory.
+        timeout_s: Wall-clock limit of one run.
+        output: Where node logs go (default: stderr).
+        plots: Write the plots.
+        attempts: Runs tried before giving up on an incomplete bag.
+
+    Returns:
+        The metrics dictionary (``wall_time_s`` is the ROS run's).
+
+    Raises:
+        ConfigError: When a node crashed, the run timed out or every bag was incomplete.
+    """
+    from dobhsmic.tools.analyze import RUN_INFO, analyze
+    from dobhsmic.tools.bringup import ensure_ros_environment
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    bag = out / 'run.mcap'
+    log = sys.stderr if output is None else output
+    # One ROS domain for the nodes AND the recorder process, chosen before either starts.
+    ensure_ros_environment(announce=log)
+    params = scenario_node_parameters(scenario)
+    expected = int(round(params['servo_bridge']['duration_s'] * 1000.0)) + 1
+    attempt = _Attempt()
+    for number in range(max(1, attempts)):
+        attempt = _run_once(scenario, params, bag, timeout_s, log)
+        if not attempt.finished:
+            break
+        short = {t: n for t, n in attempt.counts.items() if n < expected}
+        if not short:
+            break
+        print(f'run {number + 1} of {scenario.name}: bag incomplete {short} (expected '
+              f'{expected} each); repeating', file=sys.stderr)
+    if not attempt.finished:
+        raise ConfigError(f'ROS run of {scenario.name}: expected the bridge to finish, got '
+                          f'exit codes {attempt.codes} (timeout {timeout_s} s or a node '
+                          'crashed)')
+    if any(n < expected for n in attempt.counts.values()):
+        raise ConfigError(f'ROS run of {scenario.name}: expected {expected} messages per '
+                          f'topic in the bag, got {attempt.counts}')
+    (bag / RUN_INFO).write_text(json.dumps(_run_info(scenario, params, attempt), indent=2)
+                                + '\n')
+    metrics = analyze(bag, out, plots=plots)
+    metrics['ros'] = True
+    (out / 'metrics.json').write_text(json.dumps(metrics, indent=2, allow_nan=True) + '\n')
+    return metrics
