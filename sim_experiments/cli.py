@@ -239,84 +239,9 @@ def _cmd_report(args: argparse.Namespace) -> int:
     return 0
 
 
-def describe_robot(profile: str = 'paper_like') -> str:
-    """Return a human-readable summary of the robot model (true and nominal).
-
-    Args:
-        profile: Profile whose nominal model is summarised beside the true one.
-
-    Returns:
-        The summary text.
-    """
-    import math
-
-    from dobhsmic.core import description
-
-    spec = description.load_spec()
-    nominal = description.nominal_spec(spec,
-                                       description.load_profile_perturbation(profile))
-    lines = [f'robot: {spec.name}',
-             f'total mass: {spec.total_mass_kg:.2f} kg true, {nominal.total_mass_kg:.2f} kg '
-             f'nominal ({profile}); base {spec.base_mass_kg:.2f} kg, tool '
-             f'{spec.tool.mass_kg:.3f} kg true / {nominal.tool.mass_kg:.3f} kg nominal']
-    rows = ['link      mass true  mass nominal']
-    for link, nom in zip(spec.links, nominal.links):
-        rows.append(f'{link.name:8s} {link.mass_kg:9.3f} {nom.mass_kg:13.3f}')
-    lines.extend(rows)
-    lines.append('joint     range (deg)          max speed (deg/s)  reduction  armature '
-                 '(kg m^2)  max torque (N m)')
-    armature = spec.armature_kg_m2
-    for i in range(6):
-        lines.append(
-            f'joint_{i + 1}  [{math.degrees(spec.lower_rad[i]):7.1f}, '
-            f'{math.degrees(spec.upper_rad[i]):7.1f}]  '
-            f'{math.degrees(spec.max_speed_rad_s[i]):17.1f}'
-            f'  {spec.reduction_ratio[i]:9.4f}  {float(armature[i]):17.5f}'
-            f'  {spec.max_torque_nm[i]:16.1f}')
-    reach = _reach_m(spec)
-    if reach is not None:
-        lines.append(f'reach: wrist centre {reach[0] * 1000:.1f} mm, flange {reach[1] * 1000:.1f}'
-                     f' mm from the joint-1 axis (sampled over the joint ranges)')
-    lines.append(f'tool: F/T sensor {spec.tool.housing_mass_kg:.3f} kg, flange shaft '
-                 f"{spec.tool.shaft_mass_kg:.3f} kg, D' = {spec.tool.shaft_length_m:.3f} m")
-    return '\n'.join(lines)
-
-
-def _reach_m(spec: object) -> tuple[float, float] | None:
-    """Largest distance of the wrist centre and the flange from the joint-1 axis."""
-    try:
-        import numpy as np
-        import pinocchio as pin
-
-        from dobhsmic.core.paths import share_file
-    except ImportError:  # pragma: no cover
-        return None
-    model = pin.buildModelFromUrdf(str(share_file('description/rb03a1_like.urdf')))
-    data = model.createData()
-    rng = np.random.default_rng(0)
-    wrist = model.getFrameId('link_5') if model.existFrame('link_5') else None
-    flange = model.getFrameId('flange')
-    best = [0.0, 0.0]
-    lower = np.maximum(model.lowerPositionLimit, -math_pi())
-    upper = np.minimum(model.upperPositionLimit, math_pi())
-    for _ in range(4000):
-        q = rng.uniform(lower, upper)
-        pin.framesForwardKinematics(model, data, q)
-        for j, fid in enumerate((wrist, flange)):
-            if fid is None:
-                continue
-            p = data.oMf[fid].translation
-            best[j] = max(best[j], float(np.hypot(p[0], p[1])))
-    return best[0], best[1]
-
-
-def math_pi() -> float:
-    """Pi (kept separate so numpy arrays broadcast against it)."""
-    import math
-    return math.pi
-
-
 def _cmd_describe(args: argparse.Namespace) -> int:
+    from sim_experiments.describe import describe_robot
+
     print(describe_robot(args.profile))
     return 0
 

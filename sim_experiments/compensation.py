@@ -120,7 +120,7 @@ def path_coordinate(position_m: Array) -> Array:
 
 def run_compensation(scenario: Any, iterations: int, out_file: Path, *,
                      work_dir: Path | None = None, progress: bool = True,
-                     planned: Any = None, final_runs: bool = False,
+                     planned: Any = None,
                      controller_types: tuple[str, ...] = ()) -> CompensationResult:
     """Run the iterative compensation (module docstring) and write the table.
 
@@ -133,7 +133,6 @@ def run_compensation(scenario: Any, iterations: int, out_file: Path, *,
         work_dir: Directory of the individual runs (default: ``<out_file stem>_runs``).
         progress: Show progress on a terminal.
         planned: A planned trajectory (``PlannedPath``) to reuse instead of recording one.
-        final_runs: Unused (kept for the report's call signature).
         controller_types: Extra controller types (e.g. ``('impedance',)``) to run once with
             the final table, for comparison.
 
@@ -194,17 +193,27 @@ def run_compensation(scenario: Any, iterations: int, out_file: Path, *,
         table.save(out_file)
     elif iterations == 0:  # zero iterations from the free-space calibration
         table.save(out_file)
+    _comparison_runs(result, scenario, controller_types, iterations, kind, work, planned,
+                     progress)
+    (work / 'history.json').write_text(json.dumps(result.history, indent=2))
+    return result
+
+
+def _comparison_runs(result: CompensationResult, scenario: Any,
+                     controller_types: tuple[str, ...], iterations: int, kind: str, work: Path,
+                     planned: Any, progress: bool) -> None:
+    """Run each of ``controller_types`` once with the final table (appended to ``result``).
+
+    The table's kind (``kind``, not the controller type) labels the observer variant.
+    """
     for controller_type in controller_types:
-        # The table's kind (``kind``, not the controller type) labels the observer variant.
         comp_scn = scenario.replace(controller__type=controller_type)
         run = run_experiment(
             comp_scn, work / f'final_{controller_type}', progress=progress, plots=False,
-            bag=False, planned=planned, compensation=TorqueCompensation.load(out_file),
+            bag=False, planned=planned, compensation=TorqueCompensation.load(result.table_file),
             compensation_iterations=iterations, compensation_kind=kind,
             label=f'{scenario.name} {controller_type} with compensation')
         result.runs.append(run)
         result.history.append({'iteration': iterations, 'controller': controller_type,
                                'sensor_filtered_vs_desired':
                                run.metrics['pairs'].get('sensor_filtered_vs_desired')})
-    (work / 'history.json').write_text(json.dumps(result.history, indent=2))
-    return result

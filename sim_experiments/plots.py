@@ -74,14 +74,13 @@ def plot_six_axes(path: Path, t_s: Array, sensor_raw_tool0: Array, sensor_filter
     return path
 
 
-def plot_force(path: Path, t_s: Array, sensor_raw_fz: Array, sensor_filtered_fz: Array,
+def draw_force(ax: Any, t_s: Array, sensor_raw_fz: Array, sensor_filtered_fz: Array,
                observer_fz: Array | None, desired_n: float | None,
-               window_s: Sequence[float], title: str, band_n: float = 3.0,
-               ax: Any = None) -> Path:
-    """Paper Figs. 8, 10, 13 style: tool0 Fz, raw and filtered sensor, observer, F_d +/- band.
+               window_s: Sequence[float], title: str, band_n: float = 3.0) -> None:
+    """Paper Figs. 8, 10, 13 style into ``ax``: tool0 Fz, sensor, observer, F_d +/- band.
 
     Args:
-        path: PNG file (ignored when ``ax`` is given).
+        ax: Matplotlib axes to draw into.
         t_s: Time since motion start (N,).
         sensor_raw_fz: Raw sensor Fz in tool0 (N,).
         sensor_filtered_fz: Filtered sensor Fz (N,).
@@ -90,15 +89,7 @@ def plot_force(path: Path, t_s: Array, sensor_raw_fz: Array, sensor_filtered_fz:
         window_s: Metrics window, shaded.
         title: Title.
         band_n: Half width of the green band (the paper: 3 N).
-        ax: Draw into this axes instead of a new figure.
-
-    Returns:
-        ``path``.
     """
-    plt = pyplot()
-    own = ax is None
-    if own:
-        fig, ax = plt.subplots(figsize=(9, 4))
     ax.plot(t_s, sensor_raw_fz, color='tab:blue', lw=0.5, label='sensor (raw)')
     ax.plot(t_s, sensor_filtered_fz, 'k--', lw=1.0, label='sensor (filtered)')
     if observer_fz is not None:
@@ -113,11 +104,35 @@ def plot_force(path: Path, t_s: Array, sensor_raw_fz: Array, sensor_filtered_fz:
     ax.set_title(title, fontsize=10)
     ax.grid(True, lw=0.3)
     ax.legend(loc='best', fontsize=7)
-    if own:
-        fig.tight_layout()
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
+
+
+def plot_force(path: Path, t_s: Array, sensor_raw_fz: Array, sensor_filtered_fz: Array,
+               observer_fz: Array | None, desired_n: float | None,
+               window_s: Sequence[float], title: str, band_n: float = 3.0) -> Path:
+    """:func:`draw_force` as its own PNG figure.
+
+    Args:
+        path: PNG file to write.
+        t_s: Time since motion start (N,).
+        sensor_raw_fz: Raw sensor Fz in tool0 (N,).
+        sensor_filtered_fz: Filtered sensor Fz (N,).
+        observer_fz: Observer Fz (N,) or None.
+        desired_n: Desired force (None: no band).
+        window_s: Metrics window, shaded.
+        title: Title.
+        band_n: Half width of the green band (the paper: 3 N).
+
+    Returns:
+        ``path``.
+    """
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(9, 4))
+    draw_force(ax, t_s, sensor_raw_fz, sensor_filtered_fz, observer_fz, desired_n, window_s,
+               title, band_n)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
     return path
 
 

@@ -13,12 +13,13 @@ from sim_experiments.scenario import Scenario
 
 @dataclass
 class RunResult:
-    """Outcome of :func:`run_experiment`.
+    """Outcome of :func:`sim_experiments.runner.run_experiment`.
 
     Attributes:
         scenario: The scenario that ran.
         metrics: The ``metrics.json`` dictionary (DESIGN.md section 9).
-        series: Every recorded signal, one row per 1 ms cycle (see :func:`run_experiment`).
+        series: Every recorded signal, one row per 1 ms cycle (see
+            :func:`sim_experiments.runner.run_experiment`).
         motion_end_s: End of the motion (= end of the metrics window).
         out_dir: Output directory (None when nothing was written).
         files: Written files by role (``metrics``, ``bag``, ``series``, plots).

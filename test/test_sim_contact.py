@@ -25,7 +25,7 @@ def _tip_lowest_z(sim: SimulatedRobot) -> float:
 
 
 def test_contact_stiffness_paper_like(planar_sim: SimulatedRobot) -> None:
-    """Force over honest penetration is 20 kN/m +- 10 % at several depths (DESIGN.md 7)."""
+    """Force over honest penetration: 20 kN/m +- 10 % at several depths (DESIGN.md section 7)."""
     sim = planar_sim
     k_nominal = sim.profile.contact.normal_stiffness_n_m
     for depth_m in (0.0005, 0.001, 0.002, 0.003):

@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from sim_experiments.plots import plot_force, plot_six_axes, pyplot
+from sim_experiments.plots import draw_force, plot_six_axes, pyplot
 
 
 def figure_exp1(results: dict[tuple[Any, ...], dict[str, Any]], seed: int,
@@ -43,11 +43,10 @@ def figure_forces(results: dict[tuple[Any, ...], dict[str, Any]], exp: str, gs: 
     for ax, (f, key) in zip(axes, keys):
         s = results[key]['series']
         m = results[key]['metrics']
-        plot_force(Path('unused'), s['t_s'], s['sensor_tool0'][:, 2],
-                   s['sensor_filtered_tool0'][:, 2],
+        draw_force(ax, s['t_s'], s['sensor_tool0'][:, 2], s['sensor_filtered_tool0'][:, 2],
                    s['observer_wrench'][:, 2] if exp == 'exp3' else None, f, m['window_s'],
                    f'{exp} F_d = {f:g} N, {m["controller"]} ({m["force_source"]}-fed), gain set '
-                   f'{gs}, seed {seed}', ax=ax)
+                   f'{gs}, seed {seed}')
     fig.tight_layout()
     name = {'exp2': 'fig08_exp2_sensor_fed', 'exp3': 'fig10_exp3_observer_fed'}[exp]
     path = fig_dir / f'{name}_{gs}.png'
@@ -71,10 +70,9 @@ def figure_exp4(results: dict[tuple[Any, ...], dict[str, Any]], gs: str, seed: i
     for ax, (key, title) in zip(axes, titles):
         s = r['series'][key]
         m = r['metrics'][key]
-        plot_force(Path('unused'), s['t_s'], s['sensor_tool0'][:, 2],
-                   s['sensor_filtered_tool0'][:, 2], s['observer_wrench'][:, 2],
-                   None if key == 'no_controller' else -10.0, m['window_s'],
-                   f'{title} (gain set {gs}, seed {seed})', ax=ax)
+        draw_force(ax, s['t_s'], s['sensor_tool0'][:, 2], s['sensor_filtered_tool0'][:, 2],
+                   s['observer_wrench'][:, 2], None if key == 'no_controller' else -10.0,
+                   m['window_s'], f'{title} (gain set {gs}, seed {seed})')
     fig.tight_layout()
     path = fig_dir / f'fig13_exp4_curved_{gs}.png'
     fig.savefig(path, dpi=100)

@@ -1,17 +1,13 @@
-"""Regressions of the HSMIC found on experiment 2 (sensor-fed HSMIC, flat plate, 10 mm/s).
+"""HSMIC (dobhsmic.core.hsmic): unit convention and frames of eqs. 17-31, checked directly.
 
-Both bugs left the paper set 2-3 N short of the desired force, the offset growing along the
-path (max dev 3.5 N, RMSE 1.8 N at -40 N):
-
-1. Units of eq. 30/31. ``M_x`` and ``C_x`` (SI) multiplied controller-unit vectors (mm/s for
-   translations) directly. Their diagonal blocks are unit-neutral, the translation-rotation
-   blocks are not: a translational sliding term ``D s`` reached the rotational adjustment
-   1000 times too strongly, the rotational adjustment chattered at its speed limit and the
-   tool orientation drifted by 65 mrad about tool0 Y over the path.
-2. Frames. The measured twist (actual tool0 axes) was compared with the reference twist and
-   the pose error (desired tool0 axes); with the tool tilted by theta, the 10 mm/s along X
-   leaked ``theta * 10 mm/s`` into the force-controlled Z velocity, and the force loop settled
-   where ``K_fz e_f`` balances it.
+1. Units of eqs. 30/31. ``M_x`` and ``C_x`` are SI; the controller's vectors are in the gain
+   set's unit (mm/s for translations). The diagonal blocks of ``M_x`` are unit-neutral, the
+   translation-rotation blocks are not, so the controller converts at its boundary: the same
+   controller in mm and in m gives the same SI adjustment, and a translational sliding term
+   ``D s`` does not drive the rotational adjustment through the coupling blocks.
+2. Frames. The measured twist (actual tool0 axes) is compared with the reference twist and
+   the pose error in the same axes: with the tool tilted by theta, moving exactly with the
+   reference leaves no velocity error along the force-controlled Z.
 """
 
 from __future__ import annotations
@@ -77,7 +73,7 @@ def _in_metres(gs: GainSet) -> GainSet:
 
 
 def test_tilted_tool_moving_with_the_reference_has_no_force_axis_velocity_error() -> None:
-    """Bug 2: the physical motion equals the reference, so e_I_dot (and s) along Z is 0."""
+    """The physical motion equals the reference, so e_I_dot (and s) along Z is 0."""
     ctrl = HsmicController(_config(load_gain_set('paper')))
     pose_d = _pose(R_DOWN, np.array([0.40, -0.05, 0.248]))
     tilt = pin.exp3(np.array([0.0, 0.05, 0.0]))          # 50 mrad about tool0 Y
@@ -88,13 +84,13 @@ def test_tilted_tool_moving_with_the_reference_has_no_force_axis_velocity_error(
     dyn = SimpleNamespace(M_x=np.diag([10.0, 5.0, 4.0, 0.3, 0.6, 0.004]), C_x=np.zeros((6, 6)))
     step = ctrl.update(1.0, CartesianState(pose, v_meas), _reference(pose_d, v_ref),
                        np.array([0, 0, -40.0, 0, 0, 0]), dyn)
-    # Before the fix: s_z = 10 mm/s * sin(0.05) = 0.5 mm/s.
+    # Comparing in mixed axes would give s_z = 10 mm/s * sin(0.05) = 0.5 mm/s.
     npt.assert_allclose(step.s[2], 0.0, atol=1e-9)
     npt.assert_allclose(step.s[0], 0.0, atol=1e-9)
 
 
 def test_adjustment_is_invariant_under_the_translation_unit_with_coupled_m_x() -> None:
-    """Bug 1: the same controller in mm and in m gives the same SI adjustment."""
+    """The same controller in mm and in m gives the same SI adjustment."""
     rng = np.random.default_rng(3)
     base = dataclasses.replace(load_gain_set('paper'))
     base = dataclasses.replace(base, hsmic=dataclasses.replace(base.hsmic, epsilon=1e-12))
@@ -122,10 +118,11 @@ def test_adjustment_is_invariant_under_the_translation_unit_with_coupled_m_x() -
 
 
 def test_coupled_m_x_does_not_turn_translational_sliding_into_rotation() -> None:
-    """Bug 1 in numbers: a pure X sliding error with the exp2 M_x stays translational.
+    """A pure X sliding error with the exp2 M_x stays translational.
 
-    With the paper set (D_x = 0.5, s_x = 5 mm/s) the old code drove the tool0 Y rotation at
-    16 rad/s^2 (M_x^-1 [ry, x] = 16.3 1/(kg m)): 0.1 rad/s, the speed limit, within 6 ms.
+    With the paper set (D_x = 0.5, s_x = 5 mm/s) and the mm-valued ``D s`` multiplied by the
+    SI coupling M_x^-1 [ry, x] = 16.3 1/(kg m) without conversion, the tool0 Y rotation would
+    accelerate at 16 rad/s^2 and reach the 0.1 rad/s speed limit within 6 ms.
     """
     ctrl = HsmicController(_config(load_gain_set('paper'), fd=-40.0))
     pose_d = _pose(R_DOWN, np.array([0.40, -0.05, 0.248]))
