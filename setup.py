@@ -25,7 +25,8 @@ setup(
         'dobhsmic', 'dobhsmic.core', 'dobhsmic.nodes', 'dobhsmic.tools', 'sim_bridge',
         'sim_experiments', 'sim_experiments.report',
     ],
-    package_data={'dobhsmic': ['py.typed'], 'sim_bridge': ['py.typed'],
+    package_data={'dobhsmic': ['py.typed', 'nodes/*_parameters.yaml'],
+                  'sim_bridge': ['py.typed', '*_parameters.yaml'],
                   'sim_experiments': ['py.typed']},
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE]),

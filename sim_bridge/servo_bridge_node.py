@@ -54,60 +54,22 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from dobhsmic.core.description import JOINT_NAMES
 from dobhsmic.core.errors import ConfigError
 from dobhsmic.nodes.common import (
     THROTTLE_S,
-    ParameterTable,
-    ParamSpec,
     ns_to_stamp,
     run_node,
     seconds_to_ns,
     wrench_to_msg,
 )
+from dobhsmic.nodes.parameter_table import ParameterTable
+from dobhsmic.nodes.parameters import load_schema
 
 NODE_NAME = 'servo_bridge'
 QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 MODES = ('lockstep', 'realtime')
 
-PARAMS = (
-    ParamSpec('scenario', 'exp3', 'scenario name (config/scenarios/NAME.yaml) or file: world, '
-              'initial pose, profile and seed', kind='str', read_only=True),
-    ParamSpec('profile', '', "simulation profile name or file ('' = the scenario's)",
-              kind='str', read_only=True),
-    ParamSpec('seed', -1, "random seed (-1 = the scenario's)", kind='int', low=-1,
-              high=2**31 - 1, read_only=True),
-    ParamSpec('mode', 'lockstep', 'lockstep (deterministic, waits for each command) or '
-              'realtime (wall-clock paced)', kind='str', choices=MODES, read_only=True),
-    ParamSpec('joint_names', list(JOINT_NAMES), 'joint order of commands and joint states',
-              kind='str_array', length=6, read_only=True),
-    ParamSpec('q_initial', [], "initial joint positions, rad ([] = the scenario's contact "
-              'pose)', kind='float_array', length=6, allow_empty=True, low=-10.0, high=10.0,
-              read_only=True),
-    ParamSpec('duration_s', 0.0, 'sim time after which the run ends (0 = never), s',
-              low=0.0, high=1e6),
-    ParamSpec('on_finish', 'exit', 'at duration_s: exit the process, or stay idle',
-              kind='str', choices=('exit', 'idle')),
-    ParamSpec('finish_linger_s', 0.5, 'on_finish exit: keep the node alive this long after '
-              'the final state so reliable deliveries complete, s', low=0.0, high=60.0),
-    ParamSpec('ft_publish_divisor', 1, 'publish /ft_sensor/wrench every N cycles', kind='int',
-              low=1, high=1000),
-    ParamSpec('contact_publish_divisor', 1, 'publish ~/contact_wrench every N cycles',
-              kind='int', low=1, high=1000),
-    ParamSpec('lockstep_timeout_s', 1.0, 'lockstep: wall time to wait for a command before '
-              'holding the last one, s', low=1e-3, high=600.0),
-    ParamSpec('min_subscribers', 2, 'lockstep start-up: matched /joint_states subscriptions '
-              'to wait for', kind='int', low=0, high=100, read_only=True),
-    ParamSpec('startup_timeout_s', 30.0, 'start-up: wall time to wait for subscribers and '
-              'for the first command, s', low=0.0, high=3600.0, read_only=True),
-    ParamSpec('startup_settle_s', 0.3, 'start-up: extra wall time after discovery, s',
-              low=0.0, high=60.0, read_only=True),
-    ParamSpec('startup_resend_s', 0.5, 'lockstep start-up: re-send the initial state this '
-              'often until the first command arrives, s', low=0.01, high=60.0,
-              read_only=True),
-    ParamSpec('late_tolerance_s', 0.001, 'realtime: a cycle starting later than this after '
-              'its deadline counts as late, s', low=0.0, high=1.0),
-)
+SCHEMA = load_schema(Path(__file__).with_name(f'{NODE_NAME}_parameters.yaml'))
 
 
 def _scenario_world(values: dict[str, Any]) -> tuple[Any, Any, np.ndarray, int]:
@@ -124,9 +86,6 @@ def _scenario_world(values: dict[str, Any]) -> tuple[Any, Any, np.ndarray, int]:
 
 
 def _build(values: dict[str, Any]) -> dict[str, Any]:
-    names = tuple(values['joint_names'])
-    if len(set(names)) != len(names):
-        raise ConfigError(f'joint_names: expected distinct names, got {list(names)}')
     return dict(values)
 
 
@@ -137,7 +96,7 @@ class ServoBridgeNode(Node):
         super().__init__(NODE_NAME, **kwargs)
         from sim_bridge.simulator import SimulatedRobot
 
-        self.params = ParameterTable(self, PARAMS, _build)
+        self.params = ParameterTable(self, SCHEMA, _build)
         cfg = self.params.config
         world, profile, q0, seed = _scenario_world(cfg)
         self.sim = SimulatedRobot(world, profile, seed=seed, q_initial=q0)

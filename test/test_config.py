@@ -10,6 +10,7 @@ import numpy.testing as npt
 import pytest
 import yaml
 
+from dobhsmic.core.builder import ControllerSettings
 from dobhsmic.core.config import (
     ControllerConfig,
     GainSet,
@@ -20,6 +21,7 @@ from dobhsmic.core.config import (
     load_gain_set,
 )
 from dobhsmic.core.errors import ConfigError
+from dobhsmic.core.settings import parse
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER = ROOT / 'config' / 'gain_sets' / 'paper.yaml'
@@ -141,14 +143,15 @@ def test_safety_config_validation() -> None:
         SafetyConfig(force_limit_n=-1.0)
 
 
-def test_controller_config_from_flat_dotted_parameters() -> None:
-    cfg = ControllerConfig.from_mapping({
-        'type': 'impedance', 'gain_set': 'paper', 'desired_force_n': -60.0,
-        'startup.engage_delay_s': 1.0, 'startup.ramp_s': 2.0, 'safety.force_limit_n': 90.0,
+def test_controller_settings_from_flat_dotted_parameters() -> None:
+    settings = parse(ControllerSettings, {
+        'controller_type': 'impedance', 'gain_set': 'paper', 'desired_force_n': -60,
+        'startup.engage_delay_s': 1, 'startup.ramp_s': 2.0, 'safety.force_limit_n': 90.0,
         'dt_s': 0.002, 'force_dims_feedforward': False})
+    cfg = settings.controller_config()
     assert cfg.type == 'impedance'
     assert cfg.desired_wrench_tool0 == (0, 0, -60.0, 0, 0, 0)
-    assert cfg.desired_force_n == -60.0
+    assert isinstance(cfg.desired_force_n, float) and cfg.desired_force_n == -60.0
     assert cfg.startup.engage_delay_s == 1.0 and cfg.startup.ramp_s == 2.0
     assert cfg.safety.force_limit_n == 90.0
     assert cfg.dt_s == 0.002
@@ -156,20 +159,36 @@ def test_controller_config_from_flat_dotted_parameters() -> None:
     default = ControllerConfig()
     assert default.type == 'hsmic' and default.gain_set.name == 'paper'
     assert default.desired_force_n == -40.0
+    assert parse(ControllerSettings, {}).controller_config() == default
 
 
 @pytest.mark.parametrize(('params', 'message'), [
-    ({'type': 'pid'}, "type: expected one of \\['hsmic', 'impedance', 'proportional'\\]"),
+    ({'controller_type': 'pid'}, "controller_type: expected one of \\['none', 'hsmic'"),
     ({'dt_s': 0.0}, 'dt_s: expected a number > 0'),
-    ({'desired_wrench_tool0': [0, 0, -40]}, 'expected 6 numbers'),
+    ({'desired_force_n': -500.0}, 'desired_force_n: expected -200 <= value <= 200'),
     ({'startup.ramp': 1.0}, 'startup: expected keys among'),
-    ({'gain': 'paper'}, 'controller: expected keys among'),
-    ({'gain_set': 3}, 'gain_set: expected a name, a path or a mapping'),
+    ({'gain': 'paper'}, 'ControllerSettings: expected keys among'),
+    ({'gain_set': 3}, 'gain_set: expected a string'),
     ({'force_dims_feedforward': 'yes'}, 'force_dims_feedforward: expected true or false'),
+    ({'gains.m_d': [1.0, 2.0]}, 'gains.m_d: expected 6 values or none'),
+    ({'gains.m_d': [-1.0, 1.0, 1.0, 1.0, 1.0, 1.0]}, 'm_d: expected a positive definite'),
 ])
-def test_invalid_controller_configs_are_rejected(params: dict, message: str) -> None:
+def test_invalid_controller_settings_are_rejected(params: dict, message: str) -> None:
     with pytest.raises(ConfigError, match=message):
-        ControllerConfig.from_mapping(params)
+        parse(ControllerSettings, params).controller_config()
+
+
+def test_gain_overrides_replace_entries_of_the_loaded_set() -> None:
+    base = load_gain_set('paper')
+    assert load_gain_set('paper') is base                        # each file is read once
+    settings = parse(ControllerSettings, {'gains.m_d': [1, 2, 3, 4, 5, 6],
+                                          'gains.epsilon': 0.05, 'gains.selection': [1] * 6})
+    gs = settings.controller_config().gain_set
+    assert gs.name == 'paper' and gs.hsmic.m_d == (1, 2, 3, 4, 5, 6)
+    assert gs.hsmic.epsilon == 0.05 and gs.hsmic.selection == (1.0,) * 6
+    assert gs.impedance_gains.m_d == (1, 2, 3, 4, 5, 6)       # the baseline follows the set's
+    assert gs.hsmic.c1 == base.hsmic.c1 and base.hsmic.m_d[0] == 100.0
+    assert parse(ControllerSettings, {}).controller_config().gain_set is base
 
 
 def test_frozen() -> None:

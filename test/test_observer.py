@@ -19,6 +19,7 @@ from dobhsmic.core.observer import (
     compensation_increment,
     naive_wrench,
 )
+from dobhsmic.core.settings import parse
 
 ROOT = Path(__file__).resolve().parents[1]
 URDF = ROOT / 'description' / 'rb03a1_like.urdf'
@@ -299,16 +300,16 @@ def test_invalid_configs_rejected() -> None:
     with pytest.raises(ConfigError, match='friction'):
         ObserverConfig(gains_per_s=GAINS, friction={'coulomb_nm': 1})  # type: ignore[arg-type]
     with pytest.raises(ConfigError, match='unknown'):
-        ObserverConfig.from_mapping({'gains_per_s': GAINS.tolist(), 'gain': 1})
+        parse(ObserverConfig, {'gains_per_s': GAINS.tolist(), 'gain': 1})
     with pytest.raises(ConfigError, match='gains_per_s'):
-        ObserverConfig.from_mapping({'dt_s': 0.001})
-    cfg = ObserverConfig.from_mapping({
-        'k_i': [1, 10, 5, 0.5, 1, 0.01], 'dt_s': 0.002,
+        parse(ObserverConfig, {'dt_s': 0.001})
+    cfg = parse(ObserverConfig, {
+        'gains_per_s': [1, 10, 5, 0.5, 1, 0.01], 'dt_s': 0.002,
         'friction.viscous_nm_s_rad': [1.0] * 6, 'friction.coulomb_nm': [0.5] * 6})
     assert_allclose(cfg.gains, np.array([1, 10, 5, 0.5, 1, 0.01]))
     assert cfg.dt_s == 0.002
     assert_allclose(cfg.friction.coulomb, np.full(6, 0.5))
-    nested = ObserverConfig.from_mapping({'gains_per_s': 2.0, 'friction': {
+    nested = parse(ObserverConfig, {'gains_per_s': 2.0, 'friction': {
         'viscous_nm_s_rad': [1.0] * 6, 'coulomb_nm': [0.5] * 6, 'sign_velocity_rad_s': 0.01}})
     assert nested.friction.sign_velocity_rad_s == 0.01
     assert_allclose(nested.gains, np.full(6, 2.0))

@@ -102,6 +102,11 @@ def test_colcon_build_installs_what_ros2_run_and_launch_look_up(colcon_install: 
             assert (share / src.relative_to(ROOT)).is_file(), f'not installed: {src}'
     for src in (ROOT / 'description').glob('*'):
         assert (share / 'description' / src.name).is_file()
+    for schema in ('dobhsmic/nodes/hsmic_controller_parameters.yaml',
+                   'dobhsmic/nodes/disturbance_observer_parameters.yaml',
+                   'sim_bridge/servo_bridge_parameters.yaml'):
+        installed = list((colcon_install / 'lib').glob(f'python3*/site-packages/{schema}'))
+        assert len(installed) == 1, f'not installed next to its node: {schema}'
 
 
 def test_launch_file_names_only_installed_things(colcon_install: Path) -> None:

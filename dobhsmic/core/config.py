@@ -1,9 +1,9 @@
 """Typed, validated configuration of the force controllers (HSMIC, impedance, proportional).
 
 Every class is a frozen dataclass validated in ``__post_init__``; invalid values raise
-:class:`dobhsmic.core.errors.ConfigError` with an "expected X, got Y" message. Each class has a
-``from_mapping`` constructor so the ROS node can build it from (possibly flattened, dotted)
-parameters, and :func:`load_gain_set` reads ``config/gain_sets/<name>.yaml``.
+:class:`dobhsmic.core.errors.ConfigError` with an "expected X, got Y" message. Mappings
+(possibly flattened, dotted) are parsed by :func:`dobhsmic.core.settings.parse`;
+:func:`load_gain_set` reads ``config/gain_sets/<name>.yaml`` once per file version.
 
 Unit convention of the gain sets (DESIGN.md section 8)
 ------------------------------------------------------
@@ -35,10 +35,11 @@ translational row is ``M_x`` (kg) times mm/s^2, i.e. mN. The resulting unit of e
 from __future__ import annotations
 
 from collections.abc import Mapping
+import copy
 import dataclasses
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, ClassVar, Self, cast
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -46,13 +47,19 @@ import yaml
 
 from dobhsmic.core.errors import ConfigError, as_float, as_vector, describe, require
 from dobhsmic.core.paths import share_file
+from dobhsmic.core.settings import check_keys, unflatten
 
 Array = NDArray[np.float64]
 Vec6 = tuple[float, float, float, float, float, float]
 
 TRANSLATION_UNITS: dict[str, float] = {'m': 1.0, 'mm': 1000.0}
-CONTROLLER_TYPES: tuple[str, ...] = ('hsmic', 'impedance', 'proportional')
+CONTROLLER_TYPES: tuple[str, ...] = ('none', 'hsmic', 'impedance', 'proportional')
+"""``none`` runs no force controller: the reference is followed as planned (experiment 1)."""
 GAIN_SET_DIR = 'config/gain_sets'
+DEFAULT_GAIN_SET = 'paper'
+CONTROL_DT_S = 0.001
+"""The control cycle dT of the observer, the controllers and the simulated drives, s."""
+DEFAULT_DESIRED_FORCE_N = -40.0
 
 
 def _vec6(name: str, value: ArrayLike) -> Vec6:
@@ -65,51 +72,6 @@ def _vec6(name: str, value: ArrayLike) -> Vec6:
 def _positive(name: str, value: Vec6) -> None:
     require(all(v > 0.0 for v in value), ConfigError,
             f'{name}: expected a positive definite diagonal (every entry > 0), got {value}')
-
-
-def _unflatten(mapping: Mapping[str, Any]) -> dict[str, Any]:
-    """Turn dotted keys (``'startup.ramp_s'``, as ROS parameters are) into nested dicts."""
-    out: dict[str, Any] = {}
-    for key, value in mapping.items():
-        parts = str(key).split('.')
-        node = out
-        for part in parts[:-1]:
-            child = node.setdefault(part, {})
-            if not isinstance(child, dict):
-                raise ConfigError(f'{key}: expected a nested mapping under {part!r}, '
-                                  f'got {describe(child)}')
-            node = child
-        if isinstance(value, Mapping):
-            node.setdefault(parts[-1], {}).update(_unflatten(value))
-        else:
-            node[parts[-1]] = value
-    return out
-
-
-def _check_keys(name: str, mapping: Mapping[str, Any], allowed: set[str]) -> None:
-    unknown = sorted(set(mapping) - allowed)
-    require(not unknown, ConfigError,
-            f'{name}: expected keys among {sorted(allowed)}, got unknown {unknown}')
-
-
-class _FieldsFromMapping:
-    """Mixin of the flat configuration sections: ``from_mapping`` over the dataclass fields."""
-
-    _SECTION: ClassVar[str]
-
-    @classmethod
-    def from_mapping(cls, mapping: Mapping[str, Any]) -> Self:
-        """Build from a mapping of the field names (missing fields keep their defaults).
-
-        Args:
-            mapping: Subset of the field names.
-
-        Returns:
-            The validated configuration.
-        """
-        data = _unflatten(mapping)
-        _check_keys(cls._SECTION, data, {f.name for f in dataclasses.fields(cast(Any, cls))})
-        return cls(**data)
 
 
 @dataclass(frozen=True)
@@ -148,8 +110,8 @@ class ImpedanceGains:
         Returns:
             The validated gains.
         """
-        data = _unflatten(mapping)
-        _check_keys('impedance gains', data, {'selection', 'm_d', 'c_d', 'k_d'})
+        data = unflatten(mapping)
+        check_keys('impedance gains', data, {'selection', 'm_d', 'c_d', 'k_d'})
         try:
             return cls(**data)
         except TypeError as exc:
@@ -231,9 +193,9 @@ class HsmicGains:
         Returns:
             The validated gains.
         """
-        data = _unflatten(mapping)
+        data = unflatten(mapping)
         names = {f.name for f in dataclasses.fields(cls)}
-        _check_keys('hsmic gains', data, names)
+        check_keys('hsmic gains', data, names)
         missing = sorted(n for n in names - set(data) if n != 'boundary_layer')
         require(not missing, ConfigError,
                 f'hsmic gains: expected all of {sorted(names)}, got {missing} missing')
@@ -266,8 +228,8 @@ class ProportionalGains:
         Returns:
             The validated gains.
         """
-        data = _unflatten(mapping)
-        _check_keys('proportional gains', data, {'kp'})
+        data = unflatten(mapping)
+        check_keys('proportional gains', data, {'kp'})
         return cls(**data)
 
 
@@ -284,6 +246,8 @@ class GainSet:
         proportional: Proportional controller gains.
         observer_k_i: Diagonal K_I of the momentum observer (eq. 9), 1/s, or None when the
             set does not carry one.
+        source: The mapping the set was parsed from (None when built in code); overrides
+            are applied to it (:meth:`with_overrides`).
     """
 
     name: str
@@ -292,6 +256,7 @@ class GainSet:
     impedance: ImpedanceGains | None = None
     proportional: ProportionalGains = field(default_factory=ProportionalGains)
     observer_k_i: Vec6 | None = None
+    source: Mapping[str, Any] | None = field(default=None, compare=False, repr=False)
 
     def __post_init__(self) -> None:
         require(isinstance(self.name, str) and bool(self.name), ConfigError,
@@ -331,6 +296,32 @@ class GainSet:
             return self.hsmic.impedance()
         return imp
 
+    def with_overrides(self, overrides: Mapping[str, Any]) -> GainSet:
+        """This set with entries of its file layout replaced, validated as a whole.
+
+        Args:
+            overrides: Dotted keys of the gain-set layout (``'impedance.m_d'``,
+                ``'sliding_mode.epsilon'``, ``'selection'``, ...) and their values.
+
+        Returns:
+            The new set (same name); ``self`` when ``overrides`` is empty.
+
+        Raises:
+            ConfigError: When the set has no source mapping or a value is invalid.
+        """
+        if not overrides:
+            return self
+        require(self.source is not None, ConfigError,
+                f'gain set {self.name!r}: expected a set parsed from a mapping to override, '
+                'got one built in code')
+        raw = copy.deepcopy(dict(self.source or {}))
+        for key, value in unflatten(overrides).items():
+            if isinstance(value, dict) and isinstance(raw.get(key), Mapping):
+                raw[key] = {**raw[key], **value}
+            else:
+                raw[key] = value
+        return GainSet.from_mapping(raw, name=self.name)
+
     @classmethod
     def from_mapping(cls, mapping: Mapping[str, Any], *, name: str | None = None) -> GainSet:
         """Build from the YAML layout of ``config/gain_sets/*.yaml``.
@@ -348,8 +339,8 @@ class GainSet:
         Returns:
             The validated gain set.
         """
-        data = _unflatten(mapping)
-        _check_keys('gain set', data, {
+        data = unflatten(mapping)
+        check_keys('gain set', data, {
             'name', 'translation_unit', 'units', 'selection', 'impedance', 'sliding_mode',
             'impedance_baseline', 'proportional', 'observer', 'description'})
         unit = data.get('translation_unit')
@@ -371,8 +362,8 @@ class GainSet:
         require(isinstance(imp, Mapping) and isinstance(slide, Mapping), ConfigError,
                 'gain set: expected mappings under impedance and sliding_mode, got '
                 f'{describe(imp)} and {describe(slide)}')
-        _check_keys('impedance', imp, {'m_d', 'c_d', 'k_d'})
-        _check_keys('sliding_mode', slide, {'c1', 'c2', 'a', 'd', 'epsilon', 'boundary_layer'})
+        check_keys('impedance', imp, {'m_d', 'c_d', 'k_d'})
+        check_keys('sliding_mode', slide, {'c1', 'c2', 'a', 'd', 'epsilon', 'boundary_layer'})
         hsmic = HsmicGains.from_mapping({'selection': data['selection'], **imp, **slide})
         baseline = None
         if data.get('impedance_baseline') is not None:
@@ -382,14 +373,18 @@ class GainSet:
         k_i = None
         observer = data.get('observer') or {}
         if observer:
-            _check_keys('observer', observer, {'k_i'})
+            check_keys('observer', observer, {'k_i'})
             k_i = observer.get('k_i')
         return cls(name=name or str(data.get('name', '')), translation_unit=str(unit),
-                   hsmic=hsmic, impedance=baseline, proportional=prop, observer_k_i=k_i)
+                   hsmic=hsmic, impedance=baseline, proportional=prop, observer_k_i=k_i,
+                   source=data)
 
 
 def load_gain_set(name_or_path: str | Path) -> GainSet:
     """Load a gain set by name (``config/gain_sets/<name>.yaml``) or from a YAML path.
+
+    The file is parsed once per version (path and modification time); later calls return
+    the same frozen object.
 
     Args:
         name_or_path: ``'paper'``, ``'sim_tuned'`` or a path to a YAML file.
@@ -405,17 +400,24 @@ def load_gain_set(name_or_path: str | Path) -> GainSet:
         path = share_file(text)
     else:
         path = share_file(f'{GAIN_SET_DIR}/{text}.yaml')
-    try:
-        data = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as exc:
-        raise ConfigError(f'{path}: expected valid YAML, got {exc}') from exc
-    require(isinstance(data, Mapping), ConfigError,
-            f'{path}: expected a mapping at the top level, got {describe(data)}')
-    return GainSet.from_mapping(data)
+    key = (str(path.resolve()), path.stat().st_mtime_ns)
+    if key not in _GAIN_SETS:
+        try:
+            data = yaml.safe_load(path.read_text())
+        except yaml.YAMLError as exc:
+            raise ConfigError(f'{path}: expected valid YAML, got {exc}') from exc
+        require(isinstance(data, Mapping), ConfigError,
+                f'{path}: expected a mapping at the top level, got {describe(data)}')
+        _GAIN_SETS[key] = GainSet.from_mapping(data)
+    return _GAIN_SETS[key]
+
+
+_GAIN_SETS: dict[tuple[str, int], GainSet] = {}
+"""Parsed gain sets by resolved file and modification time: each file version is read once."""
 
 
 @dataclass(frozen=True)
-class StartupConfig(_FieldsFromMapping):
+class StartupConfig:
     """Start-up behaviour (DESIGN.md section 5, paper section 6.2.3).
 
     Phases, with ``t`` the time since motion start:
@@ -434,7 +436,6 @@ class StartupConfig(_FieldsFromMapping):
         max_adjust_rot_rad_s: Rotational adjustment speed limit (> 0).
     """
 
-    _SECTION: ClassVar[str] = 'startup'
     engage_delay_s: float = 2.0
     ramp_s: float = 4.0
     max_adjust_speed_m_s: float = 0.01
@@ -472,7 +473,7 @@ class StartupConfig(_FieldsFromMapping):
 
 
 @dataclass(frozen=True)
-class SafetyConfig(_FieldsFromMapping):
+class SafetyConfig:
     """Safety limits applied by :class:`dobhsmic.core.pipeline.ForceControlPipeline`.
 
     Attributes:
@@ -483,7 +484,6 @@ class SafetyConfig(_FieldsFromMapping):
         joint_limit_margin_rad: Margin kept inside the joint position limits (>= 0).
     """
 
-    _SECTION: ClassVar[str] = 'safety'
     force_limit_n: float = 150.0
     backoff_speed_m_s: float = 0.005
     joint_speed_scale: float = 1.0
@@ -507,8 +507,8 @@ class ControllerConfig:
     """Everything a force controller and the pipeline need besides the models.
 
     Attributes:
-        type: ``'hsmic'``, ``'impedance'`` or ``'proportional'``.
-        gain_set: The gain set (``load_gain_set('paper')`` by default).
+        type: One of :data:`CONTROLLER_TYPES` (``'none'``: no force controller).
+        gain_set: The gain set (:data:`DEFAULT_GAIN_SET` by default).
         desired_wrench_tool0: F_d, the desired external wrench ON the robot in tool0
             (DESIGN.md section 4: pressing gives fz < 0, e.g. ``[0, 0, -40, 0, 0, 0]``). Only
             its force-controlled components ((I - S) F_d) are used.
@@ -523,9 +523,9 @@ class ControllerConfig:
     """
 
     type: str = 'hsmic'
-    gain_set: GainSet = field(default_factory=lambda: load_gain_set('paper'))
-    desired_wrench_tool0: Vec6 = (0.0, 0.0, -40.0, 0.0, 0.0, 0.0)
-    dt_s: float = 0.001
+    gain_set: GainSet = field(default_factory=lambda: load_gain_set(DEFAULT_GAIN_SET))
+    desired_wrench_tool0: Vec6 = (0.0, 0.0, DEFAULT_DESIRED_FORCE_N, 0.0, 0.0, 0.0)
+    dt_s: float = CONTROL_DT_S
     startup: StartupConfig = field(default_factory=StartupConfig)
     safety: SafetyConfig = field(default_factory=SafetyConfig)
     force_dims_feedforward: bool = True
@@ -550,52 +550,3 @@ class ControllerConfig:
     def desired_force_n(self) -> float:
         """The desired tool0 fz (N, on the robot)."""
         return self.desired_wrench_tool0[2]
-
-    @classmethod
-    def from_mapping(cls, mapping: Mapping[str, Any]) -> ControllerConfig:
-        """Build from nested or flat dotted parameters.
-
-        Keys: ``type``, ``gain_set`` (name, path, or a gain-set mapping),
-        ``desired_wrench_tool0`` (6) or ``desired_force_n`` (sets fz only), ``dt_s``,
-        ``startup.*``, ``safety.*``, ``force_dims_feedforward``.
-
-        Args:
-            mapping: The parameters.
-
-        Returns:
-            The validated configuration.
-        """
-        data = _unflatten(mapping)
-        _check_keys('controller', data, {
-            'type', 'gain_set', 'desired_wrench_tool0', 'desired_force_n', 'dt_s', 'startup',
-            'safety', 'force_dims_feedforward'})
-        kwargs: dict[str, Any] = {}
-        if 'type' in data:
-            kwargs['type'] = data['type']
-        gain = data.get('gain_set', 'paper')
-        if isinstance(gain, GainSet):
-            kwargs['gain_set'] = gain
-        elif isinstance(gain, Mapping):
-            kwargs['gain_set'] = GainSet.from_mapping(gain)
-        elif isinstance(gain, (str, Path)):
-            kwargs['gain_set'] = load_gain_set(gain)
-        else:
-            raise ConfigError(f'gain_set: expected a name, a path or a mapping, got '
-                              f'{describe(gain)}')
-        wrench = np.zeros(6)
-        if 'desired_wrench_tool0' in data:
-            wrench = as_vector('desired_wrench_tool0', data['desired_wrench_tool0'], 6)
-        if 'desired_force_n' in data:
-            wrench = wrench.copy()
-            wrench[2] = as_float('desired_force_n', data['desired_force_n'])
-        if 'desired_wrench_tool0' in data or 'desired_force_n' in data:
-            kwargs['desired_wrench_tool0'] = _vec6('desired_wrench_tool0', wrench)
-        if 'dt_s' in data:
-            kwargs['dt_s'] = data['dt_s']
-        if 'startup' in data:
-            kwargs['startup'] = StartupConfig.from_mapping(data['startup'])
-        if 'safety' in data:
-            kwargs['safety'] = SafetyConfig.from_mapping(data['safety'])
-        if 'force_dims_feedforward' in data:
-            kwargs['force_dims_feedforward'] = data['force_dims_feedforward']
-        return cls(**kwargs)

@@ -119,11 +119,9 @@ class FrictionModel:
         Raises:
             ConfigError: On unknown keys or invalid values.
         """
-        allowed = {'viscous_nm_s_rad', 'coulomb_nm', 'sign_velocity_rad_s'}
-        unknown = sorted(set(values) - allowed)
-        require(not unknown, ConfigError,
-                f'friction: expected keys among {sorted(allowed)}, got unknown {unknown}')
-        return cls(**{k: values[k] for k in values})
+        from dobhsmic.core.settings import parse
+
+        return parse(cls, values, 'friction')
 
     def torque(self, dq: Array) -> Array:
         """Friction torque of eq. 2.

@@ -26,6 +26,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from dobhsmic.core.errors import ConfigError, InputError, as_matrix, as_vector, require
+from dobhsmic.core.wrench import EQ12_DISTANCE_M, EQ12_THETA_RAD, eq12_matrix
 
 Array = NDArray[np.float64]
 STANDARD_GRAVITY_M_S2 = 9.81  # as the MJCF and Pinocchio models
@@ -47,8 +48,8 @@ class FtSensorAdapter:
         gravity_m_s2: Magnitude of gravity (acts along -Z of ``base_link``).
     """
 
-    theta_rad: float = 2.0 * math.pi / 3.0
-    distance_m: float = 0.126
+    theta_rad: float = EQ12_THETA_RAD
+    distance_m: float = EQ12_DISTANCE_M
     payload_mass_kg: float = DEFAULT_PAYLOAD_MASS_KG
     payload_com_sensor_m: tuple[float, float, float] = DEFAULT_PAYLOAD_COM_SENSOR_M
     gravity_m_s2: float = STANDARD_GRAVITY_M_S2
@@ -69,8 +70,6 @@ class FtSensorAdapter:
         com = as_vector('payload_com_sensor_m', self.payload_com_sensor_m, 3)
         object.__setattr__(self, 'payload_com_sensor_m',
                            (float(com[0]), float(com[1]), float(com[2])))
-        from dobhsmic.core.wrench import eq12_matrix
-
         object.__setattr__(self, '_eq12', np.asarray(
             eq12_matrix(theta_rad=self.theta_rad, distance_m=self.distance_m), dtype=float))
 

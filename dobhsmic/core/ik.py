@@ -43,6 +43,7 @@ from dobhsmic.core.errors import (
     describe,
     require,
 )
+from dobhsmic.core.settings import parse
 
 Array = NDArray[np.float64]
 
@@ -84,11 +85,7 @@ class IKConfig:
     @classmethod
     def from_mapping(cls, values: dict[str, Any]) -> IKConfig:
         """Build from a mapping with the attribute names as keys (unknown keys rejected)."""
-        allowed = {f for f in cls.__dataclass_fields__}
-        unknown = sorted(set(values) - allowed)
-        require(not unknown, ConfigError,
-                f'ik config: expected keys among {sorted(allowed)}, got unknown {unknown}')
-        return cls(**values)
+        return parse(cls, values, 'ik')
 
 
 class IKStatus(enum.Enum):

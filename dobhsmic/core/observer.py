@@ -48,6 +48,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 import yaml
 
+from dobhsmic.core.config import CONTROL_DT_S
 from dobhsmic.core.dynamics import DEFAULT_JACOBIAN_DAMPING, JointTerms, RobotDynamics
 from dobhsmic.core.errors import (
     ConfigError,
@@ -81,7 +82,7 @@ class ObserverConfig:
     """
 
     gains_per_s: ArrayLike
-    dt_s: float = 0.001
+    dt_s: float = CONTROL_DT_S
     friction: FrictionModel = field(default_factory=FrictionModel)
     jacobian_damping: float = DEFAULT_JACOBIAN_DAMPING
     _gains: Array = field(init=False, repr=False)
@@ -106,50 +107,6 @@ class ObserverConfig:
     def gains(self) -> Array:
         """K_I diagonal as a typed read-only array (6,), 1/s."""
         return self._gains
-
-    @classmethod
-    def from_mapping(cls, values: Mapping[str, Any]) -> ObserverConfig:
-        """Build from a YAML mapping or flat ROS parameters.
-
-        Accepted keys: ``gains_per_s`` (alias ``k_i``), ``dt_s``, ``jacobian_damping`` and
-        ``friction`` (a mapping for :meth:`FrictionModel.from_mapping`) or the flat
-        ``friction.viscous_nm_s_rad``, ``friction.coulomb_nm``,
-        ``friction.sign_velocity_rad_s``.
-
-        Args:
-            values: The mapping.
-
-        Returns:
-            The validated configuration.
-
-        Raises:
-            ConfigError: On unknown or missing keys and invalid values.
-        """
-        require(isinstance(values, Mapping), ConfigError,
-                f'observer config: expected a mapping, got {describe(values)}')
-        known = {'gains_per_s', 'k_i', 'dt_s', 'jacobian_damping', 'friction'}
-        friction_raw: dict[str, Any] = {}
-        kwargs: dict[str, Any] = {}
-        unknown = []
-        for key, value in values.items():
-            if key.startswith('friction.'):
-                friction_raw[key[len('friction.'):]] = value
-            elif key == 'friction':
-                require(isinstance(value, Mapping), ConfigError,
-                        f'friction: expected a mapping, got {describe(value)}')
-                friction_raw.update(value)
-            elif key in known:
-                kwargs['gains_per_s' if key == 'k_i' else key] = value
-            else:
-                unknown.append(key)
-        require(not unknown, ConfigError,
-                f'observer config: expected keys among {sorted(known)} or friction.*, got '
-                f'unknown {sorted(unknown)}')
-        require('gains_per_s' in kwargs, ConfigError,
-                'observer config: expected gains_per_s (or k_i), got none')
-        if friction_raw:
-            kwargs['friction'] = FrictionModel.from_mapping(friction_raw)
-        return cls(**kwargs)
 
 
 # ---------------------------------------------------------------------------- compensation

@@ -61,7 +61,7 @@ def _within(values: list[float], lower: list[float], upper: list[float]) -> bool
 
 
 class NoController:
-    """``controller_type: none`` (experiment 1): never adjusts the planned trajectory.
+    """Controller type ``none`` (experiment 1): never adjusts the planned trajectory.
 
     Args:
         config: Controller configuration (kept for the pipeline; not used).
@@ -90,14 +90,15 @@ def make_controller(config: ControllerConfig,
 
     Args:
         config: Controller configuration.
-        controller_type: ``'none'`` gives :class:`NoController` (no force control, the
-            reference is followed as planned); anything else (or None) uses ``config.type``.
+        controller_type: ``'none'`` gives :class:`NoController` whatever ``config.type``
+            says (the in-process runner's way until it builds through
+            :mod:`dobhsmic.core.builder`); None uses ``config.type``.
 
     Returns:
         :class:`HsmicController`, :class:`ImpedanceController`,
         :class:`ProportionalForceController` or :class:`NoController`.
     """
-    if controller_type == 'none':
+    if controller_type == 'none' or config.type == 'none':
         return NoController(config)
     if config.type == 'hsmic':
         return HsmicController(config)

@@ -41,6 +41,9 @@ from dobhsmic.core.errors import ConfigError, InputError, require
 
 Array = NDArray[np.float64]
 PROFILES: tuple[str, ...] = ('trapezoid', 'quintic')
+DEFAULT_PROFILE = 'trapezoid'
+DEFAULT_BLEND_S = 0.5
+"""Duration of the trapezoid's smooth start and stop, s."""
 
 
 class CartesianReference(NamedTuple):
@@ -100,7 +103,7 @@ class TimeScaling:
     """
 
     def __init__(self, length: float, speed: float | None, duration_s: float | None,
-                 profile: str = 'trapezoid', blend_s: float = 0.5) -> None:
+                 profile: str = DEFAULT_PROFILE, blend_s: float = DEFAULT_BLEND_S) -> None:
         require(profile in PROFILES, ConfigError,
                 f'profile: expected one of {list(PROFILES)}, got {profile!r}')
         require(blend_s > 0.0, ConfigError, f'blend_s: expected > 0, got {blend_s}')
@@ -215,7 +218,7 @@ class LinearSegment:
 
     def __init__(self, start_pose: ArrayLike, end_pose: ArrayLike, *,
                  speed_m_s: float | None = None, duration_s: float | None = None,
-                 profile: str = 'trapezoid', blend_s: float = 0.5) -> None:
+                 profile: str = DEFAULT_PROFILE, blend_s: float = DEFAULT_BLEND_S) -> None:
         self.start_pose = _pose('start_pose', start_pose)
         self.end_pose = _pose('end_pose', end_pose)
         self._p0 = self.start_pose[:3, 3].copy()
@@ -298,8 +301,8 @@ class WaypointPath:
     """
 
     def __init__(self, poses: Sequence[ArrayLike], *, speed_m_s: float | None = None,
-                 duration_s: float | None = None, profile: str = 'trapezoid',
-                 blend_s: float = 0.5) -> None:
+                 duration_s: float | None = None, profile: str = DEFAULT_PROFILE,
+                 blend_s: float = DEFAULT_BLEND_S) -> None:
         require(len(poses) >= 2, ConfigError,
                 f'poses: expected at least 2 waypoints, got {len(poses)}')
         self.poses = [_pose(f'poses[{i}]', p) for i, p in enumerate(poses)]

@@ -1,12 +1,5 @@
 """Shared helpers of the dobhsmic nodes (the servo bridge uses them too).
 
-- :class:`ParamSpec` / :class:`ParameterTable`: every parameter is declared with a
-  ``ParameterDescriptor`` (description, ``FloatingPointRange`` / ``IntegerRange``, read-only
-  flag) and validated in one ``on_set_parameters`` callback: type, vector length, element
-  range, choices and finally the node's typed, frozen configuration built from all values
-  (so cross-field rules of the core dataclasses apply too). An invalid value is rejected with
-  a reason (``SetParametersResult.reason``), both at start-up (the node refuses to start) and
-  at run time (``ros2 param set`` reports it).
 - :class:`JointStateFilter`: maps a ``sensor_msgs/JointState`` to the order of the
   ``joint_names`` parameter (never message order) and drops messages with wrong names or
   count, NaN/Inf, or a stamp not newer than the last accepted one, counting each reason and
@@ -14,9 +7,8 @@
 - :func:`run_node`: the Jazzy ``main()`` pattern (``spin_once`` loop, clean shutdown on
   SIGINT/SIGTERM, exit code).
 
-Numeric parameters are declared with ``dynamic_typing`` so that ``-p desired_force_n:=-40``
-(an integer on the command line) is accepted and converted; the callback still rejects any
-non-numeric value with a reason.
+Parameters are declared from the node schemas (:mod:`dobhsmic.nodes.parameters`,
+:mod:`dobhsmic.nodes.parameter_table`).
 """
 
 from __future__ import annotations
@@ -24,8 +16,7 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 import math
-import sys
-from typing import Any, Generic, TypeVar
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -33,236 +24,16 @@ from numpy.typing import NDArray
 from dobhsmic.core.errors import DobhsmicError
 
 try:  # rclpy is optional for the pure helpers below (stamp conversion, validation).
-    from rcl_interfaces.msg import (
-        FloatingPointRange,
-        IntegerRange,
-        ParameterDescriptor,
-        SetParametersResult,
-    )
     import rclpy
     from rclpy.exceptions import ParameterException
     from rclpy.executors import ExternalShutdownException
     from rclpy.node import Node
-    from rclpy.parameter import Parameter
 except ImportError:  # pragma: no cover - exercised only without ROS
     rclpy = None  # type: ignore[assignment]
 
 Array = NDArray[np.float64]
-ConfigT = TypeVar('ConfigT')
 
 THROTTLE_S = 1.0
-KINDS = ('float', 'int', 'bool', 'str', 'float_array', 'str_array')
-
-
-# --------------------------------------------------------------------------- parameters
-
-
-@dataclass(frozen=True)
-class ParamSpec:
-    """Declaration and validation rules of one parameter.
-
-    Attributes:
-        name: Parameter name.
-        default: Default value (its Python type must match ``kind``).
-        description: Human-readable description with the unit.
-        kind: One of ``float``, ``int``, ``bool``, ``str``, ``float_array``, ``str_array``.
-        low: Inclusive lower bound (scalars and every array element), or None.
-        high: Inclusive upper bound, or None.
-        length: Required array length, or None for any length.
-        choices: Allowed string values, or empty for any.
-        read_only: Settable only at start-up.
-        allow_empty: For arrays with ``length``: an empty array is accepted too (meaning
-            "not set").
-    """
-
-    name: str
-    default: Any
-    description: str
-    kind: str = 'float'
-    low: float | None = None
-    high: float | None = None
-    length: int | None = None
-    choices: tuple[str, ...] = ()
-    read_only: bool = False
-    allow_empty: bool = False
-
-    def __post_init__(self) -> None:
-        if self.kind not in KINDS:
-            raise ValueError(f'{self.name}: expected kind in {KINDS}, got {self.kind!r}')
-
-    def descriptor(self) -> ParameterDescriptor:
-        """Return the ROS parameter descriptor (description, range, constraints)."""
-        constraints: list[str] = []
-        if self.length is not None:
-            constraints.append(f'length {self.length}' + (' or empty' if self.allow_empty
-                                                            else ''))
-        if self.low is not None or self.high is not None:
-            constraints.append(f'each value in [{self.low}, {self.high}]')
-        if self.choices:
-            constraints.append('one of ' + ', '.join(self.choices))
-        desc = ParameterDescriptor(
-            name=self.name, description=self.description,
-            additional_constraints='; '.join(constraints), read_only=self.read_only)
-        numeric = self.kind in ('float', 'int', 'float_array')
-        desc.dynamic_typing = numeric
-        if self.kind in ('float', 'float_array') and (self.low is not None
-                                                       or self.high is not None):
-            desc.floating_point_range = [FloatingPointRange(
-                from_value=float(-sys.float_info.max if self.low is None else self.low),
-                to_value=float(sys.float_info.max if self.high is None else self.high),
-                step=0.0)]
-        if self.kind == 'int' and (self.low is not None or self.high is not None):
-            desc.integer_range = [IntegerRange(
-                from_value=int(-2**62 if self.low is None else self.low),
-                to_value=int(2**62 if self.high is None else self.high), step=1)]
-        return desc
-
-    def coerce(self, value: Any) -> Any:
-        """Return ``value`` converted to this parameter's Python type, or raise ValueError.
-
-        Args:
-            value: The raw parameter value (int, float, bool, str, list or array).
-
-        Returns:
-            float, int, bool, str, tuple of floats or tuple of str.
-
-        Raises:
-            ValueError: With an "expected X, got Y" reason.
-        """
-        kind = self.kind
-        if kind == 'float':
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise ValueError(f'{self.name}: expected a number, got {value!r}')
-            out: Any = float(value)
-            self._check_range([out])
-            return out
-        if kind == 'int':
-            if isinstance(value, bool) or not isinstance(value, int):
-                raise ValueError(f'{self.name}: expected an integer, got {value!r}')
-            self._check_range([float(value)])
-            return int(value)
-        if kind == 'bool':
-            if not isinstance(value, bool):
-                raise ValueError(f'{self.name}: expected true or false, got {value!r}')
-            return value
-        if kind == 'str':
-            if not isinstance(value, str):
-                raise ValueError(f'{self.name}: expected a string, got {value!r}')
-            if self.choices and value not in self.choices:
-                raise ValueError(f'{self.name}: expected one of {list(self.choices)}, '
-                                 f'got {value!r}')
-            return value
-        if value is None and self.allow_empty:
-            value = []  # an empty YAML list arrives as an unset value
-        items = list(value) if isinstance(value, (list, tuple, np.ndarray)) else None
-        if items is None:
-            raise ValueError(f'{self.name}: expected a list, got {value!r}')
-        if self.length is not None and len(items) != self.length and not (
-                self.allow_empty and not items):
-            raise ValueError(f'{self.name}: expected {self.length} values, got {len(items)}')
-        if kind == 'str_array':
-            if not all(isinstance(v, str) for v in items):
-                raise ValueError(f'{self.name}: expected strings, got {items!r}')
-            return tuple(items)
-        floats: list[float] = []
-        for v in items:
-            if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, float, np.number)):
-                raise ValueError(f'{self.name}: expected numbers, got {items!r}')
-            floats.append(float(v))
-        self._check_range(floats)
-        return tuple(floats)
-
-    def _check_range(self, values: Sequence[float]) -> None:
-        for v in values:
-            if not math.isfinite(v):
-                raise ValueError(f'{self.name}: expected finite values, got {v!r}')
-            if self.low is not None and v < self.low:
-                raise ValueError(f'{self.name}: expected values >= {self.low}, got {v!r}')
-            if self.high is not None and v > self.high:
-                raise ValueError(f'{self.name}: expected values <= {self.high}, got {v!r}')
-
-
-def to_ros_value(spec: ParamSpec, value: Any) -> Any:
-    """Return ``value`` in the Python type rclpy uses to declare ``spec``'s parameter."""
-    if spec.kind == 'float':
-        return float(value)
-    if spec.kind == 'float_array':
-        return [float(v) for v in value]
-    if spec.kind == 'str_array':
-        return [str(v) for v in value]
-    return value
-
-
-class ParameterTable(Generic[ConfigT]):
-    """Declares a node's parameters, validates every change and keeps a typed config.
-
-    ``build(values)`` turns a dict ``{name: coerced value}`` into the node's frozen
-    configuration, raising ``DobhsmicError``/``ValueError`` for cross-field problems. A change
-    is accepted only if every value coerces and ``build`` succeeds; then ``on_change(config,
-    changed_names)`` runs (after the parameters are stored).
-
-    Args:
-        node: The node to declare on.
-        specs: The parameter declarations.
-        build: Builds the typed configuration from all coerced values.
-        on_change: Called with the new config and the names that changed at run time.
-    """
-
-    def __init__(self, node: Node, specs: Sequence[ParamSpec],
-                 build: Callable[[dict[str, Any]], ConfigT],
-                 on_change: Callable[[ConfigT, set[str]], None] | None = None) -> None:
-        self._node = node
-        self._specs = {s.name: s for s in specs}
-        self._build = build
-        self._on_change = on_change
-        self._values: dict[str, Any] = {s.name: s.coerce(to_ros_value(s, s.default))
-                                        for s in specs}
-        self._declaring = True
-        self._pending: tuple[ConfigT, set[str]] | None = None
-        node.add_on_set_parameters_callback(self._on_set)
-        node.add_post_set_parameters_callback(self._on_post_set)
-        # Declare one by one so a bad value names its parameter; the cross-field build runs
-        # once all are declared.
-        for spec in specs:
-            node.declare_parameter(spec.name, to_ros_value(spec, spec.default),
-                                   spec.descriptor())
-        self._declaring = False
-        self.config: ConfigT = self._build(dict(self._values))
-
-    @property
-    def values(self) -> dict[str, Any]:
-        """A copy of the current coerced parameter values."""
-        return dict(self._values)
-
-    def _on_set(self, params: list[Parameter]) -> SetParametersResult:
-        new_values = dict(self._values)
-        changed: set[str] = set()
-        for p in params:
-            spec = self._specs.get(p.name)
-            if spec is None:
-                continue  # e.g. use_sim_time, handled by rclpy
-            try:
-                new_values[p.name] = spec.coerce(p.value)
-            except ValueError as exc:
-                return SetParametersResult(successful=False, reason=str(exc))
-            changed.add(p.name)
-        if not self._declaring and changed:
-            try:
-                config = self._build(dict(new_values))
-            except (DobhsmicError, ValueError) as exc:
-                return SetParametersResult(successful=False, reason=str(exc))
-            self._pending = (config, changed)
-        self._values = new_values
-        return SetParametersResult(successful=True)
-
-    def _on_post_set(self, params: list[Parameter]) -> None:
-        if self._pending is None:
-            return
-        config, changed = self._pending
-        self._pending = None
-        self.config = config
-        if self._on_change is not None:
-            self._on_change(config, changed)
 
 
 # --------------------------------------------------------------------------- joint states

@@ -19,11 +19,10 @@ Services:
     ``~/reset`` (std_srvs/Trigger): restart the observer (``p_hat = p``, ``r = 0``) at the
     next joint state.
 
-Parameters (``config/observer.yaml``): ``joint_names``, ``model_file`` (nominal URDF),
-``tool_frame``, ``gains_per_s`` (K_I, 1/s), ``dt_s``, ``friction.viscous_nm_s_rad``,
-``friction.coulomb_nm``, ``friction.sign_velocity_rad_s``, ``jacobian_damping``,
-``compensation_file`` ('' = none), ``publish_naive``. Gains, friction and compensation can be
-changed at run time (validated; the observer restarts with the new values).
+Parameters: ``dobhsmic/nodes/disturbance_observer_parameters.yaml`` (names, types, defaults,
+units, constraints; the README's table is generated from it); the observer is built by
+:func:`dobhsmic.core.builder.build_observer` from them. Gains, friction and compensation can
+be changed at run time (validated; the observer restarts with the new values).
 
 Invalid joint states (wrong names or count, NaN/Inf, older stamp) are dropped and counted
 with a throttled error. A joint state with the same stamp as the last one processed (a
@@ -43,93 +42,45 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
-from dobhsmic.core.description import JOINT_NAMES
-from dobhsmic.core.dynamics import RobotDynamics
-from dobhsmic.core.errors import ConfigError
-from dobhsmic.core.observer import MomentumObserver, ObserverConfig, TorqueCompensation
-from dobhsmic.core.paths import share_file
+from dobhsmic.core.builder import ObserverSettings, build_dynamics, build_observer
+from dobhsmic.core.observer import MomentumObserver, TorqueCompensation
+from dobhsmic.core.settings import defaults, parse
 from dobhsmic.nodes.common import (
     JointSample,
     JointStateFilter,
-    ParameterTable,
-    ParamSpec,
     ns_to_stamp,
     run_node,
     wrench_to_msg,
 )
+from dobhsmic.nodes.parameter_table import ParameterTable
+from dobhsmic.nodes.parameters import load_schema, settings_values
 
 NODE_NAME = 'disturbance_observer'
-DEFAULT_MODEL_FILE = 'description/rb03a1_like_nominal_paper_like.urdf'
-# paper_like nominal friction (DESIGN.md section 7): f2 = 0.8 f_c, f1 = 1.2 f_v.
-NOMINAL_COULOMB_NM = (0.96, 1.2, 0.64, 0.2, 0.16, 0.096)
-NOMINAL_VISCOUS_NM_S_RAD = (2.4, 2.4, 1.44, 0.36, 0.3, 0.18)
-PAPER_K_I = (1.0, 10.0, 5.0, 0.5, 1.0, 0.01)
 SENSOR_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
-
-PARAMS = (
-    ParamSpec('joint_names', list(JOINT_NAMES), 'joint order of every vector (the message '
-              'order is ignored)', kind='str_array', length=6, read_only=True),
-    ParamSpec('model_file', DEFAULT_MODEL_FILE, 'nominal robot URDF (path relative to the '
-              'package share directory, or absolute)', kind='str', read_only=True),
-    ParamSpec('tool_frame', 'tool0', 'frame of the estimated wrench (URDF frame name)',
-              kind='str', read_only=True),
-    ParamSpec('gains_per_s', list(PAPER_K_I), 'observer gains K_I (eq. 9) per joint, 1/s '
-              '(> 0)', kind='float_array', length=6, low=0.0, high=1e5),
-    ParamSpec('dt_s', 0.001, 'sample period of the joint states, s', low=1e-5, high=1.0),
-    ParamSpec('friction.viscous_nm_s_rad', list(NOMINAL_VISCOUS_NM_S_RAD), 'nominal viscous '
-              'friction f1 (eq. 2), N m s/rad', kind='float_array', length=6, low=0.0),
-    ParamSpec('friction.coulomb_nm', list(NOMINAL_COULOMB_NM), 'nominal Coulomb friction f2 '
-              '(eq. 2), N m', kind='float_array', length=6, low=0.0),
-    ParamSpec('friction.sign_velocity_rad_s', 1e-3, 'velocity scale of the smooth sign '
-              'tanh(dq / scale) of eq. 2, rad/s', low=1e-9, high=10.0),
-    ParamSpec('jacobian_damping', 1e-4, 'maximum lambda^2 of the damped J^-T', low=0.0,
-              high=1.0),
-    ParamSpec('compensation_file', '', 'torque compensation table (.npz or .yaml, '
-              "see TorqueCompensation); '' = none", kind='str'),
-    ParamSpec('publish_naive', True, 'also publish ~/naive_wrench (direct J^-T estimate)',
-              kind='bool'),
-)
-
+SETTINGS_DEFAULTS = defaults(ObserverSettings)
+SCHEMA = load_schema(f'{NODE_NAME}_parameters.yaml', SETTINGS_DEFAULTS)
 
 @dataclass(frozen=True)
 class ObserverNodeConfig:
     """Typed configuration of the node.
 
     Attributes:
-        joint_names: Joint order.
-        model_file: Resolved nominal URDF path.
-        tool_frame: Wrench frame.
-        observer: Core observer settings.
-        compensation_file: Resolved compensation file, or ''.
+        settings: The core observer settings.
         publish_naive: Publish ``~/naive_wrench``.
     """
 
-    joint_names: tuple[str, ...]
-    model_file: str
-    tool_frame: str
-    observer: ObserverConfig
-    compensation_file: str
+    settings: ObserverSettings
     publish_naive: bool
 
 
 def build_config(values: dict[str, Any]) -> ObserverNodeConfig:
     """Build the node configuration from coerced parameter values (raises ConfigError)."""
-    names = tuple(values['joint_names'])
-    if len(set(names)) != len(names):
-        raise ConfigError(f'joint_names: expected distinct names, got {list(names)}')
-    observer = ObserverConfig.from_mapping({
-        'gains_per_s': values['gains_per_s'], 'dt_s': values['dt_s'],
-        'jacobian_damping': values['jacobian_damping'],
-        'friction.viscous_nm_s_rad': values['friction.viscous_nm_s_rad'],
-        'friction.coulomb_nm': values['friction.coulomb_nm'],
-        'friction.sign_velocity_rad_s': values['friction.sign_velocity_rad_s']})
-    comp = values['compensation_file']
-    comp_path = str(share_file(comp)) if comp else ''
-    if comp_path:
-        TorqueCompensation.load(comp_path)  # validate now, reason reported to the caller
-    return ObserverNodeConfig(names, str(share_file(values['model_file'])),
-                              values['tool_frame'], observer, comp_path,
-                              values['publish_naive'])
+    settings = parse(ObserverSettings, settings_values(values, list(SETTINGS_DEFAULTS)))
+    settings.observer_config()  # K_I and friction validated now, reason reported
+    path = settings.compensation_path()
+    if path is not None:
+        TorqueCompensation.load(path)  # validate now, reason reported to the caller
+    return ObserverNodeConfig(settings, values['publish_naive'])
 
 
 class DisturbanceObserverNode(Node):
@@ -137,12 +88,12 @@ class DisturbanceObserverNode(Node):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(NODE_NAME, **kwargs)
-        self.params = ParameterTable(self, PARAMS, build_config, self._on_config)
+        self.params = ParameterTable(self, SCHEMA, build_config, self._on_config)
         cfg = self.params.config
-        self.dynamics = RobotDynamics.from_urdf(cfg.model_file, tool_frame=cfg.tool_frame,
-                                                joint_names=cfg.joint_names)
+        settings = cfg.settings
+        self.dynamics = build_dynamics(settings)
         self.observer = self._make_observer(cfg)
-        self.filter = JointStateFilter(cfg.joint_names, self.get_logger())
+        self.filter = JointStateFilter(settings.joint_names, self.get_logger())
         self._last: tuple[int, Any] | None = None  # (stamp_ns, estimate)
         self.pub_wrench = self.create_publisher(WrenchStamped, '~/wrench', SENSOR_QOS)
         self.pub_naive = self.create_publisher(WrenchStamped, '~/naive_wrench', SENSOR_QOS)
@@ -153,19 +104,19 @@ class DisturbanceObserverNode(Node):
         self.resends = 0
         # Messages are reused every cycle (publish() serialises synchronously).
         self._wrench_msg = WrenchStamped()
-        self._wrench_msg.header.frame_id = cfg.tool_frame
+        self._wrench_msg.header.frame_id = settings.tool_frame
         self._naive_msg = WrenchStamped()
-        self._naive_msg.header.frame_id = cfg.tool_frame
+        self._naive_msg.header.frame_id = settings.tool_frame
         self._joint_msg = JointState()
-        self._joint_msg.header.frame_id = cfg.tool_frame
-        self._joint_msg.name = list(cfg.joint_names)
+        self._joint_msg.header.frame_id = settings.tool_frame
+        self._joint_msg.name = list(settings.joint_names)
         self.get_logger().info(
-            f'observing {list(cfg.joint_names)} with model {cfg.model_file}, '
-            f'K_I={np.asarray(cfg.observer.gains_per_s).tolist()} 1/s, wrench in {cfg.tool_frame}')
+            f'observing {list(settings.joint_names)} with model {settings.model_file}, '
+            f'K_I={list(settings.gains())} 1/s, wrench in {settings.tool_frame}')
 
     def _make_observer(self, cfg: ObserverNodeConfig) -> MomentumObserver:
-        comp = TorqueCompensation.load(cfg.compensation_file) if cfg.compensation_file else None
-        return MomentumObserver(self.dynamics, cfg.observer, comp)
+        """A fresh observer (its compensation table read anew: no search state carried)."""
+        return build_observer(cfg.settings, self.dynamics)
 
     def _on_config(self, cfg: ObserverNodeConfig, changed: set[str]) -> None:
         self.observer = self._make_observer(cfg)

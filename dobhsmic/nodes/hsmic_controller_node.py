@@ -32,6 +32,10 @@ clock (sim time under ``use_sim_time``), the last command is held (never extrapo
 The planned trajectory: a straight line from the tool0 pose at the first accepted joint state
 (nominal FK), along ``trajectory.direction`` (base frame) for ``trajectory.length_m`` at
 ``trajectory.speed_m_s``, orientation kept; ``t`` = stamp - ``motion_start_s``.
+
+Parameters: ``dobhsmic/nodes/hsmic_controller_parameters.yaml`` (names, types, defaults,
+units, constraints; the README's table is generated from it); the pipeline is built by
+:func:`dobhsmic.core.builder.build_pipeline` from them.
 """
 
 from __future__ import annotations
@@ -50,202 +54,55 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from std_srvs.srv import SetBool, Trigger
 
-from dobhsmic.core.config import ControllerConfig, load_gain_set
-from dobhsmic.core.description import JOINT_NAMES
-from dobhsmic.core.dynamics import RobotDynamics
-from dobhsmic.core.errors import ConfigError
+from dobhsmic.core.builder import ControllerSettings, build_dynamics, build_pipeline
+from dobhsmic.core.config import ControllerConfig
 from dobhsmic.core.ft_sensor import FtSensorAdapter
-from dobhsmic.core.pipeline import (
-    ForceControlPipeline,
-    PipelineOutput,
-    build_pipeline as build_core_pipeline,
-)
-from dobhsmic.core.trajectory import LinearSegment
+from dobhsmic.core.pipeline import ForceControlPipeline, PipelineOutput
+from dobhsmic.core.settings import defaults, parse
+from dobhsmic.core.supervisor import PHASE_CODES
 from dobhsmic.nodes.common import (
     THROTTLE_S,
     JointSample,
     JointStateFilter,
-    ParameterTable,
-    ParamSpec,
     run_node,
     stamp_to_ns,
     wrench_from_msg,
 )
+from dobhsmic.nodes.parameter_table import ParameterTable
+from dobhsmic.nodes.parameters import load_schema, settings_values
 
 Array = NDArray[np.float64]
 NODE_NAME = 'hsmic_controller'
-DEFAULT_MODEL_FILE = 'description/rb03a1_like_nominal_paper_like.urdf'
+SETTINGS_DEFAULTS = defaults(ControllerSettings)
+SCHEMA = load_schema(f'{NODE_NAME}_parameters.yaml', SETTINGS_DEFAULTS)
 SENSOR_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 LATEST_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
 WRENCH_TOPICS = {'observer': '/disturbance_observer/wrench', 'sensor': '/ft_sensor/wrench'}
-PHASE_CODES = {'waiting': 0, 'ramp': 1, 'active': 2, 'backoff': 3, 'none': -1, 'hold': 4,
-               'disabled': 5}
 STATE_LABELS = ('force_error_n', 's_0', 's_1', 's_2', 's_3', 's_4', 's_5',
                 'z_0', 'z_1', 'z_2', 'z_3', 'z_4', 'z_5', 'phase')
-GAIN_KEYS = {  # parameter -> key in the gain-set mapping
-    'gains.selection': 'selection', 'gains.m_d': 'impedance.m_d',
-    'gains.c_d': 'impedance.c_d', 'gains.k_d': 'impedance.k_d',
-    'gains.c1': 'sliding_mode.c1', 'gains.c2': 'sliding_mode.c2',
-    'gains.a': 'sliding_mode.a', 'gains.d': 'sliding_mode.d',
-    'gains.boundary_layer': 'sliding_mode.boundary_layer', 'gains.kp': 'proportional.kp',
-}
 RUNTIME_PARAMS = {'desired_force_n', 'max_input_age_s'}
-
-PARAMS = (
-    ParamSpec('joint_names', list(JOINT_NAMES), 'joint order of states and commands',
-              kind='str_array', length=6, read_only=True),
-    ParamSpec('model_file', DEFAULT_MODEL_FILE, 'nominal robot URDF (share-relative or '
-              'absolute)', kind='str', read_only=True),
-    ParamSpec('tool_frame', 'tool0', 'controlled frame', kind='str', read_only=True),
-    ParamSpec('controller_type', 'hsmic', 'hsmic, impedance, proportional or none (follow '
-              'the planned trajectory only)', kind='str',
-              choices=('hsmic', 'impedance', 'proportional', 'none')),
-    ParamSpec('q_start', [], 'joints whose tool0 pose starts the trajectory and whose command '
-              'is held first, rad ([] = the first joint state)', kind='float_array', length=6,
-              allow_empty=True, low=-10.0, high=10.0),
-    ParamSpec('gain_set', 'paper', 'gain set name (config/gain_sets/NAME.yaml) or file',
-              kind='str'),
-    *(ParamSpec(name, [], f'override of the gain set entry {key} (6 values; [] = the set)',
-                kind='float_array', length=6, allow_empty=True) for name, key in
-      GAIN_KEYS.items()),
-    ParamSpec('gains.epsilon', 0.0, 'override of the switching gain epsilon (0 = the set)',
-              low=0.0),
-    ParamSpec('desired_force_n', -40.0, 'desired tool0 fz, N (on the robot: pressing < 0); '
-              'settable at run time', low=-200.0, high=200.0),
-    ParamSpec('dt_s', 0.001, 'control cycle, s', low=1e-5, high=1.0),
-    ParamSpec('motion_start_s', 0.0, 'stamp (node clock) of the motion start, s', low=0.0),
-    ParamSpec('trajectory.direction', [1.0, 0.0, 0.0], 'motion direction in base_link '
-              '(normalised)', kind='float_array', length=3, low=-1e3, high=1e3),
-    ParamSpec('trajectory.length_m', 0.15, 'motion length, m (0 = hold the start pose)',
-              low=0.0, high=10.0),
-    ParamSpec('trajectory.speed_m_s', 0.01, 'cruise speed, m/s', low=1e-6, high=2.0),
-    ParamSpec('trajectory.duration_s', 30.0, 'duration when length_m is 0, s', low=1e-3),
-    ParamSpec('trajectory.profile', 'trapezoid', 'time scaling: trapezoid or quintic',
-              kind='str', choices=('trapezoid', 'quintic')),
-    ParamSpec('trajectory.blend_s', 0.5, 'trapezoid blend duration, s', low=1e-3, high=100.0),
-    ParamSpec('startup.engage_delay_s', 2.0, 'controller engages this long after the motion '
-              'start, s', low=0.0),
-    ParamSpec('startup.ramp_s', 4.0, 'ramped (limited) phase after engaging, s', low=0.0),
-    ParamSpec('startup.max_adjust_speed_m_s', 0.01, 'translational adjustment limit, m/s',
-              low=0.0),
-    ParamSpec('startup.max_adjust_rot_rad_s', 0.1, 'rotational adjustment limit, rad/s',
-              low=0.0),
-    ParamSpec('safety.force_limit_n', 150.0, '|fz| above this backs off (latched until '
-              '~/reset), N', low=0.0),
-    ParamSpec('safety.backoff_speed_m_s', 0.005, 'retraction speed while backing off, m/s',
-              low=0.0),
-    ParamSpec('safety.joint_speed_scale', 1.0, 'fraction of the Table 1 joint speed limits',
-              low=0.0, high=1.0),
-    ParamSpec('safety.joint_limit_margin_rad', 0.0, 'margin inside the joint limits, rad',
-              low=0.0),
-    ParamSpec('wrench_source', 'observer', 'observer (tool0 estimate) or sensor (raw F/T, '
-              'eq. 12)', kind='str', choices=('observer', 'sensor'), read_only=True),
-    ParamSpec('wrench_topic', '', "wrench topic ('' = by wrench_source)", kind='str',
-              read_only=True),
-    ParamSpec('ft_sensor.theta_rad', 2.0 * np.pi / 3.0, "eq. 12 theta', rad", low=-7.0,
-              high=7.0, read_only=True),
-    ParamSpec('ft_sensor.distance_m', 0.126, "eq. 12 D', m", low=0.0, high=2.0,
-              read_only=True),
-    ParamSpec('ft_sensor.payload_mass_kg', 0.15, 'mass beyond the sensor (flange shaft), kg',
-              low=0.0, high=100.0, read_only=True),
-    ParamSpec('ft_sensor.payload_com_m', [0.0, 0.0, 0.063], 'its centre of mass in '
-              'ft_sensor, m', kind='float_array', length=3, low=-2.0, high=2.0,
-              read_only=True),
-    ParamSpec('input_sync', 'latest', 'exact (lockstep: wrench stamp = joint state stamp) or '
-              'latest', kind='str', choices=('exact', 'latest'), read_only=True),
-    ParamSpec('max_input_age_s', 0.020, 'hold the last command when inputs are older, s',
-              low=0.0, high=10.0),
-    ParamSpec('enabled', True, 'start enabled (see ~/enable)', kind='bool', read_only=True),
-)
-
 
 @dataclass(frozen=True)
 class ControllerNodeConfig:
-    """Typed configuration of the controller node."""
+    """Typed configuration of the controller node.
+
+    Attributes:
+        values: Every coerced parameter value.
+        settings: The core controller settings.
+        controller: Their controller configuration (the gain set loaded).
+        ft: The F/T conversion with ``wrench_source: sensor``, else None.
+    """
 
     values: dict[str, Any]
+    settings: ControllerSettings
     controller: ControllerConfig
     ft: FtSensorAdapter | None
 
-    @property
-    def joint_names(self) -> tuple[str, ...]:
-        """Joint order."""
-        return tuple(self.values['joint_names'])
-
-
-def controller_config_from_values(values: dict[str, Any]) -> ControllerConfig:
-    """Build the core :class:`ControllerConfig` from (coerced) node parameter values."""
-    import yaml
-
-    from dobhsmic.core.config import GainSet
-    from dobhsmic.core.paths import share_file
-
-    base = load_gain_set(values['gain_set'])
-    name = str(values['gain_set'])
-    path = share_file(name if name.endswith(('.yaml', '.yml')) or '/' in name
-                      else f'config/gain_sets/{name}.yaml')
-    raw = yaml.safe_load(path.read_text())
-    overridden = False
-    for param, key in GAIN_KEYS.items():
-        if values.get(param):
-            section, _, leaf = key.rpartition('.')
-            target = raw.setdefault(section, {}) if section else raw
-            target[leaf] = list(values[param])
-            overridden = True
-    if values.get('gains.epsilon', 0.0) > 0.0:
-        raw.setdefault('sliding_mode', {})['epsilon'] = values['gains.epsilon']
-        overridden = True
-    gain_set = GainSet.from_mapping(raw, name=base.name) if overridden else base
-    kind = values['controller_type']
-    return ControllerConfig.from_mapping({
-        'type': 'hsmic' if kind == 'none' else kind, 'gain_set': gain_set,
-        'desired_force_n': values['desired_force_n'], 'dt_s': values['dt_s'],
-        'startup': {k.split('.', 1)[1]: values[k] for k in values if k.startswith('startup.')},
-        'safety': {k.split('.', 1)[1]: values[k] for k in values if k.startswith('safety.')},
-    })
-
-
-def build_trajectory(values: dict[str, Any], start_pose: Array) -> LinearSegment:
-    """The planned straight line from ``start_pose`` (see the module docstring)."""
-    direction = np.array(values['trajectory.direction'], dtype=float)
-    norm = float(np.linalg.norm(direction))
-    length = float(values['trajectory.length_m'])
-    if length > 0.0 and norm < 1e-12:
-        raise ConfigError('trajectory.direction: expected a non-zero vector, got zero')
-    end = np.array(start_pose, dtype=float).copy()
-    if length > 0.0:
-        end[:3, 3] += direction / norm * length
-        return LinearSegment(start_pose, end, speed_m_s=values['trajectory.speed_m_s'],
-                             profile=values['trajectory.profile'],
-                             blend_s=values['trajectory.blend_s'])
-    return LinearSegment(start_pose, end, duration_s=values['trajectory.duration_s'],
-                         profile=values['trajectory.profile'],
-                         blend_s=values['trajectory.blend_s'])
-
-
-def build_pipeline(dynamics: RobotDynamics, config: ControllerConfig, values: dict[str, Any],
-                   q_start: Array) -> ForceControlPipeline:
-    """The pipeline the node runs, with its trajectory starting at FK(``q_start``).
-
-    :func:`dobhsmic.core.pipeline.build_pipeline`, the builder the in-process runner uses too.
-    """
-    return build_core_pipeline(dynamics, config,
-                               build_trajectory(values, dynamics.frame_pose(q_start)), q_start,
-                               values['controller_type'])
-
 
 def _build(values: dict[str, Any]) -> ControllerNodeConfig:
-    names = tuple(values['joint_names'])
-    if len(set(names)) != len(names):
-        raise ConfigError(f'joint_names: expected distinct names, got {list(names)}')
-    if values['trajectory.length_m'] > 0.0 and not any(values['trajectory.direction']):
-        raise ConfigError('trajectory.direction: expected a non-zero vector, got zero')
-    ft = None
-    if values['wrench_source'] == 'sensor':
-        ft = FtSensorAdapter(values['ft_sensor.theta_rad'], values['ft_sensor.distance_m'],
-                             values['ft_sensor.payload_mass_kg'],
-                             tuple(values['ft_sensor.payload_com_m']))
-    return ControllerNodeConfig(dict(values), controller_config_from_values(values), ft)
+    settings = parse(ControllerSettings, settings_values(values, list(SETTINGS_DEFAULTS)))
+    return ControllerNodeConfig(dict(values), settings, settings.controller_config(),
+                                settings.ft_adapter())
 
 
 class HsmicControllerNode(Node):
@@ -253,12 +110,11 @@ class HsmicControllerNode(Node):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(NODE_NAME, **kwargs)
-        self.params = ParameterTable(self, PARAMS, _build, self._on_config)
+        self.params = ParameterTable(self, SCHEMA, _build, self._on_config)
         cfg = self.params.config
         v = cfg.values
-        self.dynamics = RobotDynamics.from_urdf(v['model_file'], tool_frame=v['tool_frame'],
-                                                joint_names=cfg.joint_names)
-        self.filter = JointStateFilter(cfg.joint_names, self.get_logger())
+        self.dynamics = build_dynamics(cfg.settings)
+        self.filter = JointStateFilter(cfg.settings.joint_names, self.get_logger())
         self.pipeline: ForceControlPipeline | None = None
         self.enabled = bool(v['enabled'])
         self.exact = v['input_sync'] == 'exact'
@@ -305,9 +161,11 @@ class HsmicControllerNode(Node):
         # Gains, limits or trajectory: rebuild the pipeline from the current command.
         if self.pipeline is not None:
             q = self.last_command if self.last_command is not None else None
-            self.pipeline = (build_pipeline(self.dynamics, cfg.controller, cfg.values, q)
-                             if q is not None else None)
+            self.pipeline = (self._build_pipeline(cfg, q) if q is not None else None)
         self.get_logger().info(f'parameters {sorted(changed)} changed: controller rebuilt')
+
+    def _build_pipeline(self, cfg: ControllerNodeConfig, q0: Array) -> ForceControlPipeline:
+        return build_pipeline(cfg.settings, self.dynamics, q0, config=cfg.controller)
 
     def _on_enable(self, request: SetBool.Request, response: SetBool.Response,
                    ) -> SetBool.Response:
@@ -388,10 +246,10 @@ class HsmicControllerNode(Node):
         cfg = self.params.config
         self.last_processed_ns = s.stamp_ns
         if self.pipeline is None:
-            q_start = cfg.values['q_start']
+            q_start = cfg.settings.q_start
             q0 = (self.last_command if self.last_command is not None
                   else np.array(q_start, dtype=float) if q_start else s.q_rad)
-            self.pipeline = build_pipeline(self.dynamics, cfg.controller, cfg.values, q0)
+            self.pipeline = self._build_pipeline(cfg, q0)
             if self.last_command is None:
                 self.last_command = q0.copy()
         stale = self._too_old(s.stamp_ns) or self._too_old(self.wrench_stamp_ns, s.stamp_ns)

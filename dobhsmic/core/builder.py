@@ -1,0 +1,351 @@
+"""The one builder: observer, controller pipeline (controller + IK + trajectory) from settings.
+
+Two settings classes hold everything a user configures, with every default in one place:
+:class:`ObserverSettings` (the ``disturbance_observer`` node's parameters) and
+:class:`ControllerSettings` (the ``hsmic_controller`` node's). Their fields are the node
+parameter names (nested sections give the dotted names, ``startup.ramp_s``), so a node and
+the in-process runner build the same objects from the same flat values:
+
+* :func:`build_dynamics` - the nominal :class:`~dobhsmic.core.dynamics.RobotDynamics`;
+* :func:`build_observer` - :class:`~dobhsmic.core.observer.MomentumObserver` with K_I from
+  ``gains_per_s`` or the named gain set, friction and the compensation table;
+* :func:`build_trajectory` - the planned straight line from a start pose;
+* :func:`build_pipeline` - :class:`~dobhsmic.core.pipeline.ForceControlPipeline`: the
+  controller ``controller_type`` names (gain set loaded once, ``gains.*`` overrides applied),
+  the IK and the trajectory, reset to the start joints.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import ClassVar
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from dobhsmic.core.config import (
+    CONTROL_DT_S,
+    CONTROLLER_TYPES,
+    DEFAULT_DESIRED_FORCE_N,
+    DEFAULT_GAIN_SET,
+    ControllerConfig,
+    GainSet,
+    SafetyConfig,
+    StartupConfig,
+    load_gain_set,
+)
+from dobhsmic.core.description import JOINT_NAMES
+from dobhsmic.core.dynamics import DEFAULT_JACOBIAN_DAMPING, RobotDynamics
+from dobhsmic.core.errors import ConfigError, require
+from dobhsmic.core.friction import FrictionModel
+from dobhsmic.core.ft_sensor import FtSensorAdapter
+from dobhsmic.core.ik import IKConfig, IKSolver
+from dobhsmic.core.observer import MomentumObserver, ObserverConfig, TorqueCompensation
+from dobhsmic.core.paths import share_file
+from dobhsmic.core.pipeline import ForceControlPipeline, make_controller
+from dobhsmic.core.trajectory import (
+    DEFAULT_BLEND_S,
+    DEFAULT_PROFILE,
+    PROFILES,
+    LinearSegment,
+    Trajectory,
+)
+
+DEFAULT_MODEL_FILE = 'description/rb03a1_like_nominal_paper_like.urdf'
+"""The nominal model of the shipped arm under the ``paper_like`` profile."""
+DEFAULT_TOOL_FRAME = 'tool0'
+WRENCH_SOURCES = ('observer', 'sensor')
+NOMINAL_FRICTION = FrictionModel(viscous_nm_s_rad=(2.4, 2.4, 1.44, 0.36, 0.3, 0.18),
+                                 coulomb_nm=(0.96, 1.2, 0.64, 0.2, 0.16, 0.096))
+"""Eq. 2 friction of the default model: ``paper_like``'s f1 = 1.2 f_v, f2 = 0.8 f_c."""
+DESIRED_FORCE_LIMIT_N = 200.0
+
+
+def _distinct(names: tuple[str, ...]) -> None:
+    require(len(set(names)) == len(names) and bool(names), ConfigError,
+            f'joint_names: expected distinct names, got {list(names)}')
+
+
+@dataclass(frozen=True)
+class TrajectorySettings:
+    """The planned straight line from the start pose, orientation kept.
+
+    Attributes:
+        direction: Motion direction in ``base_link`` (normalised; not all zero when moving).
+        length_m: Motion length (>= 0), m; 0 holds the start pose for ``duration_s``.
+        speed_m_s: Cruise speed (> 0), m/s.
+        duration_s: Duration when ``length_m`` is 0 (> 0), s.
+        profile: Time scaling: ``'trapezoid'`` or ``'quintic'``.
+        blend_s: Trapezoid blend duration (> 0), s.
+    """
+
+    direction: tuple[float, float, float] = (1.0, 0.0, 0.0)
+    length_m: float = 0.15
+    speed_m_s: float = 0.01
+    duration_s: float = 30.0
+    profile: str = DEFAULT_PROFILE
+    blend_s: float = DEFAULT_BLEND_S
+
+    def __post_init__(self) -> None:
+        require(self.length_m >= 0.0, ConfigError,
+                f'trajectory.length_m: expected >= 0, got {self.length_m}')
+        require(self.length_m == 0.0 or float(np.linalg.norm(self.direction)) > 1e-12,
+                ConfigError, 'trajectory.direction: expected a non-zero vector, got zero')
+        require(self.speed_m_s > 0.0 and self.duration_s > 0.0 and self.blend_s > 0.0,
+                ConfigError, 'trajectory: expected speed_m_s, duration_s and blend_s > 0, '
+                f'got {self.speed_m_s}, {self.duration_s}, {self.blend_s}')
+        require(self.profile in PROFILES, ConfigError,
+                f'trajectory.profile: expected one of {list(PROFILES)}, got {self.profile!r}')
+
+    @property
+    def unit_direction(self) -> np.ndarray:
+        """The normalised direction of motion."""
+        d = np.asarray(self.direction, dtype=float)
+        return d / float(np.linalg.norm(d))
+
+
+@dataclass(frozen=True)
+class GainOverrides:
+    """Entries replacing those of the named gain set (empty / 0 = the set's value).
+
+    Attributes:
+        selection: Diagonal of S (6 values of 0 and 1).
+        m_d: Diagonal of M_d.
+        c_d: Diagonal of C_d.
+        k_d: Diagonal of K_d.
+        c1: Diagonal of C1.
+        c2: Diagonal of C2.
+        a: Diagonal of A.
+        d: Diagonal of D.
+        boundary_layer: Boundary-layer widths.
+        kp: Proportional controller gains.
+        epsilon: Switching gain (> 0 overrides).
+    """
+
+    selection: tuple[float, ...] = ()
+    m_d: tuple[float, ...] = ()
+    c_d: tuple[float, ...] = ()
+    k_d: tuple[float, ...] = ()
+    c1: tuple[float, ...] = ()
+    c2: tuple[float, ...] = ()
+    a: tuple[float, ...] = ()
+    d: tuple[float, ...] = ()
+    boundary_layer: tuple[float, ...] = ()
+    kp: tuple[float, ...] = ()
+    epsilon: float = 0.0
+
+    LAYOUT: ClassVar[dict[str, str]] = {
+        'selection': 'selection', 'm_d': 'impedance.m_d', 'c_d': 'impedance.c_d',
+        'k_d': 'impedance.k_d', 'c1': 'sliding_mode.c1', 'c2': 'sliding_mode.c2',
+        'a': 'sliding_mode.a', 'd': 'sliding_mode.d',
+        'boundary_layer': 'sliding_mode.boundary_layer', 'kp': 'proportional.kp'}
+    """Field -> key in the gain-set file layout."""
+
+    def __post_init__(self) -> None:
+        for name in self.LAYOUT:
+            value = getattr(self, name)
+            require(len(value) in (0, 6), ConfigError,
+                    f'gains.{name}: expected 6 values or none, got {len(value)}')
+        require(self.epsilon >= 0.0, ConfigError,
+                f'gains.epsilon: expected >= 0 (0 = the set), got {self.epsilon}')
+
+    def layout_overrides(self) -> dict[str, object]:
+        """The set entries to replace, as dotted keys of the gain-set layout."""
+        out: dict[str, object] = {self.LAYOUT[n]: list(getattr(self, n))
+                                  for n in self.LAYOUT if getattr(self, n)}
+        if self.epsilon > 0.0:
+            out['sliding_mode.epsilon'] = self.epsilon
+        return out
+
+
+@dataclass(frozen=True)
+class ObserverSettings:
+    """Everything the momentum observer is built from (the observer node's parameters).
+
+    Attributes:
+        joint_names: Joint order of every vector.
+        model_file: Nominal URDF (share-relative or absolute).
+        tool_frame: Frame of the estimated wrench.
+        gain_set: Gain set whose ``observer.k_i`` is K_I when ``gains_per_s`` is empty (a set
+            without one falls back to :data:`DEFAULT_GAIN_SET`).
+        gains_per_s: K_I (eq. 9) per joint, 1/s (> 0), or empty for the gain set's.
+        dt_s: Sample period, s.
+        friction: Nominal eq. 2 friction.
+        jacobian_damping: Maximum ``lambda^2`` of the damped ``J^-T``.
+        compensation_file: Torque compensation table (.npz / .yaml), '' for none.
+    """
+
+    joint_names: tuple[str, ...] = JOINT_NAMES
+    model_file: str = DEFAULT_MODEL_FILE
+    tool_frame: str = DEFAULT_TOOL_FRAME
+    gain_set: str = DEFAULT_GAIN_SET
+    gains_per_s: tuple[float, ...] = ()
+    dt_s: float = CONTROL_DT_S
+    friction: FrictionModel = NOMINAL_FRICTION
+    jacobian_damping: float = DEFAULT_JACOBIAN_DAMPING
+    compensation_file: str = ''
+
+    def __post_init__(self) -> None:
+        _distinct(self.joint_names)
+
+    def gains(self) -> tuple[float, ...]:
+        """K_I: ``gains_per_s``, else the gain set's ``observer.k_i``."""
+        if self.gains_per_s:
+            return self.gains_per_s
+        gains = load_gain_set(self.gain_set)
+        if gains.observer_k_i is None:
+            gains = load_gain_set(DEFAULT_GAIN_SET)
+        require(gains.observer_k_i is not None, ConfigError,
+                f'observer gain set: expected observer.k_i in {gains.name!r}, got none')
+        return tuple(gains.observer_k_i or ())
+
+    def observer_config(self) -> ObserverConfig:
+        """The core :class:`ObserverConfig` (validated)."""
+        return ObserverConfig(gains_per_s=self.gains(), dt_s=self.dt_s, friction=self.friction,
+                              jacobian_damping=self.jacobian_damping)
+
+    def compensation_path(self) -> Path | None:
+        """The resolved compensation file, or None."""
+        return share_file(self.compensation_file) if self.compensation_file else None
+
+
+@dataclass(frozen=True)
+class ControllerSettings:
+    """Everything the control pipeline is built from (the controller node's parameters).
+
+    Attributes:
+        joint_names: Joint order of states and commands.
+        model_file: Nominal URDF (share-relative or absolute).
+        tool_frame: Controlled frame.
+        controller_type: One of :data:`dobhsmic.core.config.CONTROLLER_TYPES`.
+        q_start: Joints whose tool pose starts the trajectory and whose command is held
+            first, rad (empty: the caller's, e.g. the first joint state).
+        gain_set: Gain set name (``config/gain_sets/NAME.yaml``) or file.
+        gains: Overrides of gain-set entries.
+        desired_force_n: Desired tool0 fz ON the robot (pressing < 0), N.
+        dt_s: Control cycle, s.
+        force_dims_feedforward: See :class:`dobhsmic.core.config.ControllerConfig`.
+        trajectory: The planned straight line.
+        startup: Start-up phases and adjustment limits.
+        safety: Force limit, back-off and joint limits.
+        ik: Inverse kinematics.
+        wrench_source: ``'observer'`` (tool0 estimate) or ``'sensor'`` (raw F/T, eq. 12).
+        ft_sensor: Raw F/T reading -> tool0 (used with ``wrench_source: sensor``).
+    """
+
+    joint_names: tuple[str, ...] = JOINT_NAMES
+    model_file: str = DEFAULT_MODEL_FILE
+    tool_frame: str = DEFAULT_TOOL_FRAME
+    controller_type: str = 'hsmic'
+    q_start: tuple[float, ...] = ()
+    gain_set: str = DEFAULT_GAIN_SET
+    gains: GainOverrides = field(default_factory=GainOverrides)
+    desired_force_n: float = DEFAULT_DESIRED_FORCE_N
+    dt_s: float = CONTROL_DT_S
+    force_dims_feedforward: bool = True
+    trajectory: TrajectorySettings = field(default_factory=TrajectorySettings)
+    startup: StartupConfig = field(default_factory=StartupConfig)
+    safety: SafetyConfig = field(default_factory=SafetyConfig)
+    ik: IKConfig = field(default_factory=IKConfig)
+    wrench_source: str = 'observer'
+    ft_sensor: FtSensorAdapter = field(default_factory=FtSensorAdapter)
+
+    def __post_init__(self) -> None:
+        _distinct(self.joint_names)
+        require(self.controller_type in CONTROLLER_TYPES, ConfigError,
+                f'controller_type: expected one of {list(CONTROLLER_TYPES)}, got '
+                f'{self.controller_type!r}')
+        require(self.wrench_source in WRENCH_SOURCES, ConfigError,
+                f'wrench_source: expected one of {list(WRENCH_SOURCES)}, got '
+                f'{self.wrench_source!r}')
+        require(len(self.q_start) in (0, len(self.joint_names)), ConfigError,
+                f'q_start: expected {len(self.joint_names)} values or none, got '
+                f'{len(self.q_start)}')
+        require(abs(self.desired_force_n) <= DESIRED_FORCE_LIMIT_N, ConfigError,
+                f'desired_force_n: expected -{DESIRED_FORCE_LIMIT_N:g} <= value <= '
+                f'{DESIRED_FORCE_LIMIT_N:g} N, got {self.desired_force_n}')
+
+    def gain_set_with_overrides(self) -> GainSet:
+        """The named gain set (loaded once per file version) with ``gains`` applied."""
+        return load_gain_set(self.gain_set).with_overrides(self.gains.layout_overrides())
+
+    def controller_config(self) -> ControllerConfig:
+        """The core :class:`ControllerConfig` (validated)."""
+        return ControllerConfig(
+            type=self.controller_type, gain_set=self.gain_set_with_overrides(),
+            desired_wrench_tool0=(0.0, 0.0, self.desired_force_n, 0.0, 0.0, 0.0),
+            dt_s=self.dt_s, startup=self.startup, safety=self.safety,
+            force_dims_feedforward=self.force_dims_feedforward)
+
+    def ft_adapter(self) -> FtSensorAdapter | None:
+        """The F/T conversion when the wrench comes from the sensor, else None."""
+        return self.ft_sensor if self.wrench_source == 'sensor' else None
+
+
+def build_dynamics(settings: ObserverSettings | ControllerSettings) -> RobotDynamics:
+    """The nominal model of either settings (``model_file``, ``tool_frame``, joints)."""
+    return RobotDynamics.from_urdf(settings.model_file, tool_frame=settings.tool_frame,
+                                   joint_names=settings.joint_names)
+
+
+def build_observer(settings: ObserverSettings, dynamics: RobotDynamics | None = None,
+                   compensation: TorqueCompensation | None = None) -> MomentumObserver:
+    """The momentum observer of ``settings``.
+
+    Args:
+        settings: Observer settings.
+        dynamics: Its nominal model (None: :func:`build_dynamics`).
+        compensation: A table given in code; None loads ``compensation_file`` (if any).
+
+    Returns:
+        The observer (initialised by its first update).
+    """
+    dyn = build_dynamics(settings) if dynamics is None else dynamics
+    if compensation is None:
+        path = settings.compensation_path()
+        compensation = TorqueCompensation.load(path) if path is not None else None
+    return MomentumObserver(dyn, settings.observer_config(), compensation)
+
+
+def build_trajectory(settings: TrajectorySettings, start_pose: ArrayLike) -> LinearSegment:
+    """The planned straight line from ``start_pose`` (``base_T_tool0``, 4 x 4)."""
+    start = np.array(start_pose, dtype=float)
+    end = start.copy()
+    if settings.length_m > 0.0:
+        end[:3, 3] += settings.unit_direction * settings.length_m
+        return LinearSegment(start, end, speed_m_s=settings.speed_m_s, profile=settings.profile,
+                             blend_s=settings.blend_s)
+    return LinearSegment(start, end, duration_s=settings.duration_s, profile=settings.profile,
+                         blend_s=settings.blend_s)
+
+
+def build_pipeline(settings: ControllerSettings, dynamics: RobotDynamics,
+                   q_start: ArrayLike | None = None, *, trajectory: Trajectory | None = None,
+                   config: ControllerConfig | None = None) -> ForceControlPipeline:
+    """The control pipeline of ``settings``, reset to hold ``q_start``.
+
+    Args:
+        settings: Controller settings.
+        dynamics: The controller's nominal model.
+        q_start: Start joints, rad (None: ``settings.q_start``).
+        trajectory: A reference given in code (a recorded path); None builds the straight
+            line of ``settings.trajectory`` from the tool pose at ``q_start``.
+        config: ``settings.controller_config()`` when the caller has it already.
+
+    Returns:
+        The reset pipeline.
+
+    Raises:
+        ConfigError: Without start joints.
+    """
+    q0 = np.array(settings.q_start if q_start is None else q_start, dtype=float)
+    require(q0.shape == (dynamics.n,), ConfigError,
+            f'q_start: expected {dynamics.n} joint positions, got {q0.tolist()}')
+    cfg = settings.controller_config() if config is None else config
+    traj = (build_trajectory(settings.trajectory, dynamics.frame_pose(q0))
+            if trajectory is None else trajectory)
+    pipeline = ForceControlPipeline(dynamics, IKSolver(dynamics, settings.ik),
+                                    make_controller(cfg), traj, cfg)
+    pipeline.reset(q0)
+    return pipeline

@@ -1,0 +1,61 @@
+# Parameters of the `disturbance_observer` node (dobhsmic/nodes/disturbance_observer_node.py),
+# in the format of generate_parameter_library (loaded by dobhsmic/nodes/parameters.py).
+# Parameters without `default_value` are fields of dobhsmic.core.builder.ObserverSettings and
+# take their defaults from there. README.md's parameter tables are generated from this file.
+disturbance_observer:
+  joint_names:
+    type: string_array
+    description: joint order of every vector (message order is ignored)
+    read_only: true
+    validation: {not_empty<>: [], unique<>: []}
+  model_file:
+    type: string
+    description: nominal robot URDF (relative to the package share directory, or absolute)
+    read_only: true
+    validation: {not_empty<>: []}
+  tool_frame:
+    type: string
+    description: frame of the estimated wrench (moment about its origin)
+    read_only: true
+    validation: {not_empty<>: []}
+  gain_set:
+    type: string
+    description: gain set whose observer.k_i is K_I when gains_per_s is empty
+    validation: {not_empty<>: []}
+  gains_per_s:
+    type: double_array
+    unit: 1/s
+    description: observer gains K_I (eq. 9) per joint ([] = the gain set's)
+    validation: {element_gt<>: 0.0}
+  dt_s:
+    type: double
+    unit: s
+    description: sample period of the joint states
+    validation: {gt<>: 0.0}
+  friction:
+    viscous_nm_s_rad:
+      type: double_array
+      unit: N m s/rad
+      description: nominal viscous friction f1 (eq. 2) per joint
+      validation: {lower_element_bounds<>: 0.0}
+    coulomb_nm:
+      type: double_array
+      unit: N m
+      description: nominal Coulomb friction f2 (eq. 2) per joint
+      validation: {lower_element_bounds<>: 0.0}
+    sign_velocity_rad_s:
+      type: double
+      unit: rad/s
+      description: velocity scale of the smooth sign tanh(dq / scale) of eq. 2
+      validation: {gt<>: 0.0}
+  jacobian_damping:
+    type: double
+    description: maximum lambda^2 of the damped J^-T near singularities
+    validation: {gt_eq<>: 0.0}
+  compensation_file:
+    type: string
+    description: torque compensation table (.npz or .yaml, see TorqueCompensation); '' = none
+  publish_naive:
+    type: bool
+    default_value: true
+    description: also publish ~/naive_wrench (direct J^-T estimate, no observer)

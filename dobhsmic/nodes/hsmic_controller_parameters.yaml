@@ -1,0 +1,266 @@
+# Parameters of the `hsmic_controller` node (dobhsmic/nodes/hsmic_controller_node.py), in the
+# format of generate_parameter_library (loaded by dobhsmic/nodes/parameters.py). Parameters
+# without `default_value` are fields of dobhsmic.core.builder.ControllerSettings and take
+# their defaults from there. README.md's parameter tables are generated from this file.
+hsmic_controller:
+  joint_names:
+    type: string_array
+    description: joint order of states and commands (message order is ignored)
+    read_only: true
+    validation: {not_empty<>: [], unique<>: []}
+  model_file:
+    type: string
+    description: nominal robot URDF (relative to the package share directory, or absolute)
+    read_only: true
+    validation: {not_empty<>: []}
+  tool_frame:
+    type: string
+    description: controlled frame (URDF frame name)
+    read_only: true
+    validation: {not_empty<>: []}
+  controller_type:
+    type: string
+    description: hsmic, impedance, proportional, or none (follow the planned trajectory)
+    validation: {one_of<>: [none, hsmic, impedance, proportional]}
+  q_start:
+    type: double_array
+    unit: rad
+    description: joints whose tool0 pose starts the trajectory and whose command is held
+      first ([] = the first joint state)
+  gain_set:
+    type: string
+    description: gain set name (config/gain_sets/NAME.yaml) or file
+    validation: {not_empty<>: []}
+  gains:
+    selection:
+      type: double_array
+      description: override of the gain set's selection S, 1 = impedance, 0 = force axis ([] = the set's)
+      validation: {size_one_of<>: [0, 6]}
+    m_d:
+      type: double_array
+      unit: gain set units
+      description: override of impedance.m_d ([] = the set's)
+      validation: {size_one_of<>: [0, 6]}
+    c_d:
+      type: double_array
+      unit: gain set units
+      description: override of impedance.c_d ([] = the set's)
+      validation: {size_one_of<>: [0, 6]}
+    k_d:
+      type: double_array
+      unit: gain set units
+      description: override of impedance.k_d ([] = the set's)
+      validation: {size_one_of<>: [0, 6]}
+    c1:
+      type: double_array
+      unit: 1/s
+      description: override of sliding_mode.c1 ([] = the set's)
+      validation: {size_one_of<>: [0, 6]}
+    c2:
+      type: double_array
+      unit: gain set units
+      description: override of sliding_mode.c2 ([] = the set's)
+      validation: {size_one_of<>: [0, 6]}
+    a:
+      type: double_array
+      unit: 1/s
+      description: override of sliding_mode.a ([] = the set's)
+      validation: {size_one_of<>: [0, 6]}
+    d:
+      type: double_array
+      unit: gain set units
+      description: override of sliding_mode.d ([] = the set's)
+      validation: {size_one_of<>: [0, 6]}
+    boundary_layer:
+      type: double_array
+      unit: gain set units
+      description: override of sliding_mode.boundary_layer ([] = the set's)
+      validation: {size_one_of<>: [0, 6]}
+    kp:
+      type: double_array
+      unit: gain set units
+      description: override of proportional.kp ([] = the set's)
+      validation: {size_one_of<>: [0, 6]}
+    epsilon:
+      type: double
+      unit: gain set units
+      description: override of the switching gain epsilon (0 = the set's)
+      validation: {gt_eq<>: 0.0}
+  desired_force_n:
+    type: double
+    unit: N
+    description: desired tool0 fz on the robot (pressing < 0); settable at run time
+    validation: {bounds<>: [-200.0, 200.0]}
+  dt_s:
+    type: double
+    unit: s
+    description: control cycle
+    validation: {gt<>: 0.0}
+  force_dims_feedforward:
+    type: bool
+    description: the reference's motion along force axes is a feed-forward (false = the
+      paper's literal e_I = x - S x_d)
+  trajectory:
+    direction:
+      type: double_array
+      description: motion direction in base_link (normalised)
+      validation: {fixed_size<>: 3}
+    length_m:
+      type: double
+      unit: m
+      description: motion length (0 = hold the start pose for duration_s)
+      validation: {gt_eq<>: 0.0}
+    speed_m_s:
+      type: double
+      unit: m/s
+      description: cruise speed
+      validation: {gt<>: 0.0}
+    duration_s:
+      type: double
+      unit: s
+      description: duration when length_m is 0
+      validation: {gt<>: 0.0}
+    profile:
+      type: string
+      description: time scaling
+      validation: {one_of<>: [trapezoid, quintic]}
+    blend_s:
+      type: double
+      unit: s
+      description: trapezoid blend duration (smooth start and stop)
+      validation: {gt<>: 0.0}
+  startup:
+    engage_delay_s:
+      type: double
+      unit: s
+      description: the controller engages this long after the motion start
+      validation: {gt_eq<>: 0.0}
+    ramp_s:
+      type: double
+      unit: s
+      description: ramped (limited) phase after engaging
+      validation: {gt_eq<>: 0.0}
+    max_adjust_speed_m_s:
+      type: double
+      unit: m/s
+      description: translational adjustment speed limit
+      validation: {gt<>: 0.0}
+    max_adjust_rot_rad_s:
+      type: double
+      unit: rad/s
+      description: rotational adjustment speed limit
+      validation: {gt<>: 0.0}
+  safety:
+    force_limit_n:
+      type: double
+      unit: N
+      description: "|fz| above this backs off along -Z of tool0 (latched until ~/reset)"
+      validation: {gt<>: 0.0}
+    backoff_speed_m_s:
+      type: double
+      unit: m/s
+      description: retraction speed while backing off
+      validation: {gt<>: 0.0}
+    joint_speed_scale:
+      type: double
+      description: fraction of the joint speed limits a command may use
+      validation: {gt<>: 0.0, lt_eq<>: 1.0}
+    joint_limit_margin_rad:
+      type: double
+      unit: rad
+      description: margin kept inside the joint limits
+      validation: {gt_eq<>: 0.0}
+  ik:
+    max_iterations:
+      type: int
+      description: damped least-squares iterations per solve
+      validation: {gt_eq<>: 1}
+    tolerance_m:
+      type: double
+      unit: m
+      description: position tolerance
+      validation: {gt<>: 0.0}
+    tolerance_rad:
+      type: double
+      unit: rad
+      description: orientation tolerance
+      validation: {gt<>: 0.0}
+    damping:
+      type: double
+      description: lambda^2 added to J J^T
+      validation: {gt_eq<>: 0.0}
+    max_step_rad:
+      type: double
+      unit: rad
+      description: largest joint change of one solve
+      validation: {gt<>: 0.0}
+    joint_margin_rad:
+      type: double
+      unit: rad
+      description: distance the IK keeps from each joint limit
+      validation: {gt_eq<>: 0.0}
+  wrench_source:
+    type: string
+    description: observer (tool0 estimate) or sensor (raw F/T reading, eq. 12)
+    read_only: true
+    validation: {one_of<>: [observer, sensor]}
+  ft_sensor:
+    theta_rad:
+      type: double
+      unit: rad
+      description: eq. 12 theta', angle between the sensor and tool0 X axes
+      read_only: true
+    distance_m:
+      type: double
+      unit: m
+      description: eq. 12 D', sensor origin to tool0 along Z
+      read_only: true
+      validation: {gt_eq<>: 0.0}
+    payload_mass_kg:
+      type: double
+      unit: kg
+      description: mass beyond the measuring plane (the flange shaft)
+      read_only: true
+      validation: {gt_eq<>: 0.0}
+    payload_com_sensor_m:
+      type: double_array
+      unit: m
+      description: its centre of mass in ft_sensor
+      read_only: true
+      validation: {fixed_size<>: 3}
+    gravity_m_s2:
+      type: double
+      unit: m/s^2
+      description: magnitude of gravity (along -Z of base_link)
+      read_only: true
+      validation: {gt_eq<>: 0.0}
+  motion_start_s:
+    type: double
+    default_value: 0.0
+    unit: s
+    description: stamp (node clock) of the motion start
+    validation: {gt_eq<>: 0.0}
+  wrench_topic:
+    type: string
+    default_value: ''
+    description: wrench topic ('' = /disturbance_observer/wrench or /ft_sensor/wrench by
+      wrench_source)
+    read_only: true
+  input_sync:
+    type: string
+    default_value: latest
+    description: exact (lockstep - the wrench stamp equals the joint state stamp) or latest
+    read_only: true
+    validation: {one_of<>: [exact, latest]}
+  max_input_age_s:
+    type: double
+    default_value: 0.02
+    unit: s
+    description: hold the last command when the inputs are older (node clock); settable at
+      run time
+    validation: {bounds<>: [0.0, 10.0]}
+  enabled:
+    type: bool
+    default_value: true
+    description: start enabled (see ~/enable)
+    read_only: true
