@@ -25,7 +25,7 @@ import yaml
 
 from dobhsmic.core.errors import ConfigError, describe, require
 from dobhsmic.core.paths import share_file
-from dobhsmic.core.typed_mapping import dataclass_from_mapping
+from dobhsmic.core.settings import parse
 
 Array = NDArray[np.float64]
 
@@ -174,7 +174,7 @@ def load_scene(path: str | Path) -> Scene:
     file, raw = read_scenario_file(path)
     picked = {key: raw[key] for key in SCENE_KEYS if key in raw}
     try:
-        return dataclass_from_mapping(Scene, picked, label='scenario')
+        return parse(Scene, picked, label='scenario')
     except ConfigError as exc:
         raise ConfigError(f'{file.name}: {exc}') from exc
 

@@ -42,6 +42,7 @@ joints.
 from __future__ import annotations
 
 import math
+from pathlib import Path
 import sys
 import time
 from typing import Any
@@ -54,7 +55,6 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from dobhsmic.core.errors import ConfigError
 from dobhsmic.nodes.common import (
     THROTTLE_S,
     ns_to_stamp,
@@ -67,7 +67,6 @@ from dobhsmic.nodes.parameters import load_schema
 
 NODE_NAME = 'servo_bridge'
 QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
-MODES = ('lockstep', 'realtime')
 
 SCHEMA = load_schema(Path(__file__).with_name(f'{NODE_NAME}_parameters.yaml'))
 

@@ -17,7 +17,7 @@ from typing import Any
 import yaml
 
 from dobhsmic.core.errors import ConfigError, describe, require
-from dobhsmic.core.typed_mapping import dataclass_from_mapping
+from dobhsmic.core.settings import parse
 from sim_bridge.scene import read_scenario_file
 from sim_experiments.scenario import Scenario
 
@@ -106,8 +106,7 @@ def scenario_from_dict(raw: Mapping[str, Any], overrides: Sequence[str] = (),
     require(isinstance(raw, Mapping), ConfigError,
             f'scenario: expected a mapping, got {describe(raw)}')
     merged = apply_overrides(dict(raw), overrides)
-    scenario = dataclass_from_mapping(Scenario, merged, exclude=('source_file',),
-                                      label='scenario')
+    scenario = parse(Scenario, merged, exclude=('source_file',), label='scenario')
     return dataclasses.replace(scenario, source_file=source_file)
 
 

@@ -263,7 +263,7 @@ def test_friction_model_values_and_validation() -> None:
         FrictionModel([1.0] * 5, [0.5] * 6)
     with pytest.raises(ConfigError, match='sign_velocity_rad_s'):
         FrictionModel([1.0] * 6, [0.5] * 6, sign_velocity_rad_s=0.0)
-    with pytest.raises(ConfigError, match='unknown'):
+    with pytest.raises(ConfigError, match='friction.viscous: expected one of viscous_nm_s_rad'):
         FrictionModel.from_mapping({'viscous': [1.0] * 6})
     with pytest.raises(InputError):
         smooth_sign(1.0, -1.0)

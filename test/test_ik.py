@@ -134,7 +134,7 @@ def test_invalid_config_and_inputs(dyn: RobotDynamics) -> None:
         IKConfig(damping=-1.0)
     with pytest.raises(ConfigError, match='joint_margin_rad'):
         IKConfig(joint_margin_rad=float('nan'))
-    with pytest.raises(ConfigError, match='unknown'):
+    with pytest.raises(ConfigError, match='ik.iterations: expected one of max_iterations'):
         IKConfig.from_mapping({'iterations': 3})
     with pytest.raises(ConfigError, match='joint_margin_rad'):
         IKSolver(dyn, IKConfig(joint_margin_rad=5.0))

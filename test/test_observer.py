@@ -299,7 +299,7 @@ def test_invalid_configs_rejected() -> None:
         ObserverConfig(gains_per_s=GAINS, jacobian_damping=-1e-3)
     with pytest.raises(ConfigError, match='friction'):
         ObserverConfig(gains_per_s=GAINS, friction={'coulomb_nm': 1})  # type: ignore[arg-type]
-    with pytest.raises(ConfigError, match='unknown'):
+    with pytest.raises(ConfigError, match='gain: expected one of gains_per_s'):
         parse(ObserverConfig, {'gains_per_s': GAINS.tolist(), 'gain': 1})
     with pytest.raises(ConfigError, match='gains_per_s'):
         parse(ObserverConfig, {'dt_s': 0.001})

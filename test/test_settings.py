@@ -37,8 +37,8 @@ def test_types_follow_the_hints() -> None:
 
 
 @pytest.mark.parametrize(('raw', 'message'), [
-    ({'name': 'a', 'inner.rate': 1.0}, r"inner: expected keys among \['count', 'rate_hz'\]"),
-    ({}, r"Outer: expected keys \['name'\], got none"),
+    ({'name': 'a', 'inner.rate': 1.0}, "inner.rate: expected one of rate_hz, count, got 'rate'"),
+    ({}, 'Outer: expected keys name, got none'),
     ({'name': 'a', 'inner.count': 1.5}, 'inner.count: expected an integer'),
     ({'name': 'a', 'inner.rate_hz': True}, 'inner.rate_hz: expected a finite number'),
     ({'name': 'a', 'inner.rate_hz': float('nan')}, 'expected a finite number'),

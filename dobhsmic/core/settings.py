@@ -12,8 +12,9 @@ parameters of a ROS node, a scenario file) by the field type hints:
   sequence and converts each item; ``X | None`` also takes None;
 * any other annotation (``ArrayLike``, ``Any``) is passed on for ``__post_init__`` to check.
 
-Unknown keys are rejected ("expected keys among [...], got unknown [...]"), missing required
-ones reported, and every error names the dotted path of the value. :func:`flatten` is the
+An unknown key is rejected with the dotted path of the key ("controller.desired_forc_n:
+expected one of type, force_source, ..., got 'desired_forc_n'"), missing required ones are
+reported, and every type error names the dotted path of the value. :func:`flatten` is the
 inverse used to hand settings to ROS nodes; :func:`defaults` gives the flat defaults of a
 settings class (the one place they are written is the dataclass).
 """
@@ -21,7 +22,7 @@ settings class (the one place they are written is the dataclass).
 from __future__ import annotations
 
 import array
-from collections.abc import Mapping
+from collections.abc import Collection, Mapping
 import dataclasses
 import math
 import types
@@ -40,11 +41,15 @@ SEQUENCES = (list, tuple, np.ndarray, array.array)
 def unflatten(mapping: Mapping[str, Any]) -> dict[str, Any]:
     """Turn dotted keys (``'startup.ramp_s'``, as ROS parameters are) into nested dicts.
 
+    Only the keys are split; a mapping value is merged in as it is (its own keys are split
+    when the section it belongs to is parsed), so the keys of a free-form mapping field are
+    never touched.
+
     Args:
-        mapping: Keys with or without dots; values may be mappings themselves.
+        mapping: Keys with or without dots.
 
     Returns:
-        The nested dictionary.
+        A new nested dictionary (the input is not modified).
 
     Raises:
         ConfigError: When a key runs through a value that is not a mapping.
@@ -54,14 +59,19 @@ def unflatten(mapping: Mapping[str, Any]) -> dict[str, Any]:
         parts = str(key).split('.')
         node = out
         for part in parts[:-1]:
-            child = node.setdefault(part, {})
+            child = node.get(part)
+            if child is None:
+                child = node[part] = {}
+            elif isinstance(child, Mapping) and not isinstance(child, dict):
+                child = node[part] = dict(child)
             require(isinstance(child, dict), ConfigError,
                     f'{key}: expected a nested mapping under {part!r}, got {describe(child)}')
             node = child
-        if isinstance(value, Mapping):
-            node.setdefault(parts[-1], {}).update(unflatten(value))
+        leaf = parts[-1]
+        if isinstance(value, Mapping) and isinstance(node.get(leaf), dict):
+            node[leaf].update(value)
         else:
-            node[parts[-1]] = value
+            node[leaf] = dict(value) if isinstance(value, Mapping) else value
     return out
 
 
@@ -77,14 +87,17 @@ def init_fields(cls: type) -> list[dataclasses.Field[Any]]:
     return [f for f in dataclasses.fields(cls) if f.init and not f.name.startswith('_')]
 
 
-def parse(cls: type[T], mapping: Mapping[str, Any] | T, section: str = '') -> T:
+def parse(cls: type[T], mapping: Mapping[str, Any] | T, section: str = '', *,
+          exclude: Collection[str] = (), label: str = '') -> T:
     """Build the settings dataclass ``cls`` from a (nested or dotted) mapping.
 
     Args:
         cls: A dataclass type.
         mapping: Its values by field name (missing fields keep their defaults), or an
             instance (returned as is).
-        section: Dotted path of this section, for messages.
+        section: Dotted path of this section, for messages ('' at the top level).
+        exclude: Fields that may not be given (the caller sets them afterwards).
+        label: Name of the top-level mapping in messages (default: the class name).
 
     Returns:
         The validated instance.
@@ -94,19 +107,23 @@ def parse(cls: type[T], mapping: Mapping[str, Any] | T, section: str = '') -> T:
     """
     if isinstance(mapping, cls):
         return mapping
-    name = section or cls.__name__
+    name = section or label or cls.__name__
     require(isinstance(mapping, Mapping), ConfigError,
             f'{name}: expected a mapping, got {describe(mapping)}')
     data = unflatten(typing.cast(Mapping[str, Any], mapping))
-    fields = init_fields(cls)
-    check_keys(name, data, {f.name for f in fields})
+    fields = [f for f in init_fields(cls) if f.name not in exclude]
+    names = [f.name for f in fields]
     hints = typing.get_type_hints(cls)
-    kwargs = {key: convert(f'{section}.{key}' if section else key, value, hints[key])
-              for key, value in data.items()}
+    kwargs: dict[str, Any] = {}
+    for key, value in data.items():
+        path = f'{section}.{key}' if section else str(key)
+        require(key in names, ConfigError,
+                f'{path}: expected one of {", ".join(names)}, got {key!r}')
+        kwargs[key] = convert(path, value, hints[key])
     missing = [f.name for f in fields if f.name not in kwargs
                and f.default is dataclasses.MISSING
                and f.default_factory is dataclasses.MISSING]
-    require(not missing, ConfigError, f'{name}: expected keys {missing}, got none')
+    require(not missing, ConfigError, f'{name}: expected keys {", ".join(missing)}, got none')
     try:
         return cls(**kwargs)
     except TypeError as exc:
