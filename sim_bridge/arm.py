@@ -12,8 +12,9 @@ for the ``model`` section). Its ``simulation`` section says how the simulator bu
 
 ``reference_q_rad`` is the arm's working configuration (tool pointing down over the
 workpiece): the seed of the world's tool-down IK, the pose of the contact's effective mass
-and of the drives' reference inertia. ``scenario`` holds overrides of the scenario keys
-(workpiece height, start position) that place the experiments in this arm's reach.
+and of the drives' reference inertia. ``cell_offset_m`` moves the experiments' cell (the
+scenarios are written for the RB03A1-like arm: workpiece, start point and paths) into this
+arm's reach, ``(dx, dy, dz)`` in the base frame (:mod:`sim_bridge.scene`).
 
 Profile scaling (``profile_scaling``). The shipped profiles give per-joint numbers (torque
 noise and ripple, true friction, nominal link-mass factors) for the RB03A1-like arm. For
@@ -61,7 +62,7 @@ class SimArm:
         reference_q_rad: Working configuration (IK seed, m_eff and servo reference pose).
         reference_joint: RB03A1 joint whose profile numbers each joint takes.
         profile_scale: Factor on the torque-valued profile numbers per joint.
-        scenario: Scenario-key overrides for this arm (``workpiece``, ``start``, ...).
+        cell_offset_m: Shift of the scenarios' cell (workpiece, start, paths), m.
         extra_joint_names: Non-arm joints of the simulated world (held in place).
         extra_hold_q: Their held positions.
         urdf_true: URDF of the true robot with the tool (``None`` for the spec builder).
@@ -78,7 +79,7 @@ class SimArm:
     reference_q_rad: Array
     reference_joint: tuple[int, ...]
     profile_scale: Array
-    scenario: dict[str, Any]
+    cell_offset_m: tuple[float, float, float]
     extra_joint_names: tuple[str, ...] = ()
     extra_hold_q: tuple[float, ...] = ()
     urdf_true: str | None = None
@@ -169,7 +170,7 @@ def _load_sim_arm(config: ArmConfig) -> SimArm:
     sim = config.simulation or {}
     require(isinstance(sim, dict), ConfigError,
             f'simulation: expected a mapping, got {sim!r}')
-    known = {'builder', 'spec_file', 'reference_q_rad', 'profile_scaling', 'scenario'}
+    known = {'builder', 'spec_file', 'reference_q_rad', 'profile_scaling', 'cell_offset_m'}
     unknown = sorted(set(sim) - known)
     require(not unknown, ConfigError,
             f'simulation: expected keys among {sorted(known)}, got unknown {unknown}')
@@ -219,5 +220,8 @@ def _load_sim_arm(config: ArmConfig) -> SimArm:
                   armature_kg_m2=np.asarray(armature, dtype=np.float64),
                   reference_q_rad=ref_q, reference_joint=ref_joint,
                   profile_scale=np.asarray(scale, dtype=np.float64),
-                  scenario=_section(sim, 'scenario'), extra_joint_names=extras,
+                  cell_offset_m=tuple(float(v) for v in as_vector(
+                      'simulation.cell_offset_m', sim.get('cell_offset_m', (0.0, 0.0, 0.0)),
+                      3)),  # type: ignore[arg-type]
+                  extra_joint_names=extras,
                   extra_hold_q=holds, urdf_true=urdf_true)

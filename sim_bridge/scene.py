@@ -1,13 +1,19 @@
 """The scene of a simulated run: profile, seed, workpiece and start pose.
 
 A scenario file (``config/scenarios/*.yaml``, the experiment harness's format,
-:mod:`sim_experiments.scenario`) names the simulated cell in four sections: ``profile``,
-``seed``, ``workpiece`` and ``start``. This module owns those four (:class:`Scene`) and
+:mod:`sim_experiments.scenario`) names the simulated cell in five sections: ``arm``,
+``profile``, ``seed``, ``workpiece`` and ``start``. This module owns those (:class:`Scene`) and
 turns them into the simulator's objects: the workpiece (:func:`make_workpiece`), the
 profile with the workpiece's contact overrides (:func:`scene_profile`), the compiled world
 (:func:`build_sim_world`) and the initial joint configuration (:func:`start_configuration`).
 The ``servo_bridge`` node reads only these sections of a scenario file
 (:func:`load_scene`); the harness validates the whole file.
+
+The arm (``arm``, ``config/arms/<name>.yaml``, :mod:`sim_bridge.arm`; default the RB03A1-like
+arm the scenarios are written for) places the cell: its ``cell_offset_m`` shifts the
+workpiece (height and centre) and the start point into the arm's reach
+(:func:`place_workpiece`, :func:`place_start`), and the profile's per-joint numbers are scaled
+to it (:func:`scene_profile`). For the RB03A1-like arm both are the identity.
 """
 
 from __future__ import annotations
@@ -32,7 +38,8 @@ Array = NDArray[np.float64]
 WORKPIECE_TYPES = ('planar', 'curved')
 DEFAULT_PROFILE = 'paper_like'
 DEFAULT_SEED = 0
-SCENE_KEYS = ('profile', 'seed', 'workpiece', 'start')
+DEFAULT_ARM = 'rb03a1_like'
+SCENE_KEYS = ('arm', 'profile', 'seed', 'workpiece', 'start')
 """The sections of a scenario file that describe the simulated cell."""
 
 
@@ -99,12 +106,14 @@ class Scene:
     """The simulated cell: the scene sections of a scenario file.
 
     Attributes:
+        arm: The simulated arm (``config/arms/<name>.yaml`` name or path).
         profile: Simulation profile name or path (``config/profiles/``).
         seed: The one seed of every random draw of the simulator.
         workpiece: The workpiece.
         start: Initial pose and penetration.
     """
 
+    arm: str = DEFAULT_ARM
     profile: str = DEFAULT_PROFILE
     seed: int = DEFAULT_SEED
     workpiece: WorkpieceSpec = field(default_factory=WorkpieceSpec)
@@ -179,6 +188,41 @@ def load_scene(path: str | Path) -> Scene:
         raise ConfigError(f'{file.name}: {exc}') from exc
 
 
+def place_workpiece(spec: WorkpieceSpec, arm: str = DEFAULT_ARM) -> WorkpieceSpec:
+    """The workpiece moved by the arm's ``cell_offset_m`` (height and centre or apex).
+
+    Args:
+        spec: The workpiece section as written (for the RB03A1-like arm).
+        arm: The arm.
+
+    Returns:
+        ``spec`` itself for a zero offset, else the shifted copy.
+    """
+    from sim_bridge import world
+    from sim_bridge.arm import load_sim_arm
+
+    dx, dy, dz = load_sim_arm(arm).cell_offset_m
+    if (dx, dy, dz) == (0.0, 0.0, 0.0):
+        return spec
+    cls: type = world.PlanarWorkpiece if spec.type == 'planar' else world.CurvedWorkpiece
+    key = 'centre_xy_m' if spec.type == 'planar' else 'apex_xy_m'
+    default = next(f.default for f in dataclasses.fields(cls) if f.name == key)
+    x, y = spec.params.get(key, default)
+    params = dict(spec.params, **{key: (float(x) + dx, float(y) + dy)})
+    return dataclasses.replace(spec, height_m=spec.height_m + dz, params=params)
+
+
+def place_start(start: StartSpec, arm: str = DEFAULT_ARM) -> StartSpec:
+    """The start point moved by the arm's ``cell_offset_m`` (x, y)."""
+    from sim_bridge.arm import load_sim_arm
+
+    dx, dy, _ = load_sim_arm(arm).cell_offset_m
+    if (dx, dy) == (0.0, 0.0):
+        return start
+    x, y = start.tool_xy_m
+    return dataclasses.replace(start, tool_xy_m=(float(x) + dx, float(y) + dy))
+
+
 def make_workpiece(spec: WorkpieceSpec) -> Any:
     """Build the simulator's workpiece object from a scenario's workpiece section.
 
@@ -210,20 +254,24 @@ def make_workpiece(spec: WorkpieceSpec) -> Any:
                           f'{describe(dict(spec.params))}') from exc
 
 
-def scene_profile(profile: str, workpiece: WorkpieceSpec) -> Any:
-    """A simulation profile with the workpiece's contact overrides.
+def scene_profile(profile: str, workpiece: WorkpieceSpec, arm: str = DEFAULT_ARM) -> Any:
+    """A simulation profile with the workpiece's contact overrides, scaled to the arm.
 
     Args:
         profile: Profile name or file.
         workpiece: The workpiece section; ``stiffness_n_m`` / ``friction_coefficient``
             replace the profile's contact values when set.
+        arm: The arm its per-joint numbers are scaled to
+            (:meth:`sim_bridge.arm.SimArm.scale_profile`; the identity for the RB03A1-like
+            arm).
 
     Returns:
         A ``SimProfile``.
     """
+    from sim_bridge.arm import load_sim_arm
     from sim_bridge.profile import SimProfile
 
-    prof = SimProfile.load(profile)
+    prof = load_sim_arm(arm).scale_profile(SimProfile.load(profile))
     changes: dict[str, float] = {}
     if workpiece.stiffness_n_m is not None:
         changes['normal_stiffness_n_m'] = float(workpiece.stiffness_n_m)
@@ -234,19 +282,22 @@ def scene_profile(profile: str, workpiece: WorkpieceSpec) -> Any:
     return prof
 
 
-def build_sim_world(workpiece: WorkpieceSpec, profile: Any) -> tuple[Any, Any]:
-    """The world configuration and the compiled MuJoCo world of a workpiece.
+def build_sim_world(workpiece: WorkpieceSpec, profile: Any,
+                    arm: str = DEFAULT_ARM) -> tuple[Any, Any]:
+    """The world configuration and the compiled MuJoCo world of a workpiece and arm.
 
     Args:
-        workpiece: The workpiece section.
+        workpiece: The workpiece section (as written; placed for the arm here).
         profile: A loaded ``SimProfile`` (physics step, contact parameters).
+        arm: The arm.
 
     Returns:
         ``(WorldConfig, SimWorld)``.
     """
     from sim_bridge import world
 
-    config = world.WorldConfig(workpiece=make_workpiece(workpiece))
+    config = world.WorldConfig(workpiece=make_workpiece(place_workpiece(workpiece, arm)),
+                               arm=arm)
     return config, world.build_world(config, profile)
 
 
@@ -259,20 +310,20 @@ def start_configuration(sim_world: Any, start: StartSpec, lift_m: float = 0.0,
 
     Args:
         sim_world: The compiled world (:func:`build_sim_world`).
-        start: The start section.
+        start: The start section (as written; placed for the world's arm here).
         lift_m: Start this much higher (the free-space calibration run), m.
         q_seed: IK seed (default: the world's reference tool-down configuration).
 
     Returns:
-        Joint positions (6,), rad.
+        Joint positions (n,), rad.
     """
-    x, y = start.tool_xy_m
+    x, y = place_start(start, sim_world.config.arm).tool_xy_m
     q0 = sim_world.contact_pose(float(x), float(y), start.penetration_m - lift_m, q_seed)
     return np.asarray(q0, dtype=np.float64)
 
 
-def initial_world(workpiece: WorkpieceSpec, start: StartSpec,
-                  profile: Any) -> tuple[Any, Array]:
+def initial_world(workpiece: WorkpieceSpec, start: StartSpec, profile: Any,
+                  arm: str = DEFAULT_ARM) -> tuple[Any, Array]:
     """World configuration and initial joint configuration of a scene.
 
     Cheap: one MuJoCo compile, no simulation; the servo bridge node uses it too.
@@ -281,9 +332,10 @@ def initial_world(workpiece: WorkpieceSpec, start: StartSpec,
         workpiece: The workpiece section.
         start: The start section.
         profile: A loaded ``SimProfile`` (:func:`scene_profile`).
+        arm: The arm.
 
     Returns:
         ``(WorldConfig, q_initial_rad)``.
     """
-    config, sim_world = build_sim_world(workpiece, profile)
+    config, sim_world = build_sim_world(workpiece, profile, arm)
     return config, start_configuration(sim_world, start)

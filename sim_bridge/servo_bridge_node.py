@@ -76,8 +76,8 @@ def _scenario_world(values: dict[str, Any]) -> tuple[Any, Any, np.ndarray, int]:
     from sim_bridge.scene import initial_world, load_scene, scene_profile
 
     scene = load_scene(values['scenario'])
-    profile = scene_profile(values['profile'] or scene.profile, scene.workpiece)
-    world, q0 = initial_world(scene.workpiece, scene.start, profile)
+    profile = scene_profile(values['profile'] or scene.profile, scene.workpiece, scene.arm)
+    world, q0 = initial_world(scene.workpiece, scene.start, profile, scene.arm)
     if values['q_initial']:
         q0 = np.array(values['q_initial'], dtype=float)
     seed = scene.seed if values['seed'] < 0 else values['seed']

@@ -20,7 +20,7 @@ from dobhsmic.core.calibration import calibration_table
 from dobhsmic.core.errors import ConfigError, require
 from dobhsmic.core.ripple import ripple_cycles_per_rad
 from sim_bridge.scene import build_sim_world, start_configuration
-from sim_experiments.models import nominal_urdf
+from sim_experiments.models import model_dynamics
 from sim_experiments.planned_path import PlannedPath
 from sim_experiments.result import RunResult
 from sim_experiments.scenario import CONTROL_DT_S, Scenario
@@ -52,14 +52,10 @@ def scenario_ripple_cycles_per_rad(scenario: Scenario) -> Array | None:
     Returns:
         ``w`` per joint (6,), or None when the order is 0 (no ripple model).
     """
-    from dobhsmic.core.dynamics import read_transmissions
-
     order = scenario.observer.calibration_ripple_order
     if order <= 0:
         return None
-    ratio, _ = read_transmissions(nominal_urdf(scenario.profile, scenario.observer.model),
-                                  [f'joint_{i}' for i in range(1, 7)])
-    return ripple_cycles_per_rad(order, ratio)
+    return ripple_cycles_per_rad(order, model_dynamics(scenario).reduction_ratio)
 
 
 def lifted_run_table(run: RunResult, lift_m: float, smoothing_s: float, gain_per_s: float,
@@ -77,18 +73,19 @@ def lifted_run_table(run: RunResult, lift_m: float, smoothing_s: float, gain_per
         ripple_cycles_per_rad: Ripple harmonic per joint radian (6,), or None.
 
     Returns:
-        ``(q_samples_rad (M, 6), tau_nm (M, 6))``.
+        ``(q_samples_rad (M, n), tau_nm (M, n))``.
     """
     from sim_bridge.world import solve_ik
 
     series = run.series
     scn = run.scenario
-    _, world = build_sim_world(scn.workpiece, scenario_profile(scn))
+    _, world = build_sim_world(scn.workpiece, scenario_profile(scn), scn.arm)
     q_seed = start_configuration(world, scn.start, 0.0,
                                  np.asarray(series['q'][0], dtype=np.float64))
 
     def solve(target: Array, seed: Array) -> Array:
-        return np.asarray(solve_ik(world.model, world.tool_site, target, seed))
+        return np.asarray(solve_ik(world.model, world.tool_site, target,
+                                   world.hold_qpos(seed), n=world.n))
 
     return calibration_table(
         np.asarray(series['q'], dtype=np.float64), np.asarray(series['observer_r']),
@@ -148,7 +145,8 @@ def free_space_calibration(scenario: Scenario, planned: PlannedPath | None = Non
         gain = obs.calibration_gain_per_s
         cal = scenario.replace(controller__type='none', observer__free_space_calibration=False,
                                observer__compensation_file=None,
-                               observer__k_i=(gain,) * 6, planning__enabled=False)
+                               observer__k_i=(gain,) * model_dynamics(scenario).n,
+                               planning__enabled=False)
         noise_seed = scenario.seed + obs.calibration_noise_seed_offset
         run = run_experiment(cal, out_dir, progress=progress, plots=False, bag=False,
                              planned=planned, lift_m=obs.calibration_lift_m,

@@ -9,6 +9,7 @@ both build the same pipeline.
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 from typing import Any
 
@@ -17,6 +18,7 @@ from numpy.typing import NDArray
 
 from dobhsmic.core.errors import ConfigError, require
 from dobhsmic.core.paths import share_file
+from sim_bridge.scene import DEFAULT_ARM
 from sim_experiments.scenario import CONTROL_DT_S, Scenario
 
 Array = NDArray[np.float64]
@@ -25,22 +27,29 @@ COMPENSATION_KINDS = ('none', 'free_space_calibration', 'iterative_ft',
                       'calibrated_iterative_ft', 'file', 'given')
 
 
-def nominal_urdf(profile_name: str, model: str = 'nominal') -> Path:
-    """URDF of the observer/controller model for a profile.
+def nominal_urdf(profile_name: str, model: str = 'nominal', arm: str = DEFAULT_ARM) -> Path:
+    """URDF of the observer/controller model for a profile (and arm).
 
-    ``'true'`` (or a profile whose nominal model equals the true one, such as ``ideal``) gives
-    ``description/rb03a1_like.urdf``; otherwise ``description/rb03a1_like_nominal_<name>.urdf``
-    (shipped for ``paper_like``), generated into ``results/description/`` when missing.
+    RB03A1-like arm: ``'true'`` (or a profile whose nominal model equals the true one, such as
+    ``ideal``) gives ``description/rb03a1_like.urdf``; otherwise
+    ``description/rb03a1_like_nominal_<name>.urdf`` (shipped for ``paper_like``), generated
+    into ``results/description/`` when missing. A URDF arm (``config/arms/<arm>.yaml``):
+    its URDF with the tool, perturbed by the arm-scaled profile
+    (:func:`sim_bridge.urdf_nominal.nominal_urdf`), written to
+    ``results/description/<arm>_<nominal_name|true>.urdf``.
 
     Args:
         profile_name: Profile name or YAML path.
         model: ``'nominal'`` or ``'true'``.
+        arm: The arm.
 
     Returns:
         The URDF path.
     """
     from dobhsmic.core import description
 
+    if arm != DEFAULT_ARM:
+        return _arm_urdf(profile_name, model, arm)
     if model == 'true':
         return share_file('description/rb03a1_like.urdf')
     pert = description.load_profile_perturbation(profile_name)
@@ -57,6 +66,52 @@ def nominal_urdf(profile_name: str, model: str = 'nominal') -> Path:
         spec = description.nominal_spec(description.load_spec(), pert)
         out.write_text(description.generate_urdf(spec), encoding='utf-8')
         return out
+
+
+def _arm_urdf(profile_name: str, model: str, arm: str) -> Path:
+    """The nominal (or true) URDF of a URDF arm, written under ``results/description``."""
+    from sim_bridge.arm import load_sim_arm
+    from sim_bridge.profile import SimProfile
+    from sim_bridge.urdf_nominal import nominal_urdf as perturbed_urdf
+
+    sim_arm = load_sim_arm(arm)
+    require(sim_arm.urdf_true is not None, ConfigError,
+            f'arm {arm!r}: expected a URDF arm (simulation.builder: urdf), got builder '
+            f'{sim_arm.builder!r}')
+    if model == 'true':
+        text, stem = str(sim_arm.urdf_true), 'true'
+    else:
+        profile = sim_arm.scale_profile(SimProfile.load(profile_name))
+        text, stem = perturbed_urdf(sim_arm, profile.nominal_model), Path(profile_name).stem
+    out = Path('results/description') / f'{sim_arm.name}_nominal_{stem}.urdf'
+    out.parent.mkdir(parents=True, exist_ok=True)
+    if not out.exists() or out.read_text(encoding='utf-8') != text:
+        out.write_text(text, encoding='utf-8')
+    return out
+
+
+def model_dynamics(scenario: Scenario) -> Any:
+    """A fresh :class:`RobotDynamics` of the scenario's observer/controller model.
+
+    The RB03A1-like arm: :meth:`RobotDynamics.from_urdf` of :func:`nominal_urdf`; a URDF arm:
+    :func:`dobhsmic.core.robot_model.build_robot_model` of it with the arm YAML (joints,
+    frames, drive data; the URDF carries the tool already).
+    """
+    from dobhsmic.core.dynamics import RobotDynamics
+
+    urdf = nominal_urdf(scenario.profile, scenario.observer.model, scenario.arm)
+    if scenario.arm == DEFAULT_ARM:
+        return RobotDynamics.from_urdf(urdf)
+    return model_of_arm(scenario.arm, urdf).dynamics()
+
+
+def model_of_arm(arm: str, urdf: str | Path) -> Any:
+    """The :class:`RobotModel` of an arm's (nominal) URDF file."""
+    from dobhsmic.core.robot_model import build_robot_model
+    from sim_bridge.arm import load_sim_arm
+
+    config = dataclasses.replace(load_sim_arm(arm).config, tool_mount=None)
+    return build_robot_model(str(urdf), config)
 
 
 def nominal_friction(profile: Any, model: str = 'nominal') -> Any:
@@ -142,9 +197,7 @@ def observer_variant(scenario: Scenario, compensation_kind: str,
 
 def observer_dynamics(scenario: Scenario) -> Any:
     """The observer's :class:`RobotDynamics` (nominal URDF of the scenario's profile)."""
-    from dobhsmic.core.dynamics import RobotDynamics
-
-    return RobotDynamics.from_urdf(nominal_urdf(scenario.profile, scenario.observer.model))
+    return model_dynamics(scenario)
 
 
 def controller_config(scenario: Scenario, controller_type: str | None = None,
@@ -175,15 +228,25 @@ def controller_config(scenario: Scenario, controller_type: str | None = None,
 
 
 def observer_gains(scenario: Scenario) -> Array:
-    """K_I of the observer (6,), 1/s.
+    """K_I of the observer (n,), 1/s.
 
-    ``observer.k_i``, else ``observer.gain_set`` (default: the controller's gain set; a set
-    without an observer section falls back to ``paper``).
+    ``observer.k_i`` (one per joint of the arm), else ``observer.gain_set`` (default: the
+    controller's gain set; a set without an observer section falls back to ``paper``). A gain
+    set's six values are the RB03A1-like arm's; another arm's joint ``j`` takes that of RB03A1
+    joint ``reference_joint[j]`` (``simulation.profile_scaling`` of the arm YAML).
     """
-    from dobhsmic.core.config import load_gain_set
+    from sim_bridge.arm import load_sim_arm
 
     if scenario.observer.k_i is not None:
         return np.asarray(scenario.observer.k_i, dtype=np.float64)
+    return np.asarray(_gain_set_k_i(scenario)[list(load_sim_arm(scenario.arm).reference_joint)],
+                      dtype=np.float64)
+
+
+def _gain_set_k_i(scenario: Scenario) -> Array:
+    """The six K_I of the scenario's gain set (the RB03A1-like arm's joints)."""
+    from dobhsmic.core.config import load_gain_set
+
     gains = load_gain_set(scenario.observer.gain_set or scenario.controller.gain_set)
     if gains.observer_k_i is None:
         gains = load_gain_set('paper')

@@ -37,6 +37,7 @@ from sim_experiments.models import (
     controller_config,
     default_trajectory,
     load_compensation,
+    model_dynamics,
     nominal_urdf,
     observer_friction,
     observer_gain_label,
@@ -53,9 +54,11 @@ from sim_experiments.world import scenario_profile
 
 Array = NDArray[np.float64]
 
-SERIES_6 = ('q', 'dq', 'tau', 'q_true', 'observer_wrench', 'naive_wrench', 'observer_r',
-            'tau_compensation', 'ft_raw', 'sensor_tool0', 'contact_tool0', 'command', 's', 'z')
-"""The recorded series with 6 columns (one row per cycle)."""
+SERIES_JOINTS = ('q', 'dq', 'tau', 'q_true', 'observer_r', 'tau_compensation', 'command')
+"""The recorded series with one column per joint (one row per cycle)."""
+SERIES_6 = ('observer_wrench', 'naive_wrench', 'ft_raw', 'sensor_tool0', 'contact_tool0', 's',
+            'z')
+"""The recorded series with 6 columns (wrenches, twists; one row per cycle)."""
 
 
 @dataclass
@@ -89,7 +92,7 @@ def _start_simulator(scenario: Scenario, profile: Any, lift_m: float,
     """The simulated robot at the scenario's start pose (``lift_m`` higher) and ``q0``."""
     from sim_bridge.simulator import SimulatedRobot
 
-    _, sim_world = build_sim_world(scenario.workpiece, profile)
+    _, sim_world = build_sim_world(scenario.workpiece, profile, scenario.arm)
     q0 = start_configuration(sim_world, scenario.start, lift_m)
     sim = SimulatedRobot(sim_world, profile, seed=scenario.seed, q_initial=q0)
     if noise_seed is not None and noise_seed != scenario.seed:
@@ -140,9 +143,17 @@ def _observer_compensation(scenario: Scenario, out: Path | None, progress: bool,
     return comp
 
 
-def _allocate_series(n: int) -> dict[str, NDArray[Any]]:
+def _ft_sensor_frame(scenario: Scenario) -> str:
+    """The F/T sensor frame of the scenario's arm (``ft_sensor`` for the shipped arms)."""
+    from sim_bridge.arm import load_sim_arm
+
+    return load_sim_arm(scenario.arm).config.ft_sensor_frame or 'ft_sensor'
+
+
+def _allocate_series(n: int, n_joints: int) -> dict[str, NDArray[Any]]:
     """Zeroed arrays of every recorded series for ``n`` cycles (``run_experiment``)."""
     rec: dict[str, NDArray[Any]] = {name: np.zeros((n, 6)) for name in SERIES_6}
+    rec.update({name: np.zeros((n, n_joints)) for name in SERIES_JOINTS})
     rec['t_s'] = np.zeros(n)
     rec['force_error_n'] = np.zeros(n)
     rec['phase'] = np.zeros(n)
@@ -170,17 +181,18 @@ def _record_controller(rec: dict[str, NDArray[Any]], k: int, output: Any,
 
 
 def _run_cycles(scenario: Scenario, sim: Any, observer: Any, pipeline: Any, fk_model: Any,
-                n: int, bar: Progress) -> dict[str, NDArray[Any]]:
+                n: int, bar: Progress, frames: tuple[str, str] = ('tool0', 'ft_sensor'),
+                ) -> dict[str, NDArray[Any]]:
     """The closed loop, cycle by cycle (module docstring); every signal recorded."""
     import pinocchio as pin
 
     from dobhsmic.core.ft_sensor import FtSensorAdapter
 
     adapter = FtSensorAdapter()
-    rec = _allocate_series(n)
+    rec = _allocate_series(n, fk_model.nv)
     fk_data = fk_model.createData()
-    tool_id = fk_model.getFrameId('tool0')
-    sensor_id = fk_model.getFrameId('ft_sensor')
+    tool_id = fk_model.getFrameId(frames[0])
+    sensor_id = fk_model.getFrameId(frames[1])
     use_sensor = scenario.controller.force_source == 'sensor'
     kind = scenario.controller.type
     signals = sim.signals()
@@ -317,7 +329,6 @@ def run_experiment(scenario: Scenario, out_dir: str | Path | None, progress: boo
     Returns:
         The :class:`RunResult`.
     """
-    from dobhsmic.core.dynamics import RobotDynamics
     from dobhsmic.core.metrics import filtered_sensor
     from dobhsmic.core.observer import MomentumObserver, ObserverConfig
     from dobhsmic.core.pipeline import build_pipeline
@@ -326,9 +337,9 @@ def run_experiment(scenario: Scenario, out_dir: str | Path | None, progress: boo
     wall0 = time.perf_counter()
     profile = scenario_profile(scenario)
     sim, q0 = _start_simulator(scenario, profile, lift_m, noise_seed)
-    urdf = nominal_urdf(scenario.profile, scenario.observer.model)
-    obs_dyn = RobotDynamics.from_urdf(urdf)
-    ctrl_dyn = RobotDynamics.from_urdf(urdf)
+    urdf = nominal_urdf(scenario.profile, scenario.observer.model, scenario.arm)
+    obs_dyn = model_dynamics(scenario)
+    ctrl_dyn = model_dynamics(scenario)
     cfg = controller_config(scenario)
     trajectory, planned = _reference_trajectory(scenario, ctrl_dyn.frame_pose(q0), out,
                                                 progress, planned, trajectory, lift_m)
@@ -344,7 +355,8 @@ def run_experiment(scenario: Scenario, out_dir: str | Path | None, progress: boo
     n = int(round(t_end / CONTROL_DT_S)) + 1
     bar = Progress(label or f'{scenario.name} seed {scenario.seed}', motion_end,
                    enabled=progress)
-    rec = _run_cycles(scenario, sim, observer, pipeline, obs_dyn.model, n, bar)
+    frames = (obs_dyn.tool_frame, _ft_sensor_frame(scenario))
+    rec = _run_cycles(scenario, sim, observer, pipeline, obs_dyn.model, n, bar, frames)
     bar.close(t_end)
     rec['sensor_filtered_tool0'] = filtered_sensor(rec['t_s'], rec['sensor_tool0'])
     wall = time.perf_counter() - wall0

@@ -19,7 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from dobhsmic.core.errors import ConfigError, describe, require
-from sim_bridge.scene import DEFAULT_PROFILE, DEFAULT_SEED, StartSpec, WorkpieceSpec
+from sim_bridge.scene import DEFAULT_ARM, DEFAULT_PROFILE, DEFAULT_SEED, StartSpec, WorkpieceSpec
 
 Array = NDArray[np.float64]
 
@@ -288,6 +288,8 @@ class Scenario:
     Attributes:
         name: Scenario name (``exp1`` .. ``exp4``).
         description: One line for humans.
+        arm: The simulated arm (``config/arms/<name>.yaml``; the scenarios are written for
+            the RB03A1-like arm and the arm's ``cell_offset_m`` places them in its reach).
         profile: Simulation profile name or path (DESIGN.md section 7).
         seed: The one seed of every random draw.
         workpiece: The workpiece.
@@ -304,6 +306,7 @@ class Scenario:
 
     name: str
     description: str = ''
+    arm: str = DEFAULT_ARM
     profile: str = DEFAULT_PROFILE
     seed: int = DEFAULT_SEED
     workpiece: WorkpieceSpec = field(default_factory=WorkpieceSpec)

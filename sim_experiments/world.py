@@ -24,7 +24,7 @@ def scenario_profile(scenario: Scenario, name: str | None = None) -> Any:
         A ``SimProfile``; ``workpiece.stiffness_n_m`` / ``workpiece.friction_coefficient``
         replace the profile's contact values when set.
     """
-    return scene_profile(name or scenario.profile, scenario.workpiece)
+    return scene_profile(name or scenario.profile, scenario.workpiece, scenario.arm)
 
 
 def build_world(scenario: Scenario, profile: Any = None) -> tuple[Any, Array]:
@@ -42,4 +42,4 @@ def build_world(scenario: Scenario, profile: Any = None) -> tuple[Any, Array]:
         ``(WorldConfig, q_initial_rad)``.
     """
     prof = scenario_profile(scenario) if profile is None else profile
-    return initial_world(scenario.workpiece, scenario.start, prof)
+    return initial_world(scenario.workpiece, scenario.start, prof, scenario.arm)

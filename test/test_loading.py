@@ -57,7 +57,7 @@ def test_overrides_are_deep_merged_and_typed() -> None:
 
 @pytest.mark.parametrize(('override', 'message'), [
     ('controller.desired_forc_n=-60', 'expected one of type, force_source, desired_force_n'),
-    ('bogus=1', 'expected one of name, description, profile'),
+    ('bogus=1', 'expected one of name, description, arm, profile'),
     ('controller.desired_force_n=abc', 'expected a finite number'),
     ('controller.desired_force_n=20', 'expected -200 <= value <= 0'),
     ('seed=1.5', 'expected an integer'),

@@ -38,10 +38,10 @@ def test_mujoco_world_equals_the_pinocchio_model(arm: str) -> None:
 @pytest.mark.parametrize('arm', URDF_ARMS)
 def test_contact_is_20_kn_per_m_in_the_arms_reach(arm: str) -> None:
     sim_arm = load_sim_arm(arm)
-    piece = sim_arm.scenario['workpiece']
-    x, y = sim_arm.scenario['start']['tool_xy_m']
-    config = WorldConfig(PlanarWorkpiece(surface_height_m=piece['height_m'],
-                                         centre_xy_m=tuple(piece['centre_xy_m'])), arm=arm)
+    dx, dy, dz = sim_arm.cell_offset_m             # exp3's cell moved into the arm's reach
+    x, y = 0.30 + dx, -0.05 + dy
+    config = WorldConfig(PlanarWorkpiece(surface_height_m=0.25 + dz,
+                                         centre_xy_m=(0.40 + dx, dy)), arm=arm)
     profile = SimProfile.load('ideal')
     world = build_world(config, profile)
     q0 = world.contact_pose(x, y, 0.002)
@@ -108,3 +108,19 @@ def test_nominal_urdf_applies_the_profiles_perturbation() -> None:
     assert nom_model.inertias[6].mass == pytest.approx(
         wrist * nominal.link_mass_scale[5] + nominal.tool_mass_kg, rel=1e-12)
     assert nominal.tool_mass_kg == pytest.approx(0.42)
+
+
+def test_a_scenario_on_another_arm_is_placed_in_its_reach() -> None:
+    """``arm: ur5`` moves exp3's cell by the arm's cell_offset_m; RB03A1 stays as written."""
+    from sim_bridge.scene import initial_world, load_scene, scene_profile
+
+    scene = load_scene('exp3')
+    assert scene.arm == 'rb03a1_like'
+    for arm, expected_xyz in (('rb03a1_like', (0.30, -0.05, 0.25 - 0.0015)),
+                              ('ur5', (0.30, 0.25, 0.10 - 0.0015))):
+        profile = scene_profile(scene.profile, scene.workpiece, arm)
+        assert profile.arm == ('' if arm == 'rb03a1_like' else arm)
+        config, q0 = initial_world(scene.workpiece, scene.start, profile, arm)
+        world = build_world(config, profile)
+        np.testing.assert_allclose(world.tool_pose(q0)[:3, 3], expected_xyz, atol=1e-9)
+        assert config.workpiece.surface_height_m == pytest.approx(expected_xyz[2] + 0.0015)

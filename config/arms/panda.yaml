@@ -31,6 +31,6 @@ simulation:
     # joints 5-7 wrist -> RB03A1 joints 1, 2, 1, 3, 4, 5, 6.
     reference_joint: [0, 1, 0, 2, 3, 4, 5]
     rule: effort_ratio            # torque numbers x effort_limit / RB03A1 max torque
-  scenario:
-    workpiece: {height_m: 0.15, centre_xy_m: [0.45, 0.0]}
-    start: {tool_xy_m: [0.35, 0.0]}
+  # The scenarios' cell moved into the Panda's reach: exp3 starts at (0.35, 0.0) on a plate
+  # at z = 0.15 m.
+  cell_offset_m: [0.05, 0.05, -0.10]

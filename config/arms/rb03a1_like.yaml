@@ -17,4 +17,4 @@ simulation:
   profile_scaling:
     reference_joint: [0, 1, 2, 3, 4, 5]
     rule: none
-  scenario: {}      # the scenarios are written for this arm
+  cell_offset_m: [0.0, 0.0, 0.0]   # the scenarios are written for this arm

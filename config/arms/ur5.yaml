@@ -30,6 +30,6 @@ simulation:
     # shoulder pan, shoulder lift, elbow -> RB03A1 joints 1-3; wrists 1-3 -> joints 4-6.
     reference_joint: [0, 1, 2, 3, 4, 5]
     rule: effort_ratio            # torque numbers x effort_limit / RB03A1 max torque
-  scenario:                       # exp1-4 placed in the UR5's reach
-    workpiece: {height_m: 0.10, centre_xy_m: [0.40, 0.25]}
-    start: {tool_xy_m: [0.30, 0.25]}
+  # The scenarios' cell (written for the RB03A1-like arm) moved into the UR5's reach: exp3
+  # starts at (0.30, 0.25) on a plate at z = 0.10 m.
+  cell_offset_m: [0.0, 0.30, -0.15]

@@ -45,8 +45,8 @@ def smoothed_residual(q_rad: Array, r_nm: Array, *, smoothing_s: float, gain_per
     """The calibration residual without its start transient, ripple and noise.
 
     Args:
-        q_rad: Joint positions of the lifted run (M, 6), rad.
-        r_nm: Observer residual of the lifted run (M, 6), N m.
+        q_rad: Joint positions of the lifted run (M, n), rad.
+        r_nm: Observer residual of the lifted run (M, n), N m.
         smoothing_s: Length of the centred moving average, s.
         gain_per_s: K_I of the lifted run's observer (all joints), 1/s.
         dt_s: Control period, s.
@@ -54,7 +54,7 @@ def smoothed_residual(q_rad: Array, r_nm: Array, *, smoothing_s: float, gain_per
             ripple model).
 
     Returns:
-        ``(r_smoothed (M, 6), ripple coef (6, 2) or None)``.
+        ``(r_smoothed (M, n), ripple coef (n, 2) or None)``.
     """
     r = np.asarray(r_nm, dtype=np.float64).copy()
     k_settle = min(int(math.ceil(SETTLE_TIME_CONSTANTS / gain_per_s / dt_s)), len(r) - 1)
@@ -91,10 +91,10 @@ def contact_configurations(tool_position_m: Array, tool_rotation: Array,
         q_seed: Contact configuration at the start of the path (first seed).
 
     Returns:
-        ``q (len(idx), 6)``, rad.
+        ``q (len(idx), n)``, rad.
     """
-    q_c = np.zeros((len(idx), 6))
     seed = np.asarray(q_seed, dtype=np.float64)
+    q_c = np.zeros((len(idx), seed.size))
     for j, k in enumerate(idx):
         target = np.eye(4)
         target[:3, :3] = tool_rotation[k]
@@ -117,8 +117,8 @@ def calibration_table(q_rad: Array, r_nm: Array, tool_position_m: Array, tool_ro
     smoothed residual, plus the identified ripple evaluated there (module docstring).
 
     Args:
-        q_rad: Joint positions of the lifted run (M, 6), rad.
-        r_nm: Observer residual of the lifted run (M, 6), N m.
+        q_rad: Joint positions of the lifted run (M, n), rad.
+        r_nm: Observer residual of the lifted run (M, n), N m.
         tool_position_m: tool0 positions of the lifted run (M, 3), m.
         tool_rotation: ``base_R_tool0`` of the lifted run (M, 3, 3).
         lift_m: Its height above the contact path, m.
@@ -132,7 +132,7 @@ def calibration_table(q_rad: Array, r_nm: Array, tool_position_m: Array, tool_ro
             motor revolution times reduction ratio), or None (no ripple model).
 
     Returns:
-        ``(q_samples_rad (K, 6), tau_nm (K, 6))``.
+        ``(q_samples_rad (K, n), tau_nm (K, n))``.
     """
     q_lift = np.asarray(q_rad, dtype=np.float64)
     r, coef = smoothed_residual(q_lift, r_nm, smoothing_s=smoothing_s, gain_per_s=gain_per_s,
