@@ -13,6 +13,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from dobhsmic.core.errors import InputError
 from dobhsmic.core.jacobian_inverse import JacobianInverse
+from dobhsmic.core.small_math import cartesian_matrices_into
 
 Array = NDArray[np.float64]
 
@@ -46,7 +47,9 @@ class CartesianDynamics:
 
     Built by :meth:`RobotDynamics.cartesian` (or :meth:`RobotDynamics.cartesian_from_terms`)
     from one :class:`JointTerms` and one :class:`JacobianInverse`: ``M_x`` and ``C_x`` on
-    construction, ``G_x``, ``F_f`` and the singular-value diagnostics on first access.
+    construction (one compiled kernel,
+    :func:`dobhsmic.core.small_math.cartesian_matrices_into`), ``G_x``, ``F_f`` and the
+    singular-value diagnostics on first access.
     Read-only by convention.
 
     Attributes:
@@ -63,10 +66,11 @@ class CartesianDynamics:
                              'one without')
         self._terms = terms
         self._inverse = inverse
-        inv, inv_t = inverse.J_inv, inverse.J_inv_T
-        m_j_inv = terms.M.dot(inv)
-        self.M_x: Array = inv_t.dot(m_j_inv)
-        self.C_x: Array = inv_t.dot(terms.C_r - m_j_inv.dot(terms.J_dot)).dot(inv)
+        n = terms.M.shape[0]
+        self.M_x: Array = np.empty((6, 6))
+        self.C_x: Array = np.empty((6, 6))
+        cartesian_matrices_into(terms.M, terms.C_r, terms.J_dot, inverse.J_inv,
+                                np.empty((n, 12 + n)), self.M_x, self.C_x)
         self._G_x: Array | None = None
         self._F_f: Array | None = None
         self._tau_f = friction_torque_nm
