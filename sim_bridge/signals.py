@@ -145,17 +145,6 @@ class SignalModel:
         """Set the ripple phases (n values, rad)."""
         self.params[4 * self.n:] = np.asarray(phase_rad, dtype=np.float64).reshape(self.n)
 
-    # The experiment harness's noise re-seeding (``_reseed_noise``) writes ``_phase`` after
-    # ``reset``; an alias of ``ripple_phase_rad`` until it calls
-    # ``reset(seed, keep_ripple_phase=True)`` (being moved to its own package now).
-    @property
-    def _phase(self) -> list[float]:
-        return self.ripple_phase_rad.tolist()  # type: ignore[no-any-return]
-
-    @_phase.setter
-    def _phase(self, phase_rad: ArrayLike) -> None:
-        self.ripple_phase_rad = phase_rad
-
     @property
     def ft_noise_active(self) -> bool:
         """The F/T sensor has noise."""

@@ -77,14 +77,7 @@ def _reseed_noise(sim: Any, noise_seed: int) -> None:
     The ripple phase is a property of the robot's motors (drawn from the scenario's seed);
     the calibration run must see the same robot but independent noise.
     """
-    model = sim.signal_model
-    require(hasattr(model, 'ripple_phase_rad') and hasattr(model, '_phase'), ConfigError,
-            'noise_seed: expected sim_bridge.signals.SignalModel with ripple_phase_rad, got '
-            f'{type(model).__name__}')
-    phase = np.array(model.ripple_phase_rad, dtype=np.float64)
-    model.reset(int(noise_seed))
-    model.ripple_phase_rad = phase
-    model._phase = phase.tolist()  # noqa: SLF001 - the per-cycle copy of ripple_phase_rad
+    sim.signal_model.reset(int(noise_seed), keep_ripple_phase=True)
 
 
 def _start_simulator(scenario: Scenario, profile: Any, lift_m: float,

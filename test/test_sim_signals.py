@@ -138,3 +138,19 @@ def test_ideal_profile_is_noise_free() -> None:
     assert np.array_equal(r['dq_rad_s'], r['dq_true'])
     assert np.array_equal(r['tau_nm'], r['tau_drive_nm'])
     assert np.array_equal(r['ft_wrench_sensor'], r['ft_wrench_sensor_true'])
+
+
+def test_reseeding_noise_keeps_the_ripple_phase() -> None:
+    """reset(seed, keep_ripple_phase=True): the motors' phases stay, the noise is seed's."""
+    from sim_bridge.signals import SignalModel
+
+    p = SimProfile.load('paper_like')
+    ratio = np.array([100.0, 100.0, 100.0, 80.0, 80.0, 50.0])
+    model = SignalModel(p.signals, p.ft_sensor, ratio, seed=1)
+    fresh = SignalModel(p.signals, p.ft_sensor, ratio, seed=9)
+    phase = model.ripple_phase_rad
+    model.reset(9, keep_ripple_phase=True)
+    np.testing.assert_array_equal(model.ripple_phase_rad, phase)
+    assert not np.array_equal(fresh.ripple_phase_rad, phase)
+    for name in ('noise_torque', 'noise_velocity', 'noise_ft'):
+        np.testing.assert_array_equal(getattr(model, name), getattr(fresh, name))
