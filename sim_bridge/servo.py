@@ -260,7 +260,7 @@ class CascadeServo:
         return np.asarray(np.clip(tau, -self.tau_max_nm, self.tau_max_nm))
 
 
-@njit
+@njit('void(float64[::1], float64[::1], int64)')
 def servo_update_ctrl(params: Array, state: Array, substeps: int) -> None:
     """``ctrl = Kv Kp q_applied + Kv v_ff + T_I`` and the interpolated per-step controls.
 
@@ -289,7 +289,7 @@ def servo_update_ctrl(params: Array, state: Array, substeps: int) -> None:
                 state[steps + j * n + i] = c
 
 
-@njit
+@njit('int64(float64[::1], float64[::1], int64[::1], float64[:], int64, int64)')
 def servo_command(params: Array, state: Array, counters: Array, q_command: Array,
                   substeps: int, delay_cycles: int) -> int:
     """Clamp, queue and apply one command; update ``v_ff`` and the controls (kernel).
@@ -335,7 +335,7 @@ def servo_command(params: Array, state: Array, counters: Array, q_command: Array
     return clamped
 
 
-@njit
+@njit('void(float64[::1], float64[::1], float64[:])')
 def servo_integrate(params: Array, state: Array, tau_avg: Array) -> None:
     """``T_I += (T / Ti) (tau_avg - T_I)`` (anti-windup: ``tau_avg`` is the applied torque).
 

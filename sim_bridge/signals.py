@@ -165,7 +165,8 @@ class SignalModel:
                 zip(p[2 * n:3 * n], p[3 * n:4 * n], q, p[4 * n:])]
 
 
-@njit
+@njit('void(float64[::1], float64[::1], float64[::1], float64[::1], float64[::1], '
+      'float64[::1], boolean, boolean, float64[::1], float64[::1], float64[::1])')
 def joint_signals_into(params: Array, q: Array, dq: Array, tau: Array, noise_v: Array,
                        noise_t: Array, quantize: bool, ripple_on: bool, encoder_out: Array,
                        velocity_out: Array, effort_out: Array) -> None:

@@ -133,7 +133,7 @@ class StepKernel:
         self.table = np.array([address(a) for a in self._arrays], dtype=np.int64)
 
 
-@njit
+@njit('void(float64[::1], float64[::1], float64[::1], float64[::1])')
 def friction_into(params: Array, v: Array, slope_out: Array, applied_out: Array) -> None:
     """Linearised true friction at ``v``: slope into ``dof_damping``, the rest applied.
 
@@ -164,7 +164,7 @@ def friction_into(params: Array, v: Array, slope_out: Array, applied_out: Array)
         applied_out[i] = (s - fv) * x - level * th
 
 
-@njit
+@njit('int64(int64[::1], float64[:])')
 def pre_step(table: Any, q_command: Array) -> int:
     """Before the first physics step: command, drive controls, friction (kernel).
 
@@ -194,7 +194,7 @@ def pre_step(table: Any, q_command: Array) -> int:
     return clamped
 
 
-@njit
+@njit('void(int64[::1], int64)')
 def between_steps(table: Any, step: int) -> None:
     """Before physics step ``step`` >= 1: sum the applied torque, set the next control.
 
@@ -213,56 +213,7 @@ def between_steps(table: Any, step: int) -> None:
         ctrl[i] = state[(5 + step) * n + i]
 
 
-@njit
-def post_step(table: Any, out: Array, stepped: bool) -> int:
-    """After the last physics step: drive integrator and every signal into ``out`` (kernel).
-
-    Args:
-        table: :attr:`StepKernel.table`.
-        out: Written: the cycle's output vector (module docstring).
-        stepped: A cycle ran (average torque from the physics steps, integrator advanced);
-            false after a reset (the current actuator force is the drive torque).
-
-    Returns:
-        Bit 0: the tool touches the workpiece; bit 1: the noise block is used up (call
-        :meth:`SignalModel.refill` before the next cycle); the bits from 2 up: the clamp
-        count (``info >> 2``).
-    """
-    cfg = i64_at(table[CONFIG], N_CONFIG)
-    n, sub, delay = cfg[C_N], cfg[C_SUB], cfg[C_DELAY]
-    force = f64_at(table[FORCE], n)
-    work = f64_at(table[WORK], n + N_WORK_EXTRA)
-    tau = out[5 * n + 3 * FT_WIDTH:6 * n + 3 * FT_WIDTH]
-    if stepped:
-        inv_sub = work[n + W_INV_SUB]
-        for i in range(n):
-            total = force[i] if sub == 1 else work[i] + force[i]
-            tau[i] = total * inv_sub
-        state = f64_at(table[SERVO_S], (5 + sub + max(delay, 1)) * n)
-        servo_integrate(f64_at(table[SERVO_P], 4 * n + 3), state, tau)
-    else:
-        for i in range(n):
-            tau[i] = force[i]
-    cursor = i64_at(table[CURSOR], 1)
-    row = cursor[0]
-    in_contact = _wrenches(table, cfg, work, n, row, out)
-    q = f64_at(table[QPOS], n)
-    dq = f64_at(table[QVEL], n)
-    base = 3 * n + 3 * FT_WIDTH
-    for i in range(n):
-        out[base + i] = q[i]
-        out[base + n + i] = dq[i]
-    joint_signals_into(f64_at(table[SIGNAL_P], 5 * n), q, dq, tau,
-                       f64_at(table[NOISE_V], (BLOCK_CYCLES, n))[row],
-                       f64_at(table[NOISE_T], (BLOCK_CYCLES, n))[row],
-                       cfg[C_QUANT] != 0, cfg[C_RIPPLE] != 0, out[0:n], out[n:2 * n],
-                       out[2 * n:3 * n])
-    cursor[0] = row + 1
-    clamps = i64_at(table[SERVO_C], 2)[CLAMPS]
-    return (1 if in_contact else 0) | (2 if row + 1 >= BLOCK_CYCLES else 0) | (clamps << 2)
-
-
-@njit
+@njit('boolean(int64[::1], int64[::1], float64[::1], int64, int64, float64[::1])')
 def _wrenches(table: Any, cfg: Any, work: Array, n: int, row: int, out: Array) -> bool:
     """F/T (raw, noisy, shaft-compensated) and contact wrench into ``out``; in contact?"""
     sd = f64_at(table[SENSOR], cfg[C_NSENSOR])
@@ -312,3 +263,52 @@ def _wrenches(table: Any, cfg: Any, work: Array, n: int, row: int, out: Array) -
     out[contact + 4] = xmat[r + 1] * mx + xmat[r + 4] * my + xmat[r + 7] * mz
     out[contact + 5] = xmat[r + 2] * mx + xmat[r + 5] * my + xmat[r + 8] * mz
     return True
+
+
+@njit('int64(int64[::1], float64[::1], boolean)')
+def post_step(table: Any, out: Array, stepped: bool) -> int:
+    """After the last physics step: drive integrator and every signal into ``out`` (kernel).
+
+    Args:
+        table: :attr:`StepKernel.table`.
+        out: Written: the cycle's output vector (module docstring).
+        stepped: A cycle ran (average torque from the physics steps, integrator advanced);
+            false after a reset (the current actuator force is the drive torque).
+
+    Returns:
+        Bit 0: the tool touches the workpiece; bit 1: the noise block is used up (call
+        :meth:`SignalModel.refill` before the next cycle); the bits from 2 up: the clamp
+        count (``info >> 2``).
+    """
+    cfg = i64_at(table[CONFIG], N_CONFIG)
+    n, sub, delay = cfg[C_N], cfg[C_SUB], cfg[C_DELAY]
+    force = f64_at(table[FORCE], n)
+    work = f64_at(table[WORK], n + N_WORK_EXTRA)
+    tau = out[5 * n + 3 * FT_WIDTH:6 * n + 3 * FT_WIDTH]
+    if stepped:
+        inv_sub = work[n + W_INV_SUB]
+        for i in range(n):
+            total = force[i] if sub == 1 else work[i] + force[i]
+            tau[i] = total * inv_sub
+        state = f64_at(table[SERVO_S], (5 + sub + max(delay, 1)) * n)
+        servo_integrate(f64_at(table[SERVO_P], 4 * n + 3), state, tau)
+    else:
+        for i in range(n):
+            tau[i] = force[i]
+    cursor = i64_at(table[CURSOR], 1)
+    row = cursor[0]
+    in_contact = _wrenches(table, cfg, work, n, row, out)
+    q = f64_at(table[QPOS], n)
+    dq = f64_at(table[QVEL], n)
+    base = 3 * n + 3 * FT_WIDTH
+    for i in range(n):
+        out[base + i] = q[i]
+        out[base + n + i] = dq[i]
+    joint_signals_into(f64_at(table[SIGNAL_P], 5 * n), q, dq, tau,
+                       f64_at(table[NOISE_V], (BLOCK_CYCLES, n))[row],
+                       f64_at(table[NOISE_T], (BLOCK_CYCLES, n))[row],
+                       cfg[C_QUANT] != 0, cfg[C_RIPPLE] != 0, out[0:n], out[n:2 * n],
+                       out[2 * n:3 * n])
+    cursor[0] = row + 1
+    clamps = i64_at(table[SERVO_C], 2)[CLAMPS]
+    return (1 if in_contact else 0) | (2 if row + 1 >= BLOCK_CYCLES else 0) | (clamps << 2)

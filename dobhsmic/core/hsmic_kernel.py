@@ -74,7 +74,9 @@ def make_kernel_data(stage: Array, d: Array, phi: Array, u: Array, limit: Array,
                            np.zeros(12), np.zeros(WORK_SIZE))
 
 
-@njit
+@njit('int64(float64[:, ::1], float64[::1], float64[::1], float64[::1], float64[:, :], '
+      'float64[:, :], float64[:], float64[:], float64[:], float64[:], float64[:, :], '
+      'float64[:, :], float64, boolean, float64[::1])')
 def hsmic_step(stage: Array, params: Array, state: Array, work: Array, pose_d: Array,
                pose: Array, twist: Array, ref_twist: Array, ref_accel: Array, f_hat: Array,
                m_x: Array, c_x: Array, ramp: float, waiting: bool, out: Array) -> int:

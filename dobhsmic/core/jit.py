@@ -2,8 +2,9 @@
 
 The per-cycle arithmetic of the 1 kHz loop (the simulator step, the observer and controller
 kernels) is written once, as small functions over float64 arrays, and compiled by numba
-(``cache=True``: compiled once per machine into ``__pycache__``, loaded in about 0.1 s
-afterwards). Without numba (or with ``DOBHSMIC_JIT=0``) the same functions run as plain
+with an explicit signature when the module is imported (``cache=True``: compiled once per
+machine into ``__pycache__``, loaded in a fraction of a second afterwards), so no cycle ever
+waits for a compilation. Without numba (or with ``DOBHSMIC_JIT=0``) the same functions run as plain
 Python: identical results, several times slower (a warning says so once per process).
 
 Compilation keeps IEEE semantics (no ``fastmath``, no contraction into fused multiply-adds),
@@ -54,18 +55,25 @@ JIT_ENABLED: bool = _NUMBA is not None
 _warned = False
 
 
-def njit(fn: F) -> F:
-    """Compile ``fn`` with ``numba.njit(cache=True, nogil=True)``, or return it unchanged.
+def njit(signature: str) -> Callable[[F], F]:
+    """Compile with ``numba.njit(signature, cache=True, nogil=True)``, or leave as Python.
+
+    The explicit signature compiles the kernel when its module is imported (from the cache
+    after the first time), never during a control cycle; an argument of another type is
+    refused (``TypeError``) instead of compiled on the fly. Layouts: ``float64[::1]`` is a
+    C-contiguous vector, ``float64[:, :]`` any 2-D layout.
 
     Args:
-        fn: A function of numbers and float64/int64 arrays (numba's nopython subset).
+        signature: numba signature, e.g. ``'int64(float64[::1], float64[:])'``.
 
     Returns:
-        The compiled dispatcher, or ``fn`` itself when numba is unavailable.
+        A decorator: the compiled dispatcher, or the function itself without numba.
     """
-    if _NUMBA is None:
-        return fn
-    return _NUMBA.njit(cache=True, nogil=True)(fn)
+    def decorate(fn: F) -> F:
+        if _NUMBA is None:
+            return fn
+        return _NUMBA.njit(signature, cache=True, nogil=True)(fn)  # type: ignore[no-any-return]
+    return decorate
 
 
 def warn_if_interpreted(what: str) -> None:

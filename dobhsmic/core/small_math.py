@@ -30,7 +30,7 @@ _SMALL_ANGLE = 1e-4
 _NEAR_PI = 1e-2
 
 
-@njit
+@njit('void(float64[:, :], float64[:])')
 def log3_into(r: Array, out: Array) -> None:
     """Rotation vector of the rotation matrix ``r`` (3, 3) into ``out`` (3,), rad.
 
@@ -67,7 +67,7 @@ def log3_into(r: Array, out: Array) -> None:
         out[i] *= sign
 
 
-@njit
+@njit('void(float64[:], float64[:, :])')
 def exp3_into(w: Array, out: Array) -> None:
     """Rotation matrix ``exp([w]x)`` (Rodrigues) of the rotation vector ``w`` (3,) into ``out``.
 
@@ -97,7 +97,7 @@ def exp3_into(w: Array, out: Array) -> None:
     out[2, 1] = b * y * z + a * x
 
 
-@njit
+@njit('boolean(float64[:, :], float64[:, :], float64[:, :], float64[:, :])')
 def spd_solve_into(a: Array, b: Array, work: Array, x: Array) -> bool:
     """Solve ``a x = b`` for a symmetric positive definite ``a`` (Cholesky, upper triangle).
 
@@ -139,7 +139,8 @@ def spd_solve_into(a: Array, b: Array, work: Array, x: Array) -> bool:
     return True
 
 
-@njit
+@njit('void(float64[:, :], float64[:, :], float64[:, :], float64[:, :], float64[:, ::1], '
+      'float64[:, ::1], float64[:, ::1])')
 def cartesian_matrices_into(m: Array, c_r: Array, j_dot: Array, j_inv: Array, work: Array,
                             m_x: Array, c_x: Array) -> None:
     """Eq. 6 matrices ``M_x = J^+T M J^+`` and ``C_x = J^+T (C_r - M J^+ J_dot) J^+``.
