@@ -72,7 +72,7 @@ def njit(signature: str) -> Callable[[F], F]:
     def decorate(fn: F) -> F:
         if _NUMBA is None:
             return fn
-        return _NUMBA.njit(signature, cache=True, nogil=True)(fn)  # type: ignore[no-any-return]
+        return _NUMBA.njit(signature, cache=True, nogil=True)(fn)
     return decorate
 
 
