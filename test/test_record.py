@@ -31,7 +31,9 @@ from std_msgs.msg import Float64MultiArray  # noqa: E402
 from dobhsmic.tools.bag_repair import repair_bag, scan_mcap  # noqa: E402
 
 pytestmark = pytest.mark.ros
-QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+# Deep publisher queues: a loaded machine must not lose messages in the publishers (what
+# is tested is the recorder; its own drops are reported).
+QOS = QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE)
 TOPICS = ['/joint_states', '/disturbance_observer/wrench', '/rec_test/array']
 PERIOD_S = 1e-3
 
@@ -65,10 +67,15 @@ class Traffic:
         self.node.destroy_node()
         self.ctx.try_shutdown()
 
+    def _recorder_matched(self, pub: Any) -> bool:
+        """The recorder (not any other node of this domain) has subscribed."""
+        names = {i.node_name for i in self.node.get_subscriptions_info_by_topic('/joint_states')}
+        return 'dobhsmic_recorder' in names and pub.get_subscription_count() >= 1
+
     def _run(self) -> None:
         js = self.node.create_publisher(JointState, '/joint_states', QOS)
         deadline = time.monotonic() + 60.0
-        while js.get_subscription_count() < 1 and not self._stop.is_set():
+        while not self._recorder_matched(js) and not self._stop.is_set():
             if time.monotonic() > deadline:
                 return  # the test fails on an empty bag
             time.sleep(0.005)

@@ -9,7 +9,8 @@ that keeps everything until ``close()``, this one bounds what a crash can lose:
   its message indexes once it holds ``chunk_size_bytes`` or is ``flush_interval_s`` old
   (checked on every write and by :meth:`BagWriter.flush_if_due`); every chunk is flushed to
   the operating system at once (a SIGKILL then loses at most the open chunk) and fsynced every
-  ``fsync_interval_s`` (a power loss loses at most that much more).
+  ``fsync_interval_s`` by a background thread (a power loss loses at most that much more; a
+  slow disk never stalls the writing thread).
 - ``close()`` writes the summary, the footer and ``metadata.yaml``; a file whose writer died
   before that is made whole again by :func:`dobhsmic.tools.bag_repair.repair_bag`
   (``dobhsmic bag repair BAG``).
@@ -125,7 +126,8 @@ class BagWriter:
         self._channel_records: list[bytes] = []
         self._chunks: list[rec.ChunkInfo] = []
         self._offset = 0
-        self._last_fsync = 0.0
+        self._fsync_thread: threading.Thread | None = None
+        self._fsync_stop = threading.Event()
         self._new_chunk()
 
     # ------------------------------------------------------------------ life cycle
@@ -261,6 +263,7 @@ class BagWriter:
                 self._append(rec.summary_bytes(
                     self._offset, self._schema_records, self._channel_records, self._chunks,
                     (meta_offset, len(meta_record), 'rosbag2'), self.counts, start, end))
+                self._fsync_stop.set()
                 self._sync(force=True)
                 self._file.close()
                 self._closed = True
@@ -315,8 +318,19 @@ class BagWriter:
         self._offset += len(data)
 
     def _sync(self, force: bool = False) -> None:
+        """Hand the written bytes to the OS; fsync now (``force``) or leave it to the thread."""
         self._file.flush()
-        now = time.monotonic()
-        if force or now - self._last_fsync >= self.fsync_interval_s:
+        if force:
             os.fsync(self._file.fileno())
-            self._last_fsync = now
+        elif self._fsync_thread is None:
+            self._fsync_thread = threading.Thread(target=self._fsync_loop,
+                                                  name='dobhsmic-bag-fsync', daemon=True)
+            self._fsync_thread.start()
+
+    def _fsync_loop(self) -> None:
+        fd = os.dup(self._file.fileno())  # stays valid however the writer closes its file
+        try:
+            while not self._fsync_stop.wait(self.fsync_interval_s):
+                os.fsync(fd)
+        finally:
+            os.close(fd)

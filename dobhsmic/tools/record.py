@@ -3,18 +3,23 @@
 Written with :class:`dobhsmic.tools.bag_writer.BagWriter`: chunks reach the disk every
 0.25 s, so a SIGKILL loses at most that (``dobhsmic bag repair BAG`` then rebuilds the
 summary and ``metadata.yaml``); Ctrl-C, SIGTERM and SIGHUP finish the bag within
-:data:`STOP_TIMEOUT_S` even while the topics keep publishing (a short bounded drain, then
-the summary is written). Messages are taken with generic ``raw=True`` subscriptions (the
-CDR bytes are written unchanged); the bag timestamp is the receive time in the recorder's
-clock (system time, or ``/clock`` with ``use_sim_time``), the MCAP publish time the sender's
+:data:`STOP_TIMEOUT_S` even while the topics keep publishing (what was sent before the signal
+is drained first, for at most :data:`DRAIN_MAX_S`).
+
+Messages are taken from generic ``raw=True`` subscriptions by the recorder's own loop (no
+executor: about 40 us per message instead of 150 us through ``spin_once``), every queued
+message of every topic per pass, written in receive order with the CDR bytes unchanged. The
+bag timestamp is the middleware's reception time (system time) or, with ``use_sim_time``,
+the latest ``/clock`` received before the message; the MCAP publish time is the sender's
 source timestamp.
 
 Topics are subscribed as early as possible: a topic of the dobhsmic contract
 (:data:`CONTRACT_TOPIC_TYPES`) or given with ``--type`` at once (reliable), before its
 publisher exists, so discovery matches it as the publisher appears; any other topic as soon
-as the graph shows it (polled every :data:`GRAPH_POLL_S`). A reliable subscription that a
-best-effort publisher cannot match is replaced by a best-effort one, as ``ros2 bag record``
-adapts. A bag connection is created at the first message, with the publishers' offered QoS.
+as the graph shows it (polled every :data:`GRAPH_POLL_S`). See
+:class:`dobhsmic.tools.record_topics.TopicSubscriber` for the second subscription that covers
+a slow discovery match and best-effort publishers. A bag connection is created at the first
+message, with the publishers' offered QoS.
 
 The summary printed at the end (:class:`RecordSummary`) gives messages per topic, the bag
 duration, the messages a late subscription missed (the first received message's publisher
@@ -33,6 +38,7 @@ from __future__ import annotations
 
 import argparse
 from dataclasses import dataclass, field
+import faulthandler
 import os
 from pathlib import Path
 import signal
@@ -44,14 +50,23 @@ from typing import Any
 from dobhsmic.core.errors import ConfigError
 from dobhsmic.tools import SignalStop
 from dobhsmic.tools.bag_writer import BagError, BagWriter
-from dobhsmic.tools.record_topics import CONTRACT_TOPIC_TYPES, RESUBSCRIBE_S, TopicSubscriber
+from dobhsmic.tools.record_topics import (
+    CONTRACT_TOPIC_TYPES,
+    RESUBSCRIBE_S,
+    SimClock,
+    TopicSubscriber,
+)
 
 #: The recorder's stop (drain, last chunk, summary, metadata) is bounded by this.
-STOP_TIMEOUT_S = 1.6
+STOP_TIMEOUT_S = 1.7
+#: After the bag is finished, the ROS teardown (node, context) is waited for this long.
+TEARDOWN_S = 5.0
 #: Messages sent before the stop and still queued are taken for at most this long.
-DRAIN_MAX_S = 1.0
-#: A topic with no message for this long counts as drained.
-DRAIN_QUIET_S = 0.05
+DRAIN_MAX_S = 1.2
+#: The drain ends after this many passes in a row found every queue empty.
+DRAIN_EMPTY_PASSES = 5
+#: Sleep between two passes that found nothing, s.
+IDLE_SLEEP_S = 0.001
 #: Graph poll period (missing topics, unmatched subscriptions).
 GRAPH_POLL_S = 0.05
 __all__ = ['CONTRACT_TOPIC_TYPES', 'RecordSummary', 'Recorder', 'main']
@@ -109,7 +124,7 @@ class RecordSummary:
 class Recorder:
     """Records topics into a crash-safe rosbag2 MCAP bag from a background thread.
 
-    The recorder has its own rclpy context, node and executor, so it can run beside other
+    The recorder has its own rclpy context and node, so it can run beside other
     nodes in the same process (tests, ``dobhsmic experiment --ros``).
 
     Args:
@@ -154,6 +169,8 @@ class Recorder:
         self._ready = threading.Event()
         self._error: BaseException | None = None
         self._subs: dict[str, TopicSubscriber] = {}
+        self._clock = SimClock() if use_sim_time else None
+        self._clock_sub: TopicSubscriber | None = None
         self.summary: RecordSummary | None = None
 
     @property
@@ -200,6 +217,11 @@ class Recorder:
             raise self._error
         return dict(self.summary.counts)
 
+    def join(self, timeout_s: float) -> None:
+        """Wait for the ROS thread's teardown (after :meth:`stop`)."""
+        if self._thread is not None:
+            self._thread.join(timeout_s)
+
     def alive(self) -> bool:
         """True while the ROS thread still runs (after a timed-out :meth:`stop`)."""
         return self._thread is not None and self._thread.is_alive()
@@ -226,53 +248,79 @@ class Recorder:
 
     def _run(self) -> None:
         import rclpy
-        from rclpy.executors import SingleThreadedExecutor
-        from rclpy.parameter import Parameter
         from rclpy.signals import SignalHandlerOptions
 
         context = rclpy.Context()
         kwargs: dict[str, Any] = {}
         if self._domain_id is not None:
             kwargs['domain_id'] = self._domain_id
-        node = ex = None
+        node = None
         try:
             rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO,
                        **kwargs)
-            node = rclpy.create_node(
-                self._node_name, context=context,
-                parameter_overrides=[Parameter('use_sim_time', value=self._use_sim_time)])
-            ex = SingleThreadedExecutor(context=context)
-            ex.add_node(node)
+            node = rclpy.create_node(self._node_name, context=context, enable_rosout=False,
+                                     start_parameter_services=False)
+            if self._clock is not None:  # /clock taken first, recorded only when asked
+                self._clock_sub = TopicSubscriber(self.writer, '/clock',
+                                                  CONTRACT_TOPIC_TYPES['/clock'],
+                                                  record='/clock' in self.topics)
+                self._clock_sub.subscribe(node)
+                if '/clock' in self.topics:
+                    self._subs['/clock'] = self._clock_sub
             for topic, type_name in self._known.items():
-                if topic != self._gate:
+                if topic != self._gate and topic not in self._subs:
                     self._add(node, topic, type_name)
             self._ready.set()
-            self._spin(node, ex, context)
-            self._drain(ex, context)
+            self._spin(node, context)
+            self._drain(context)
         except BaseException as exc:  # noqa: BLE001 - reported by stop()
             self._error = exc
         finally:
             self._ready.set()
-            for sub in self._subs.values():
+            self.writer.close()  # the bag first: the ROS teardown can be slow on a loaded host
+            for sub in self._all_subs():
                 sub.destroy(node)
-            self.writer.close()
-            if ex is not None:
-                ex.shutdown(timeout_sec=0.5)
             if node is not None:
                 node.destroy_node()
             context.try_shutdown()
 
+    def _all_subs(self) -> list[TopicSubscriber]:
+        subs = list(self._subs.values())
+        if self._clock_sub is not None and self._clock_sub not in subs:
+            subs.insert(0, self._clock_sub)
+        return subs
+
     def _add(self, node: Any, topic: str, type_name: str, best_effort: bool = False) -> None:
-        clock = node.get_clock() if self._use_sim_time else None
-        sub = TopicSubscriber(self.writer, topic, type_name, clock)
+        sub = TopicSubscriber(self.writer, topic, type_name)
         sub.subscribe(node, best_effort)
         self._subs[topic] = sub
 
-    def _spin(self, node: Any, ex: Any, context: Any) -> None:
+    def _take_pass(self) -> int:
+        """Take every queued message of every topic, write them in receive order.
+
+        Returns:
+            Messages taken.
+        """
+        batch: list[tuple[int, TopicSubscriber, bytes, dict[str, Any]]] = []
+        for sub in self._all_subs():
+            sub.take(batch)
+        batch.sort(key=lambda item: item[0])
+        clock = self._clock
+        for received_ns, sub, data, info in batch:
+            if sub is self._clock_sub and clock is not None:
+                clock.update(data)
+            if sub.recording:
+                sub.record(data, info, received_ns if clock is None else clock.now_ns,
+                           publish_ns=None if clock is not None else info.get(
+                               'source_timestamp'))
+        return len(batch)
+
+    def _spin(self, node: Any, context: Any) -> None:
         gate_deadline = time.monotonic() + self._gate_timeout_s
         next_poll = 0.0
         while not self._stop.is_set() and context.ok():
-            ex.spin_once(timeout_sec=0.02)
+            if not self._take_pass():
+                time.sleep(IDLE_SLEEP_S)
             now = time.monotonic()
             if now < next_poll:
                 continue
@@ -299,21 +347,27 @@ class Recorder:
                     int(i.qos_profile.reliability) == 2 for i in infos)  # BEST_EFFORT
                 self._add(node, topic, graph[topic][0], best_effort)
 
-    def _drain(self, ex: Any, context: Any) -> None:
+    def _drain(self, context: Any) -> None:
         """Take what was sent before the stop and is still queued.
 
-        A topic is drained once a message sent at or after the stop arrived (source
-        timestamps: the same clock on one host) or none arrived for :data:`DRAIN_QUIET_S`;
-        the drain ends when every topic is, or after :data:`DRAIN_MAX_S`.
+        Done when every topic that delivered messages has delivered one sent at or after
+        the stop (source timestamps: one clock on one host), or when
+        :data:`DRAIN_EMPTY_PASSES` passes in a row found every queue empty, or after
+        :data:`DRAIN_MAX_S`. Wall-clock quiet is not a criterion: a recorder descheduled
+        on a loaded machine would end its drain with its queues full.
         """
         stop_ns = time.time_ns()
         end = time.monotonic() + DRAIN_MAX_S
-        while context.ok() and time.monotonic() < end:
-            now = time.monotonic()
-            if all(s.last_source_ns >= stop_ns or now - s.last_receive_s > DRAIN_QUIET_S
-                   for s in self._subs.values()):
+        empty = 0
+        while context.ok() and time.monotonic() < end and empty < DRAIN_EMPTY_PASSES:
+            active = [s for s in self._subs.values() if s.count]
+            if active and all(s.last_source_ns >= stop_ns for s in active):
                 return
-            ex.spin_once(timeout_sec=0.01)
+            if self._take_pass():
+                empty = 0
+            else:
+                empty += 1
+                time.sleep(IDLE_SLEEP_S)
 
 
 class _RecordSignals(SignalStop):
@@ -365,10 +419,15 @@ def main(argv: list[str] | None = None) -> int:
         signals.restore()
     if rec.summary is not None:
         print('\n'.join(rec.summary.lines()), file=sys.stderr, flush=True)
-    if rec.alive():  # the ROS thread is stuck: the bag is closed, leave without its teardown
-        print('dobhsmic record: the ROS thread did not stop in time; bag closed, exiting',
+    if rec.alive():  # the bag is finished; give the ROS teardown (slow when loaded) time
+        rec.join(TEARDOWN_S)
+    if rec.alive():  # stuck: the bag is complete, leave without the teardown
+        print(f'dobhsmic record: the bag is complete but the ROS teardown did not finish in '
+              f'{STOP_TIMEOUT_S + TEARDOWN_S} s; exiting without it. Its stack:',
               file=sys.stderr, flush=True)
-        os._exit(1)
+        faulthandler.dump_traceback(file=sys.stderr, all_threads=True)
+        sys.stderr.flush()
+        os._exit(code)
     return code
 
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from collections import deque
 from dataclasses import dataclass
+import struct
 import time
 from typing import Any
 
@@ -32,6 +33,8 @@ CONTRACT_TOPIC_TYPES: dict[str, str] = {
 }
 #: Queue depth of a recording subscription (messages the recorder may lag behind).
 QOS_DEPTH = 20000
+#: Messages taken from one subscription per pass.
+TAKE_BATCH = 500
 #: A second subscription is added when the first matched nothing this long after the graph
 #: showed a publisher.
 RESUBSCRIBE_S = 0.1
@@ -64,7 +67,7 @@ class TopicSubscriber:
         writer: The open bag.
         topic: Topic name.
         type_name: ``pkg/msg/Type``.
-        clock: Node clock for bag timestamps (sim time), or None for system time.
+        record: Write its messages (False: taken only, e.g. ``/clock`` for sim time).
 
     Attributes:
         count: Messages written.
@@ -76,16 +79,17 @@ class TopicSubscriber:
         last_receive_s: ``time.monotonic()`` of the latest message.
     """
 
-    def __init__(self, writer: BagWriter, topic: str, type_name: str, clock: Any) -> None:
+    def __init__(self, writer: BagWriter, topic: str, type_name: str, *,
+                 record: bool = True) -> None:
         self.writer = writer
         self.topic = topic
         self.type_name = type_name
+        self.recording = record
         self.count = 0
         self.missed_at_start = 0
         self.drops = 0
         self.write_errors = 0
         self.resubscriptions = 0
-        self._clock = clock
         self._conn: BagConnection | None = None
         self._node: Any = None
         self._subs: list[_Subscription] = []
@@ -114,8 +118,9 @@ class TopicSubscriber:
                                       else ReliabilityPolicy.RELIABLE),
                          durability=DurabilityPolicy.VOLATILE)
         self._node = node
+        # Never spun by an executor: the recorder takes the messages itself (:meth:`take`).
         handle = node.create_subscription(import_message_type(self.type_name), self.topic,
-                                          self._on_message, qos, raw=True)
+                                          _never_called, qos, raw=True)
         self._subs.append(_Subscription(handle, time.monotonic(), best_effort))
 
     def destroy(self, node: Any) -> None:
@@ -186,9 +191,34 @@ class TopicSubscriber:
             self._seen_set.discard(self._seen.popleft())
         return False
 
-    def _on_message(self, data: bytes, info: Any) -> None:
-        now_ns = (self._clock.now().nanoseconds if self._clock is not None
-                  else time.time_ns())
+    def take(self, out: list[tuple[int, TopicSubscriber, bytes, dict[str, Any]]]) -> None:
+        """Append ``(receive time ns, self, data, info)`` of every queued message to ``out``.
+
+        At most :data:`TAKE_BATCH` per subscription, so one busy topic cannot starve the
+        others. The receive time is the middleware's reception timestamp (system time).
+        """
+        for sub in self._subs:
+            handle = sub.handle
+            for _ in range(TAKE_BATCH):
+                with handle.handle:
+                    taken = handle.handle.take_message(handle.msg_type, handle.raw)
+                if taken is None:
+                    break
+                data, info = taken
+                received = info.get('received_timestamp')
+                out.append((received if isinstance(received, int) and received > 0
+                            else time.time_ns(), self, data, info))
+
+    def record(self, data: bytes, info: Any, stamp_ns: int,
+               publish_ns: int | None = None) -> None:
+        """Account for and write one message (a duplicate of the other subscription: skip).
+
+        Args:
+            data: Serialized message.
+            info: The middleware's message info.
+            stamp_ns: Bag timestamp.
+            publish_ns: MCAP publish time (default: ``stamp_ns``).
+        """
         seq = info.get('publication_sequence_number')
         source = info.get('source_timestamp')
         self.last_receive_s = time.monotonic()
@@ -201,8 +231,8 @@ class TopicSubscriber:
         try:
             if self._conn is None:
                 self._conn = self._connection()
-            publish_ns = source if self._clock is None and isinstance(source, int) else now_ns
-            self.writer.write(self._conn, now_ns, data, publish_ns)
+            self.writer.write(self._conn, stamp_ns, data,
+                              publish_ns if isinstance(publish_ns, int) else stamp_ns)
         except BagError:
             self.write_errors += 1
             return
@@ -219,3 +249,26 @@ class TopicSubscriber:
         elif last is not None and seq <= last and len(self._subs) == 1:
             self._single_publisher = False  # another or a restarted publisher
         self._last_seq = seq if last is None else max(seq, last)
+
+
+def _never_called(_: Any) -> None:  # pragma: no cover - the recorder takes messages itself
+    raise RuntimeError('expected the recorder to take the messages, got an executor callback')
+
+
+class SimClock:
+    """Sim time from ``/clock`` messages, in receive order (for ``use_sim_time`` bags).
+
+    A message is stamped with the latest ``/clock`` received before it, as a node clock
+    with ``use_sim_time`` would give; 0 before the first ``/clock``.
+    """
+
+    def __init__(self) -> None:
+        self.now_ns = 0
+
+    def update(self, data: bytes) -> None:
+        """Take one serialized ``rosgraph_msgs/msg/Clock`` (CDR: header, sec, nanosec)."""
+        if len(data) < 12:
+            return
+        order = '<' if data[1] == 1 else '>'
+        sec, nanosec = struct.unpack_from(f'{order}iI', data, 4)
+        self.now_ns = sec * 1_000_000_000 + nanosec
