@@ -71,15 +71,16 @@ def write_bag(path: Path, series: Mapping[str, Array], joint_names: Sequence[str
     Returns:
         The bag directory.
     """
-    from rosbags.rosbag2 import StoragePlugin, Writer
     from rosbags.typesys import Stores, get_typestore
+
+    from dobhsmic.tools.bag_writer import BagWriter
 
     if path.exists():
         shutil.rmtree(path) if path.is_dir() else path.unlink()
     store = get_typestore(Stores.ROS2_JAZZY)
     types_ = store.types
     t_s = series['t_s']
-    with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+    with BagWriter(path) as writer:  # crash-safe: chunks on disk every 0.25 s
         conns = {
             TOPIC_JOINT_STATES: writer.add_connection(
                 TOPIC_JOINT_STATES, 'sensor_msgs/msg/JointState', typestore=store),

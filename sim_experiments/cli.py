@@ -7,7 +7,7 @@ Subcommands::
     dobhsmic calibrate SCENARIO.yaml [--set k=v ...] --out FILE.npz
     dobhsmic report [--seeds 0-4] [--quick] [--workers 2]
     dobhsmic describe [--profile NAME]
-    dobhsmic echo|record|analyze|run ...      (dispatched to dobhsmic.tools.<name>.main)
+    dobhsmic echo|record|analyze|bag|run ...      (dispatched to dobhsmic.tools.<name>.main)
 
 User errors (missing files, invalid scenario values) print one line and exit with code 2.
 """
@@ -28,6 +28,7 @@ TOOL_COMMANDS = {
     'echo': 'print messages of a topic as `ros2 topic echo` does',
     'record': 'record topics into a rosbag2 MCAP bag',
     'analyze': 'metrics.json and plots from a recorded bag',
+    'bag': 'repair (like `ros2 bag reindex`) or inspect a bag: bag repair|info BAG',
     'run': 'start the three node processes (bring-up)',
 }
 USAGE_ERROR = 2
