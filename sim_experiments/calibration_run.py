@@ -36,7 +36,8 @@ def _calibration_key(scenario: Scenario, planned: PlannedPath | None) -> tuple[A
     path_key = None if planned is None else (planned.positions_m.shape,
                                              float(np.sum(planned.positions_m)),
                                              float(planned.speed_m_s))
-    return (scenario.profile, scenario.seed, repr(scenario.workpiece), repr(scenario.start),
+    return (scenario.arm, scenario.profile, scenario.seed, repr(scenario.workpiece),
+            repr(scenario.start),
             repr(scenario.motion), obs.model, obs.sign_velocity_rad_s, obs.calibration_lift_m,
             obs.calibration_gain_per_s, obs.calibration_smoothing_s,
             obs.calibration_noise_seed_offset, obs.calibration_ripple_order, path_key)

@@ -149,8 +149,9 @@ class ObserverSpec:
                 f'observer.model: expected one of {", ".join(OBSERVER_MODELS)}, '
                 f'got {self.model!r}')
         if self.k_i is not None:
-            require(len(self.k_i) == 6 and all(v > 0.0 for v in self.k_i), ConfigError,
-                    f'observer.k_i: expected 6 values > 0, got {list(self.k_i)}')
+            require(all(v > 0.0 for v in self.k_i), ConfigError,
+                    f'observer.k_i: expected {len(self.k_i)} values > 0 (one per joint), got '
+                    f'{list(self.k_i)}')
         if self.sign_velocity_rad_s is not None:
             require(0.0 < self.sign_velocity_rad_s <= 0.1, ConfigError,
                     'observer.sign_velocity_rad_s: expected 0 < value <= 0.1 rad/s, got '
@@ -322,6 +323,13 @@ class Scenario:
 
     def __post_init__(self) -> None:
         require(bool(self.name), ConfigError, 'name: expected a non-empty name, got none')
+        if self.observer.k_i is not None:
+            from sim_bridge.arm import load_sim_arm
+
+            n = load_sim_arm(self.arm).n
+            require(len(self.observer.k_i) == n, ConfigError,
+                    f'observer.k_i: expected {n} values > 0 (one per joint of {self.arm}), got '
+                    f'{list(self.observer.k_i)}')
         require(self.seed >= 0, ConfigError, f'seed: expected >= 0, got {self.seed}')
         require(self.timing.window_start_s < self.motion_duration_s, ConfigError,
                 f'timing.window_start_s: expected < the motion duration '

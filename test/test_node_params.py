@@ -57,7 +57,8 @@ def test_observer_rejects_negative_gain_and_wrong_length(observer: Any) -> None:
     res = _set(observer, 'gains_per_s', [-1.0, 10.0, 5.0, 0.5, 1.0, 0.01])
     assert not res.successful and 'gains_per_s' in res.reason and '-1.0' in res.reason
     res = _set(observer, 'gains_per_s', [1.0, 10.0, 5.0])
-    assert not res.successful and 'expected 6 numbers, got shape (3,)' in res.reason
+    assert not res.successful and 'gains_per_s: expected 6 values' in res.reason \
+        and 'got 3' in res.reason                         # one per joint of the model
     res = _set(observer, 'gains_per_s', [0.0, 10.0, 5.0, 0.5, 1.0, 0.01])  # core rule: > 0
     assert not res.successful and '> 0' in res.reason
     res = _set(observer, 'friction.coulomb_nm', [1.0] * 5)
@@ -76,7 +77,7 @@ def test_observer_accepts_valid_gain_change(observer: Any) -> None:
 def test_observer_refuses_to_start_with_invalid_file_value(context: Any) -> None:
     from dobhsmic.nodes.disturbance_observer_node import DisturbanceObserverNode
 
-    with pytest.raises(ConfigError, match='expected 6 numbers'):
+    with pytest.raises(ConfigError, match='gains_per_s: expected 6 values'):
         DisturbanceObserverNode(context=context, parameter_overrides=[
             Parameter('gains_per_s', value=[1.0, 2.0])])
     with pytest.raises(ParameterException, match='every value > 0'):

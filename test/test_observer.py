@@ -287,8 +287,8 @@ def test_compensation_files_and_accumulate(tmp_path: Path) -> None:
 
 
 def test_invalid_configs_rejected() -> None:
-    with pytest.raises(ConfigError, match='gains_per_s: expected 6'):
-        ObserverConfig(gains_per_s=[1.0, 2.0])
+    with pytest.raises(ConfigError, match='gains_per_s: expected 6'):   # n from the model
+        MomentumObserver(RobotDynamics.from_urdf(URDF), ObserverConfig(gains_per_s=[1.0, 2.0]))
     with pytest.raises(ConfigError, match='> 0'):
         ObserverConfig(gains_per_s=[1.0, 10.0, 5.0, 0.5, 0.0, 0.01])
     with pytest.raises(ConfigError, match='finite'):
@@ -312,7 +312,9 @@ def test_invalid_configs_rejected() -> None:
     nested = parse(ObserverConfig, {'gains_per_s': 2.0, 'friction': {
         'viscous_nm_s_rad': [1.0] * 6, 'coulomb_nm': [0.5] * 6, 'sign_velocity_rad_s': 0.01}})
     assert nested.friction.sign_velocity_rad_s == 0.01
-    assert_allclose(nested.gains, np.full(6, 2.0))
+    assert_allclose(nested.gains, [2.0])            # one value: every joint of the model
+    assert_allclose(MomentumObserver(RobotDynamics.from_urdf(URDF), nested)._gains,
+                    np.full(6, 2.0))
     with pytest.raises(ConfigError):
         MomentumObserver(RobotDynamics.from_urdf(URDF), {'gains_per_s': 1})  # type: ignore
 

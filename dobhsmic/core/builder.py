@@ -200,10 +200,21 @@ class ObserverSettings:
                 f'observer gain set: expected observer.k_i in {gains.name!r}, got none')
         return tuple(gains.observer_k_i or ())
 
-    def observer_config(self) -> ObserverConfig:
-        """The core :class:`ObserverConfig` (validated)."""
-        return ObserverConfig(gains_per_s=self.gains(), dt_s=self.dt_s, friction=self.friction,
-                              jacobian_damping=self.jacobian_damping)
+    def observer_config(self, n_joints: int | None = None) -> ObserverConfig:
+        """The core :class:`ObserverConfig` (validated; for ``n_joints`` joints when given).
+
+        Raises:
+            ConfigError: Invalid values, or K_I / friction not of one value per joint.
+        """
+        config = ObserverConfig(gains_per_s=self.gains(), dt_s=self.dt_s,
+                                friction=self.friction, jacobian_damping=self.jacobian_damping)
+        if n_joints is not None:
+            size = config.gains.size
+            require(size in (1, n_joints), ConfigError,
+                    f'gains_per_s: expected {n_joints} values (one per joint of the model), '
+                    f'got {size}')
+            config.friction.for_joints(n_joints)
+        return config
 
     def compensation_path(self) -> Path | None:
         """The resolved compensation file, or None."""
@@ -345,7 +356,9 @@ def build_pipeline(settings: ControllerSettings, dynamics: RobotDynamics,
     cfg = settings.controller_config() if config is None else config
     traj = (build_trajectory(settings.trajectory, dynamics.frame_pose(q0))
             if trajectory is None else trajectory)
-    pipeline = ForceControlPipeline(dynamics, IKSolver(dynamics, settings.ik),
-                                    make_controller(cfg), traj, cfg)
+    ik = IKSolver(dynamics, settings.ik)
+    if dynamics.n > 6:
+        ik.set_posture(q0)            # a redundant arm keeps its start posture (null space)
+    pipeline = ForceControlPipeline(dynamics, ik, make_controller(cfg), traj, cfg)
     pipeline.reset(q0)
     return pipeline

@@ -337,7 +337,7 @@ class RobotDynamics:
             ModelError: At an exact singularity with ``damping == 0``.
         """
         terms = self.terms(q, dq, validate=validate)
-        tau_f = friction.torque(terms.dq) if friction is not None else None
+        tau_f = friction.for_joints(self.n).torque(terms.dq) if friction is not None else None
         return self.cartesian_from_terms(terms, damping, friction_torque_nm=tau_f)
 
     def cartesian_from_terms(self, terms: JointTerms, damping: float = DEFAULT_JACOBIAN_DAMPING,
@@ -374,7 +374,7 @@ class RobotDynamics:
             Friction wrench about the tool origin in tool axes.
         """
         inverse = self.invert_jacobian(self.jacobian(q), damping)
-        return np.asarray(inverse.J_inv_T.dot(friction.torque(self._dq(dq))))
+        return np.asarray(inverse.J_inv_T.dot(friction.for_joints(self.n).torque(self._dq(dq))))
 
     def tool_kinematics(self) -> ToolKinematics:
         """A :class:`ToolKinematics` of the tool frame with its own ``pin.Data``."""

@@ -27,7 +27,6 @@ from dobhsmic.core.errors import ConfigError, InputError, as_vector, describe, r
 
 Array = NDArray[np.float64]
 
-N_JOINTS = 6
 
 
 def smooth_sign(v: ArrayLike, velocity_scale_rad_s: float) -> Array:
@@ -54,7 +53,10 @@ def smooth_sign(v: ArrayLike, velocity_scale_rad_s: float) -> Array:
 class FrictionModel:
     """Eq. 2 joint friction ``viscous * dq + coulomb * smooth_sign(dq)``.
 
-    After construction both array fields hold read-only float64 arrays of shape (6,).
+    After construction both array fields hold read-only float64 arrays of shape (n,), one
+    value per joint (``n`` from ``viscous_nm_s_rad``; a scalar ``coulomb_nm`` is broadcast).
+    The default model has ``n = 0``: no friction, on any arm (:meth:`for_joints` turns it
+    into ``n`` zeros).
 
     Attributes:
         viscous_nm_s_rad: Viscous coefficients f1 per joint (>= 0), N m s/rad.
@@ -62,15 +64,21 @@ class FrictionModel:
         sign_velocity_rad_s: Velocity scale of :func:`smooth_sign` (> 0), rad/s.
     """
 
-    viscous_nm_s_rad: ArrayLike = field(default_factory=lambda: np.zeros(N_JOINTS))
-    coulomb_nm: ArrayLike = field(default_factory=lambda: np.zeros(N_JOINTS))
+    viscous_nm_s_rad: ArrayLike = field(default_factory=lambda: np.zeros(0))
+    coulomb_nm: ArrayLike = field(default_factory=lambda: np.zeros(0))
     sign_velocity_rad_s: float = 1e-3
     _viscous: Array = field(init=False, repr=False)
     _coulomb: Array = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
-        viscous = as_vector('viscous_nm_s_rad', self.viscous_nm_s_rad, N_JOINTS)
-        coulomb = as_vector('coulomb_nm', self.coulomb_nm, N_JOINTS)
+        n_v, n_c = int(np.size(self.viscous_nm_s_rad)), int(np.size(self.coulomb_nm))
+        n = max(n_v, n_c)
+        require(n_v in (0, 1, n) and n_c in (0, 1, n), ConfigError,
+                f'friction: expected viscous_nm_s_rad and coulomb_nm with one value per joint '
+                f'(the same number), got {n_v} and {n_c}')
+        # An unspecified (empty) coefficient is zero on every joint, a scalar is broadcast.
+        viscous = as_vector('viscous_nm_s_rad', self.viscous_nm_s_rad if n_v else 0.0, n)
+        coulomb = as_vector('coulomb_nm', self.coulomb_nm if n_c else 0.0, n)
         require(bool(np.all(viscous >= 0.0)), ConfigError,
                 f'viscous_nm_s_rad: expected values >= 0, got {viscous.tolist()}')
         require(bool(np.all(coulomb >= 0.0)), ConfigError,
@@ -92,18 +100,40 @@ class FrictionModel:
 
     @property
     def viscous(self) -> Array:
-        """Viscous coefficients as a typed read-only array (6,), N m s/rad."""
+        """Viscous coefficients as a typed read-only array (n,), N m s/rad."""
         return self._viscous
 
     @property
     def coulomb(self) -> Array:
-        """Coulomb levels as a typed read-only array (6,), N m."""
+        """Coulomb levels as a typed read-only array (n,), N m."""
         return self._coulomb
+
+    @property
+    def n(self) -> int:
+        """Number of joints (0 for the default model without friction)."""
+        return int(self._viscous.size)
 
     @classmethod
     def zero(cls) -> FrictionModel:
-        """A model without friction."""
+        """A model without friction (any arm)."""
         return cls()
+
+    @classmethod
+    def zeros(cls, n: int) -> FrictionModel:
+        """A model without friction for ``n`` joints."""
+        return cls(viscous_nm_s_rad=np.zeros(n), coulomb_nm=np.zeros(n))
+
+    def for_joints(self, n: int) -> FrictionModel:
+        """This model for an ``n``-joint arm: itself, or ``n`` zeros for the default model.
+
+        Raises:
+            ConfigError: When it has values for another number of joints.
+        """
+        if self.n == n:
+            return self
+        require(self.n == 0, ConfigError,
+                f'friction: expected {n} values per coefficient (one per joint), got {self.n}')
+        return FrictionModel(np.zeros(n), np.zeros(n), self.sign_velocity_rad_s)
 
     @classmethod
     def from_mapping(cls, values: Mapping[str, Any]) -> FrictionModel:
@@ -127,10 +157,10 @@ class FrictionModel:
         """Friction torque of eq. 2.
 
         Args:
-            dq: Joint velocities (6,), rad/s (not re-validated: this runs every cycle).
+            dq: Joint velocities (n,), rad/s (not re-validated: this runs every cycle).
 
         Returns:
-            Friction torque (6,), N m, opposing the motion when subtracted from the drive.
+            Friction torque (n,), N m, opposing the motion when subtracted from the drive.
         """
         return self._viscous * dq + self._coulomb * np.tanh(dq / self.sign_velocity_rad_s)
 

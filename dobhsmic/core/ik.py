@@ -13,6 +13,16 @@ binds the solver stops with :attr:`IKStatus.STEP_LIMITED`. The solution returned
 more than ``max_step_rad`` from the seed, converged or not. Convergence is
 ``|p_t - p| <= tolerance_m`` and rotation angle ``<= tolerance_rad``.
 
+Redundant arms (``n > 6``): the damped least-squares step is the minimum-norm one, which lets
+the elbow drift along a path. With a posture (:meth:`IKSolver.set_posture`) and
+``posture_gain = k > 0`` each solve first moves the seed in the null space of ``J``,
+
+    q <- q + (I - J^+ J) k (q_posture - q),     J^+ = J^T (J J^T + damping I)^-1,
+
+which leaves the tool pose unchanged to first order (the iterations then remove the second-
+order rest), so the posture task never competes with the tool target. Six joints: no null
+space, no posture step (the results are those of the plain solver).
+
 Speed: the kinematics of the last evaluated ``q`` (joint Jacobians and the tool placement in
 the solver's own :class:`dobhsmic.core.dynamics.ToolKinematics`) are remembered. In the 1 ms
 loop the seed is the previous solution, at which the previous solve ended with its convergence
@@ -61,6 +71,9 @@ class IKConfig:
         damping: ``lambda^2`` added to ``J J^T`` (>= 0).
         max_step_rad: Largest joint change ever returned relative to ``q_seed`` (> 0), rad.
         joint_margin_rad: Distance kept from each joint limit (>= 0), rad.
+        posture_gain: Redundant arms (more than 6 joints): fraction of the posture error
+            ``q_posture - q`` added in the null space of the Jacobian per solve (>= 0; 0 turns
+            the posture task off; ignored with 6 joints).
     """
 
     max_iterations: int = 10
@@ -69,6 +82,7 @@ class IKConfig:
     damping: float = 1e-8
     max_step_rad: float = 0.05
     joint_margin_rad: float = 0.01
+    posture_gain: float = 0.01
 
     def __post_init__(self) -> None:
         require(isinstance(self.max_iterations, (int, np.integer))
@@ -77,7 +91,7 @@ class IKConfig:
                 f'max_iterations: expected an integer >= 1, got {describe(self.max_iterations)}')
         for name in ('tolerance_m', 'tolerance_rad', 'max_step_rad'):
             object.__setattr__(self, name, as_float(name, getattr(self, name), positive=True))
-        for name in ('damping', 'joint_margin_rad'):
+        for name in ('damping', 'joint_margin_rad', 'posture_gain'):
             object.__setattr__(self, name,
                                as_float(name, getattr(self, name), non_negative=True))
         object.__setattr__(self, 'max_iterations', int(self.max_iterations))
@@ -142,6 +156,35 @@ class IKSolver:
         self._damp_eye = (self.config.damping * np.eye(6)) if self.config.damping > 0.0 else None
         self._lower_list: list[float] = self.lower_rad.tolist()
         self._upper_list: list[float] = self.upper_rad.tolist()
+        self._posture: Array | None = None
+
+    def set_posture(self, q_posture: ArrayLike | None) -> None:
+        """The configuration the null-space task pulls towards (None: no posture task).
+
+        Only used by arms with more than 6 joints and ``posture_gain > 0``.
+
+        Raises:
+            InputError: On a malformed configuration.
+        """
+        self._posture = (None if q_posture is None
+                         else check_vector('q_posture', q_posture, self.dynamics.n).copy())
+
+    def _posture_step(self, q: Array, posture: Array) -> Array:
+        """``q`` moved by ``(I - J^+ J) k (q_posture - q)`` (kinematics of ``q`` current)."""
+        step = self.config.posture_gain * (posture - q)
+        jac = self._kin.jacobian()
+        jjt = jac.dot(jac.T)
+        if self._damp_eye is not None:
+            jjt += self._damp_eye
+        _, y, info = lapack.dposv(jjt, jac.dot(step))
+        if info != 0:
+            return q
+        step = step - jac.T.dot(y)
+        limit = 0.5 * self.config.max_step_rad
+        peak = float(np.max(np.abs(step)))
+        if peak > limit:
+            step *= limit / peak
+        return np.minimum(np.maximum(q + step, self.lower_rad), self.upper_rad)
 
     def solve(self, target_pose: ArrayLike, q_seed: ArrayLike) -> IKResult:
         """Solve for ``base_T_tool(q) = target_pose`` starting from ``q_seed``.
@@ -183,6 +226,10 @@ class IKSolver:
         status = IKStatus.MAX_ITERATIONS
         iterations = 0
         if q_list != kin.q_list:
+            kin.update(q, q_list)
+        if self._posture is not None and cfg.posture_gain > 0.0 and q.size > 6:
+            q = self._posture_step(q, self._posture)
+            q_list = q.tolist()
             kin.update(q, q_list)
         current = kin.placement                               # tracks the updates: T = T(q)
         while True:

@@ -63,15 +63,14 @@ from dobhsmic.core.friction import FrictionModel
 
 Array = NDArray[np.float64]
 
-N_JOINTS = 6
-
 
 # ---------------------------------------------------------------------------- configuration
 @dataclass(frozen=True, eq=False)
 class ObserverConfig:
     """Settings of :class:`MomentumObserver` (validated on construction).
 
-    After construction ``gains_per_s`` holds a read-only float64 array of shape (6,).
+    After construction ``gains_per_s`` holds a read-only float64 array of shape (n,), one
+    gain per joint (the observer checks ``n`` against its model).
 
     Attributes:
         gains_per_s: Diagonal of K_I per joint (all > 0), 1/s (the paper: 1, 10, 5, 0.5, 1,
@@ -88,9 +87,9 @@ class ObserverConfig:
     _gains: Array = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
-        gains = as_vector('gains_per_s', self.gains_per_s, N_JOINTS)
+        gains = as_vector('gains_per_s', self.gains_per_s, max(int(np.size(self.gains_per_s)), 1))
         require(bool(np.all(gains > 0.0)), ConfigError,
-                f'gains_per_s: expected 6 values > 0, got {gains.tolist()}')
+                f'gains_per_s: expected values > 0 (one per joint), got {gains.tolist()}')
         dt_s = as_float('dt_s', self.dt_s, positive=True)
         damping = as_float('jacobian_damping', self.jacobian_damping)
         require(damping >= 0.0, ConfigError,
@@ -105,7 +104,7 @@ class ObserverConfig:
 
     @property
     def gains(self) -> Array:
-        """K_I diagonal as a typed read-only array (6,), 1/s."""
+        """K_I diagonal as a typed read-only array (n,), 1/s."""
         return self._gains
 
 
@@ -113,7 +112,7 @@ class ObserverConfig:
 class TorqueCompensation:
     """Additive joint-torque term ``tau_comp(q)`` of the observer (iterative compensation).
 
-    A table of joint-space samples ``q_samples`` (N, 6) with torques ``tau`` (N, 6) taken as a
+    A table of joint-space samples ``q_samples`` (N, n) with torques ``tau`` (N, n) taken as a
     polyline through joint space (the recorded path of the planning trajectory). Lookup:
 
     * ``mode='interpolate'`` (default): the point of the polyline closest to ``q`` (Euclidean
@@ -138,8 +137,8 @@ class TorqueCompensation:
         """Create a table.
 
         Args:
-            q_samples_rad: Joint samples (N, 6), rad, N >= 1.
-            tau_nm: Compensation torques (N, 6), N m.
+            q_samples_rad: Joint samples (N, n), rad, N >= 1.
+            tau_nm: Compensation torques (N, n), N m.
             mode: ``'interpolate'`` or ``'nearest'``.
             window: Segments searched on each side of the previous match (>= 1).
             jump_rad: Distance from the local match beyond which the whole table is searched.
@@ -149,12 +148,12 @@ class TorqueCompensation:
         """
         q_arr = np.array(q_samples_rad, dtype=np.float64)
         tau = np.array(tau_nm, dtype=np.float64)
-        if q_arr.ndim == 1 and q_arr.shape == (N_JOINTS,):
+        if q_arr.ndim == 1:
             q_arr = q_arr[None, :]
-        if tau.ndim == 1 and tau.shape == (N_JOINTS,):
+        if tau.ndim == 1:
             tau = tau[None, :]
-        require(q_arr.ndim == 2 and q_arr.shape[1] == N_JOINTS and q_arr.shape[0] >= 1,
-                ConfigError, f'q_samples_rad: expected shape (N, 6) with N >= 1, got '
+        require(q_arr.ndim == 2 and q_arr.shape[1] >= 1 and q_arr.shape[0] >= 1,
+                ConfigError, f'q_samples_rad: expected shape (N, n) with N >= 1, got '
                 f'{q_arr.shape}')
         require(tau.shape == q_arr.shape, ConfigError,
                 f'tau_nm: expected shape {q_arr.shape} like q_samples_rad, got {tau.shape}')
@@ -171,16 +170,21 @@ class TorqueCompensation:
         require(self.jump_rad > 0.0, ConfigError, f'jump_rad: expected > 0, got {jump_rad!r}')
         self._jump2 = self.jump_rad * self.jump_rad
         self._last = -1
-        self._seg_d = np.diff(q_arr, axis=0)                   # (N-1, 6)
+        self._seg_d = np.diff(q_arr, axis=0)                   # (N-1, n)
         self._seg_len2 = np.einsum('ij,ij->i', self._seg_d, self._seg_d)
         self._seg_len2[self._seg_len2 == 0.0] = np.inf           # repeated samples
         self._seg_dtau = np.diff(tau, axis=0)
 
+    @property
+    def n(self) -> int:
+        """Number of joints of the table."""
+        return int(self.q_samples_rad.shape[1])
+
     @classmethod
     def constant(cls, tau_nm: ArrayLike) -> TorqueCompensation:
         """The constant-offset case: ``tau_comp(q) = tau_nm`` everywhere."""
-        tau = as_vector('tau_nm', tau_nm, N_JOINTS)
-        return cls(np.zeros((1, N_JOINTS)), tau[None, :])
+        tau = as_vector('tau_nm', tau_nm, max(int(np.size(tau_nm)), 1))
+        return cls(np.zeros((1, tau.size)), tau[None, :])
 
     @classmethod
     def zeros_along(cls, q_samples_rad: ArrayLike) -> TorqueCompensation:
@@ -197,7 +201,7 @@ class TorqueCompensation:
         return int(self.q_samples_rad.shape[0])
 
     def torque(self, q: Array) -> Array:
-        """Compensation torque at ``q`` (6,), N m (``q`` is not re-validated)."""
+        """Compensation torque at ``q`` (n,), N m (``q`` is not re-validated)."""
         if self.q_samples_rad.shape[0] == 1:
             return self.tau_nm[0].copy()
         if self.mode == 'nearest':
@@ -218,8 +222,8 @@ class TorqueCompensation:
         return np.asarray(self.tau_nm[idx] + t * self._seg_dtau[idx])
 
     def lookup(self, q_samples_rad: ArrayLike) -> Array:
-        """Torques at many configurations (M, 6) (a fresh global search for each)."""
-        qs = np.array(q_samples_rad, dtype=np.float64).reshape(-1, N_JOINTS)
+        """Torques at many configurations (M, n) (a fresh global search for each)."""
+        qs = np.array(q_samples_rad, dtype=np.float64).reshape(-1, self.n)
         out = np.empty_like(qs)
         for i, q in enumerate(qs):
             self._last = -1
@@ -252,8 +256,8 @@ class TorqueCompensation:
         because ``r`` converges to ``tau_ext + model_error - tau_comp``.
 
         Args:
-            q_samples_rad: Joint samples of the run (M, 6), rad.
-            delta_tau_nm: Torque increments at those samples (M, 6), N m, or a (6,) constant.
+            q_samples_rad: Joint samples of the run (M, n), rad.
+            delta_tau_nm: Torque increments at those samples (M, n), N m, or an (n,) constant.
 
         Returns:
             A new table (same mode and window); ``self`` is unchanged.
@@ -261,10 +265,11 @@ class TorqueCompensation:
         qs = np.array(q_samples_rad, dtype=np.float64)
         if qs.ndim == 1:
             qs = qs[None, :]
-        require(qs.ndim == 2 and qs.shape[1] == N_JOINTS, ConfigError,
-                f'q_samples_rad: expected shape (M, 6), got {qs.shape}')
+        n = self.n
+        require(qs.ndim == 2 and qs.shape[1] == n, ConfigError,
+                f'q_samples_rad: expected shape (M, {n}), got {qs.shape}')
         delta = np.array(delta_tau_nm, dtype=np.float64)
-        if delta.shape == (N_JOINTS,):
+        if delta.shape == (n,):
             delta = np.broadcast_to(delta, qs.shape)
         require(delta.shape == qs.shape, ConfigError,
                 f'delta_tau_nm: expected shape {qs.shape}, got {delta.shape}')
@@ -327,21 +332,21 @@ class TorqueCompensation:
 def compensation_increment(dynamics: RobotDynamics, q_samples_rad: ArrayLike,
                            wrench_observer_tool0: ArrayLike,
                            wrench_sensor_tool0: ArrayLike) -> Array:
-    """Joint-torque increments ``J(q_i)^T (F_observer_i - F_sensor_i)`` (M, 6).
+    """Joint-torque increments ``J(q_i)^T (F_observer_i - F_sensor_i)`` (M, n).
 
     Feeding them to :meth:`TorqueCompensation.accumulate` moves the observer estimate onto
     the sensor value (paper section 6.2.4, step 2), given the sign convention of this module.
 
     Args:
         dynamics: Nominal dynamics (the observer's).
-        q_samples_rad: Joint samples (M, 6), rad.
-        wrench_observer_tool0: Observer wrenches at those samples (M, 6).
-        wrench_sensor_tool0: Reference wrenches in tool0 (M, 6).
+        q_samples_rad: Joint samples (M, n), rad.
+        wrench_observer_tool0: Observer wrenches at those samples (M, n).
+        wrench_sensor_tool0: Reference wrenches in tool0 (M, n).
 
     Returns:
-        Torque increments (M, 6), N m.
+        Torque increments (M, n), N m.
     """
-    qs = np.array(q_samples_rad, dtype=np.float64).reshape(-1, N_JOINTS)
+    qs = np.array(q_samples_rad, dtype=np.float64).reshape(-1, dynamics.n)
     diff = (np.array(wrench_observer_tool0, dtype=np.float64).reshape(-1, 6)
             - np.array(wrench_sensor_tool0, dtype=np.float64).reshape(-1, 6))
     require(diff.shape == qs.shape, InputError,
@@ -354,10 +359,10 @@ class ObserverEstimate(NamedTuple):
     """Output of one observer update.
 
     Attributes:
-        r_nm: Residual r = K_I (p - p_hat) (6,), N m: estimated external joint torque.
+        r_nm: Residual r = K_I (p - p_hat) (n,), N m: estimated external joint torque.
         wrench_tool0: ``J^-T r`` (6,): wrench on the robot about tool0, in tool0 (eq. 11).
         naive_wrench_tool0: ``J^-T (G + tau_f + C_r dq - tau)`` (6,), no observer.
-        tau_compensation_nm: The compensation torque used this cycle (6,), N m.
+        tau_compensation_nm: The compensation torque used this cycle (n,), N m.
     """
 
     r_nm: Array
@@ -383,15 +388,24 @@ class MomentumObserver:
         self.dynamics = dynamics
         self.config = config
         self.compensation: TorqueCompensation | None = compensation
+        n = dynamics.n
         gains = config.gains
+        if gains.size == 1:
+            gains = np.full(n, float(gains[0]))       # one value for every joint
         self._gains = gains
         self._a = np.exp(-gains * config.dt_s)
         one_minus_a = 1.0 - self._a
         self._b_over_dt = one_minus_a / config.dt_s
         self._half_b = 0.5 * one_minus_a
         n = dynamics.n
+        require(gains.size == n, ConfigError,
+                f'gains_per_s: expected {n} values (one per joint of the model), got '
+                f'{gains.size}')
+        require(compensation is None or compensation.n == n, ConfigError,
+                f'compensation: expected a table of {n} joints, got '
+                f'{None if compensation is None else compensation.n}')
         self._zero = np.zeros(n)
-        self._friction = config.friction
+        self._friction = config.friction.for_joints(n)
         self._initialized = False
         self._r = np.zeros(n)
         self._p_prev = np.zeros(n)
@@ -407,12 +421,12 @@ class MomentumObserver:
 
     @property
     def r_nm(self) -> Array:
-        """Current residual r (6,), N m (a copy)."""
+        """Current residual r (n,), N m (a copy)."""
         return self._r.copy()
 
     @property
     def p_hat(self) -> Array:
-        """Current momentum estimate ``p - r / K_I`` at the last sample (6,)."""
+        """Current momentum estimate ``p - r / K_I`` at the last sample (n,)."""
         return np.asarray(self._p_prev - self._r / self._gains)
 
     # ---------------------------------------------------------------- operation
@@ -421,8 +435,8 @@ class MomentumObserver:
         """Restart: ``p_hat(0) = p(0)`` and ``r = 0``.
 
         Args:
-            q: Joint positions (6,), rad.
-            dq: Joint velocities (6,), rad/s.
+            q: Joint positions (n,), rad.
+            dq: Joint velocities (n,), rad/s.
             tau_measured_nm: Joint torque at the reset sample (optional). Without it the first
                 update integrates ``beta`` with its end value only (rectangle rule) instead of
                 the trapezoid.
@@ -537,5 +551,5 @@ def naive_wrench(dynamics: RobotDynamics, q: ArrayLike, dq: ArrayLike,
     """
     t = dynamics.terms(q, dq, kinematics=False)
     tau = check_vector('tau_measured_nm', tau_measured_nm, dynamics.n)
-    model_torque = t.G + friction.torque(t.dq) + t.C_r.dot(t.dq)
+    model_torque = t.G + friction.for_joints(dynamics.n).torque(t.dq) + t.C_r.dot(t.dq)
     return np.asarray(dynamics.invert_jacobian(t.J, damping).J_inv_T.dot(model_torque - tau))

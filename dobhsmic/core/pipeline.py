@@ -111,7 +111,7 @@ class PipelineOutput(NamedTuple):
     """Result of one pipeline cycle.
 
     Attributes:
-        q_command: Joint position command (6,), rad.
+        q_command: Joint position command (n,), rad.
         pose_command: Commanded ``base_T_tool0`` (4, 4) (the IK target).
         controller_step: The controller's output, None when it did not run.
         ik_status: IK status value (``'converged'``, ...), ``'skipped'`` when not solved.
@@ -184,8 +184,9 @@ class ForceControlPipeline:
             self.last_q_command = None
             return
         q = np.array(q_initial, dtype=float)
-        if q.shape != (6,) or not np.all(np.isfinite(q)):
-            raise InputError(f'q_initial: expected 6 finite numbers, got {q.tolist()}')
+        n = self.dynamics.n
+        if q.shape != (n,) or not np.all(np.isfinite(q)):
+            raise InputError(f'q_initial: expected {n} finite numbers, got {q.tolist()}')
         self.last_q_command = q
 
     def set_desired_wrench(self, wrench_tool0: ArrayLike) -> None:
@@ -218,8 +219,8 @@ class ForceControlPipeline:
 
         Args:
             t_s: Time since motion start (trajectory and start-up phases use it).
-            q: Measured joint positions (6,), rad.
-            dq: Measured joint velocities (6,), rad/s.
+            q: Measured joint positions (n,), rad.
+            dq: Measured joint velocities (n,), rad/s.
             wrench_tool0: External wrench estimate ON the robot in tool0 (6,), N and N m.
 
         Returns:
@@ -231,8 +232,10 @@ class ForceControlPipeline:
         q_arr = np.asarray(q, dtype=float)
         dq_arr = np.asarray(dq, dtype=float)
         w_arr = np.asarray(wrench_tool0, dtype=float)
-        if q_arr.shape != (6,) or dq_arr.shape != (6,) or w_arr.shape != (6,):
-            raise InputError(f'q, dq, wrench_tool0: expected shapes (6,), got {q_arr.shape}, '
+        n = self.dynamics.n
+        if q_arr.shape != (n,) or dq_arr.shape != (n,) or w_arr.shape != (6,):
+            raise InputError(f'q, dq, wrench_tool0: expected shapes ({n},), ({n},), (6,), got '
+                             f'{q_arr.shape}, '
                              f'{dq_arr.shape}, {w_arr.shape}')
         # One cheap test for NaN/Inf anywhere (a sum of squares is finite iff all terms are;
         # absurd magnitudes above ~1e150 count as non-finite too).
@@ -297,20 +300,23 @@ def build_pipeline(dynamics: RobotDynamics, config: ControllerConfig,
     """The pipeline both the controller node and the in-process runner use.
 
     Controller from :func:`make_controller` (``controller_type='none'``: no controller),
-    :class:`IKSolver` with default settings on ``dynamics``, then ``reset(q_start)``.
+    :class:`IKSolver` with default settings on ``dynamics`` (a redundant arm's posture task
+    holds ``q_start``), then ``reset(q_start)``.
 
     Args:
         dynamics: Nominal :class:`RobotDynamics` of the controller.
         config: Controller configuration.
         trajectory: Reference trajectory (time since motion start).
-        q_start: Joint positions held until the first valid step (6,), rad.
+        q_start: Joint positions held until the first valid step (n,), rad.
         controller_type: ``'none'`` for no force controller, else None (``config.type``).
 
     Returns:
         The reset pipeline.
     """
-    pipeline = ForceControlPipeline(dynamics, IKSolver(dynamics, IKConfig()),
-                                    make_controller(config, controller_type), trajectory,
-                                    config)
+    ik = IKSolver(dynamics, IKConfig())
+    if dynamics.n > 6:
+        ik.set_posture(q_start)       # a redundant arm keeps its start posture (null space)
+    pipeline = ForceControlPipeline(dynamics, ik, make_controller(config, controller_type),
+                                    trajectory, config)
     pipeline.reset(q_start)
     return pipeline

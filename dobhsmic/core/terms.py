@@ -55,6 +55,13 @@ class CartesianDynamics:
     Attributes:
         M_x: ``J^-T M J^-1`` (6, 6).
         C_x: ``J^-T (C_r - M J^-1 J_dot) J^-1`` (6, 6).
+
+    A redundant arm (``J`` 6 x n, n > 6, joints following ``q_dot = J^+ x_dot``): ``J^-1``
+    becomes the right pseudo-inverse ``J^+ = J^T A``, ``A = (J J^T + lambda^2 I)^-1``, whose
+    time derivative has a null-space part, ``d/dt J^+ = -J^+ J_dot J^+ + (I - J^+ J) J_dot^T
+    A``; so ``C_x`` gains ``J^+T M (I - J^+ J) J_dot^T A`` and
+    ``J^+T (M q_ddot + C_r q_dot + G) = M_x x_ddot + C_x x_dot + G_x`` holds exactly
+    (docs/ANY_ARM.md). With six joints that term is zero and not computed.
     """
 
     __slots__ = ('_terms', '_inverse', 'M_x', 'C_x', '_G_x', '_F_f', '_tau_f')
@@ -71,6 +78,15 @@ class CartesianDynamics:
         self.C_x: Array = np.empty((6, 6))
         cartesian_matrices_into(terms.M, terms.C_r, terms.J_dot, inverse.J_inv,
                                 np.empty((n, 12 + n)), self.M_x, self.C_x)
+        jac = inverse.J
+        if jac.shape[1] > jac.shape[0]:
+            # Redundant arm: the null-space part of d/dt J^+ (class docstring).
+            inv, inv_t = inverse.J_inv, inverse.J_inv_T
+            jjt = jac.dot(jac.T)
+            jjt[np.diag_indices(jjt.shape[0])] += inverse.damping_applied
+            null = np.eye(jac.shape[1]) - inv.dot(jac)
+            self.C_x = self.C_x + inv_t.dot(terms.M).dot(null).dot(
+                np.linalg.solve(jjt, terms.J_dot).T)
         self._G_x: Array | None = None
         self._F_f: Array | None = None
         self._tau_f = friction_torque_nm

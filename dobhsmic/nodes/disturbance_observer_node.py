@@ -76,7 +76,7 @@ class ObserverNodeConfig:
 def build_config(values: dict[str, Any]) -> ObserverNodeConfig:
     """Build the node configuration from coerced parameter values (raises ConfigError)."""
     settings = parse(ObserverSettings, settings_values(values, list(SETTINGS_DEFAULTS)))
-    settings.observer_config()  # K_I and friction validated now, reason reported
+    settings.observer_config(len(settings.joint_names))  # K_I, friction validated now
     path = settings.compensation_path()
     if path is not None:
         TorqueCompensation.load(path)  # validate now, reason reported to the caller

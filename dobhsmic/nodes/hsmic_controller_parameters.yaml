@@ -199,6 +199,10 @@ hsmic_controller:
       unit: rad
       description: distance the IK keeps from each joint limit
       validation: {gt_eq<>: 0.0}
+    posture_gain:
+      type: double
+      description: arms with more than 6 joints, fraction of the start-posture error added in the Jacobian's null space per solve (0 = off)
+      validation: {gt_eq<>: 0.0}
   wrench_source:
     type: string
     description: observer (tool0 estimate) or sensor (raw F/T reading, eq. 12)
