@@ -19,10 +19,13 @@ Modes:
     arrives (that command is ``command_k``) or ``lockstep_timeout_s`` of wall time passes
     (then the last command is held and the timeout counted); then it steps. Deterministic.
     Start-up handshake: before the first cycle the bridge waits until ``/joint_states`` has
-    ``min_subscribers`` matched subscriptions and the command topic a publisher (or
-    ``startup_timeout_s``), then ``startup_settle_s``; the initial state is re-sent every
-    ``startup_resend_s`` until the first command arrives (the nodes treat an identical
-    stamp as a resend).
+    ``min_subscribers`` matched subscriptions and the command topic a publisher, and then
+    until no publisher's matched subscriptions have changed for ``startup_settle_s`` (all
+    within ``startup_timeout_s``). Then it publishes the initial state (cycle 0) exactly
+    once and waits for the first command (up to ``startup_timeout_s``). Every topic is
+    reliable, and every subscriber counted was matched before cycle 0 was published, so DDS
+    delivers it to each of them, late as it may be under load; nothing is ever re-sent, so
+    the data topics (and a recording of them) carry exactly one message per cycle.
     ``realtime``: wall-clock paced at 1 kHz with the latest command; a cycle that starts
     more than one period late is counted as late (``late_cycles``).
 
@@ -49,6 +52,7 @@ from typing import Any
 
 from geometry_msgs.msg import WrenchStamped
 import numpy as np
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
@@ -67,8 +71,9 @@ from dobhsmic.nodes.parameters import load_schema
 
 NODE_NAME = 'servo_bridge'
 QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
-
 SCHEMA = load_schema(Path(__file__).with_name(f'{NODE_NAME}_parameters.yaml'))
+STARTUP_REPORT_S = 5.0
+"""Lockstep start-up: log the wait for the first command this often, s."""
 
 
 def _scenario_world(values: dict[str, Any]) -> tuple[Any, Any, np.ndarray, int]:
@@ -125,6 +130,7 @@ class ServoBridgeNode(Node):
         self.latencies_s: list[float] = []  # lockstep: joint state -> command, per cycle
         self.loop_wall_s = 0.0  # wall time of the cycles after the start-up handshake
         self.loop_cycles = 0
+        self.startup_wait_s: float | None = None  # lockstep: cycle 0 -> its command, wall s
         self._js = JointState()
         self._js.name = self.joint_names
         self._ft = WrenchStamped()
@@ -236,8 +242,20 @@ class ServoBridgeNode(Node):
 
     # ------------------------------------------------------------------ loops
 
+    def _matched(self) -> tuple[int, ...]:
+        """Matched subscriptions of every publisher, and the command publishers."""
+        return (self.pub_clock.get_subscription_count(), self.pub_js.get_subscription_count(),
+                self.pub_ft.get_subscription_count(), self.pub_contact.get_subscription_count(),
+                self.sub_cmd.get_publisher_count())
+
     def wait_for_peers(self, ex: Any) -> None:
-        """Start-up: wait for subscribers / a command publisher, then settle."""
+        """Start-up: wait for subscribers and a command publisher, then for discovery to settle.
+
+        Settled means: no matched subscription (of any publisher) has come or gone for
+        ``startup_settle_s``, so a node whose subscriptions are discovered one after the
+        other (the controller's wrench topic after its joint states) is matched on all of
+        them before cycle 0 is published.
+        """
         cfg = self.params.config
         deadline = time.monotonic() + cfg['startup_timeout_s']
         while time.monotonic() < deadline:
@@ -251,9 +269,17 @@ class ServoBridgeNode(Node):
                 f'start-up: expected {cfg["min_subscribers"]} /joint_states subscribers and '
                 f'a command publisher, got {self.pub_js.get_subscription_count()} and '
                 f'{self.sub_cmd.get_publisher_count()}; starting anyway')
-        settle = time.monotonic() + cfg['startup_settle_s']
-        while time.monotonic() < settle:
+        matched = self._matched()
+        stable_since = time.monotonic()
+        while time.monotonic() - stable_since < cfg['startup_settle_s']:
+            if time.monotonic() > deadline:
+                self.get_logger().warning('start-up: matched subscriptions still changing '
+                                          f'({matched}); starting anyway')
+                break
             ex.spin_once(timeout_sec=0.01)
+            now_matched = self._matched()
+            if now_matched != matched:
+                matched, stable_since = now_matched, time.monotonic()
         self._fresh_command = False
 
     def run(self, ex: Any, ok: Any) -> None:
@@ -268,21 +294,38 @@ class ServoBridgeNode(Node):
             if self._exit_at is not None and time.monotonic() >= self._exit_at:
                 self.exit_requested = True
 
-    def _run_lockstep(self, ex: Any, ok: Any) -> None:
+    def _wait_for_first_command(self, ex: Any, ok: Any) -> None:
+        """Lockstep start-up: cycle 0 is out (once); wait for its command, never re-send."""
         cfg = self.params.config
-        self.publish_signals()
-        # Start-up: re-send the initial state until the first command arrives.
-        deadline = time.monotonic() + cfg['startup_timeout_s']
-        resend = time.monotonic() + cfg['startup_resend_s']
+        start = time.monotonic()
+        deadline = start + cfg['startup_timeout_s']
+        report = start + STARTUP_REPORT_S
         while ok() and not self._fresh_command:
             ex.spin_once(timeout_sec=0.01)
             now = time.monotonic()
             if now > deadline:
-                self.get_logger().warning('start-up: no command received; holding q_initial')
-                break
-            if now > resend:
-                resend = now + cfg['startup_resend_s']
-                self.publish_signals()
+                self.get_logger().warning(
+                    f'start-up: no command for cycle 0 within {cfg["startup_timeout_s"]} s '
+                    f'({self._delivery()}); holding q_initial')
+                return
+            if now > report:
+                report = now + STARTUP_REPORT_S
+                self.get_logger().info(f'start-up: waiting for the command of cycle 0 for '
+                                       f'{now - start:.1f} s ({self._delivery()})')
+        self.startup_wait_s = time.monotonic() - start
+        self.get_logger().info(f'start-up: the command of cycle 0 arrived '
+                               f'{self.startup_wait_s:.3f} s after cycle 0 was published')
+
+    def _delivery(self) -> str:
+        """Whether every matched subscriber has acknowledged the initial state (reliable)."""
+        acked = self.pub_js.wait_for_all_acked(Duration(seconds=0))
+        return (f'/joint_states cycle 0 {"acknowledged" if acked else "not yet acknowledged"}'
+                f' by its {self.pub_js.get_subscription_count()} subscribers')
+
+    def _run_lockstep(self, ex: Any, ok: Any) -> None:
+        cfg = self.params.config
+        self.publish_signals()
+        self._wait_for_first_command(ex, ok)
         t_loop = time.perf_counter()
         cycle0 = self.cycle
         while ok() and not self._done():

@@ -90,17 +90,10 @@ servo_bridge:
     type: double
     default_value: 0.3
     unit: s
-    description: "start-up: extra wall time after discovery"
+    description: "start-up: wall time without a change of the matched subscriptions before
+      the first cycle"
     read_only: true
     validation: {bounds<>: [0.0, 60.0]}
-  startup_resend_s:
-    type: double
-    default_value: 0.5
-    unit: s
-    description: "lockstep start-up: re-send the initial state this often until the first
-      command arrives"
-    read_only: true
-    validation: {bounds<>: [0.01, 60.0]}
   late_tolerance_s:
     type: double
     default_value: 0.001

@@ -199,7 +199,7 @@ def test_force_above_limit_backs_off_until_reset(controller: Any) -> None:
     assert states[-1][13] == 2.0
 
 
-def test_observer_drops_bad_states_and_resends_duplicates(context: Any) -> None:
+def test_observer_drops_bad_and_duplicate_states(context: Any) -> None:
     from dobhsmic.nodes.disturbance_observer_node import DisturbanceObserverNode
 
     node = DisturbanceObserverNode(context=context)
@@ -212,11 +212,12 @@ def test_observer_drops_bad_states_and_resends_duplicates(context: Any) -> None:
     try:
         node._on_joint_state(joint_state(5 * 10**6))
         node._on_joint_state(joint_state(6 * 10**6))
-        node._on_joint_state(joint_state(6 * 10**6))  # lockstep resend: re-published
+        node._on_joint_state(joint_state(6 * 10**6))  # the same stamp again: dropped
         node._on_joint_state(joint_state(4 * 10**6))  # out of order: dropped
         node._on_joint_state(joint_state(7 * 10**6, np.full(6, np.nan)))
-        assert published == [5 * 10**6, 6 * 10**6, 6 * 10**6]
-        assert node.observer.samples == 2  # the resend was not integrated again
+        assert published == [5 * 10**6, 6 * 10**6]  # one estimate per accepted state
+        assert node.observer.samples == 2
+        assert node.filter.rejected.counts['duplicate'] == 1
         assert node.filter.rejected.counts['out_of_order'] == 1
         assert node.filter.rejected.counts['non_finite'] == 1
     finally:

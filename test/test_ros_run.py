@@ -95,12 +95,15 @@ def test_bag_contents(runs: dict[str, Any]) -> None:
 
     with Reader(bag) as reader:
         info = {c.topic: (c.msgtype, c.msgcount) for c in reader.connections}
-        duration_ns = reader.duration
+        bag_ns = [t_ns for _, t_ns, _ in reader.messages()]
     meta = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
     assert meta['storage_identifier'] == 'mcap'
     assert meta['message_count'] == sum(count for _, count in info.values())
-    # Bag time is the recorder's sim time (/clock): the run spans 1 s.
-    assert duration_ns == pytest.approx(1e9, abs=5e6)
+    # Bag time is the receive time on the recorder's /clock (sim) time: within the run's sim
+    # time [0, 1 s] (a wall-clock stamp would be ~1.8e18 ns). How far behind the samples'
+    # stamps the recorder receives depends on its scheduling, so it is not pinned down here;
+    # the sample times are the header stamps, checked exactly below.
+    assert 0 <= min(bag_ns) < max(bag_ns) <= 1_000_000_000
     qos = {t['topic_metadata']['name']: t['topic_metadata']['offered_qos_profiles']
            for t in meta['topics_with_message_count']}
     assert qos['/joint_states'][0]['reliability'] == 'reliable'

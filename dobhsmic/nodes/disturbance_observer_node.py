@@ -24,9 +24,9 @@ units, constraints; the README's table is generated from it); the observer is bu
 :func:`dobhsmic.core.builder.build_observer` from them. Gains, friction and compensation can
 be changed at run time (validated; the observer restarts with the new values).
 
-Invalid joint states (wrong names or count, NaN/Inf, older stamp) are dropped and counted
-with a throttled error. A joint state with the same stamp as the last one processed (a
-lockstep start-up resend) is not integrated again; the cached estimate is re-published.
+Invalid joint states (wrong names or count, NaN/Inf, an older stamp, or the stamp of the last
+one processed) are dropped and counted with a throttled error: each accepted joint state
+gives exactly one estimate, published once.
 """
 
 from __future__ import annotations
@@ -94,14 +94,12 @@ class DisturbanceObserverNode(Node):
         self.dynamics = build_dynamics(settings)
         self.observer = self._make_observer(cfg)
         self.filter = JointStateFilter(settings.joint_names, self.get_logger())
-        self._last: tuple[int, Any] | None = None  # (stamp_ns, estimate)
         self.pub_wrench = self.create_publisher(WrenchStamped, '~/wrench', SENSOR_QOS)
         self.pub_naive = self.create_publisher(WrenchStamped, '~/naive_wrench', SENSOR_QOS)
         self.pub_joint = self.create_publisher(JointState, '~/joint_disturbance', SENSOR_QOS)
         self.create_subscription(JointState, '/joint_states', self._on_joint_state,
                                  SENSOR_QOS)
         self.create_service(Trigger, '~/reset', self._on_reset)
-        self.resends = 0
         # Messages are reused every cycle (publish() serialises synchronously).
         self._wrench_msg = WrenchStamped()
         self._wrench_msg.header.frame_id = settings.tool_frame
@@ -120,13 +118,11 @@ class DisturbanceObserverNode(Node):
 
     def _on_config(self, cfg: ObserverNodeConfig, changed: set[str]) -> None:
         self.observer = self._make_observer(cfg)
-        self._last = None
         self.get_logger().info(f'parameters {sorted(changed)} changed: observer restarted')
 
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response,
                   ) -> Trigger.Response:
         self.observer = self._make_observer(self.params.config)
-        self._last = None
         response.success = True
         response.message = 'observer restarts at the next joint state (r = 0)'
         return response
@@ -134,10 +130,6 @@ class DisturbanceObserverNode(Node):
     def _on_joint_state(self, msg: JointState) -> None:
         sample, reason = self.filter.classify(msg)
         if sample is None:
-            if reason == 'duplicate' and self._last is not None:
-                self.resends += 1
-                self._publish(self._last[0], self._last[1])
-                return
             self.filter.reject(msg, reason)  # counts and logs the drop
             return
         self.process(self.filter.commit(sample))
@@ -145,7 +137,6 @@ class DisturbanceObserverNode(Node):
     def process(self, sample: JointSample) -> Any:
         """Run one observer update on an accepted sample and publish the results."""
         est = self.observer.update(sample.q_rad, sample.dq_rad_s, sample.tau_nm)
-        self._last = (sample.stamp_ns, est)
         self._publish(sample.stamp_ns, est)
         return est
 

@@ -208,9 +208,6 @@ class HsmicControllerNode(Node):
     def _on_joint_state(self, msg: JointState) -> None:
         sample, reason = self.filter.classify(msg)
         if sample is None:
-            if reason == 'duplicate' and self.last_command is not None:
-                self._publish_command(self.last_command)  # lockstep start-up resend
-                return
             self.filter.reject(msg, reason)  # count + throttled error
             return
         self.filter.commit(sample)

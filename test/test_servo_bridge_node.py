@@ -1,0 +1,114 @@
+"""The servo bridge's lockstep start-up handshake (sim_bridge.servo_bridge_node), no DDS.
+
+The node runs its loops against a stand-in executor that delivers the controller's commands
+and a stand-in clock that each ``spin_once`` advances by its timeout, so the tests see every
+message the bridge publishes, independent of the machine's load: cycle 0 goes out exactly
+once, however late its command comes, and the bridge starts only once discovery has settled.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from typing import Any
+
+import pytest
+
+rclpy = pytest.importorskip('rclpy')
+
+from rclpy.parameter import Parameter  # noqa: E402
+from std_msgs.msg import Float64MultiArray  # noqa: E402
+
+FIRST_COMMAND_DELAY_S = 1.2
+"""Longer than any resend period a handshake could use (it used to be 0.5 s)."""
+
+
+class _Clock:
+    """Stands in for the ``time`` module of the bridge: wall time advances only when told."""
+
+    def __init__(self) -> None:
+        self.now_s = 0.0
+
+    def monotonic(self) -> float:
+        return self.now_s
+
+    def perf_counter(self) -> float:
+        return self.now_s
+
+
+@pytest.fixture
+def clock(monkeypatch: pytest.MonkeyPatch) -> Iterator[_Clock]:
+    from sim_bridge import servo_bridge_node
+
+    fake = _Clock()
+    monkeypatch.setattr(servo_bridge_node, 'time', fake)
+    yield fake
+
+
+class _Executor:
+    """``spin_once`` that answers each new joint state with a command (cycle 0: late)."""
+
+    def __init__(self, node: Any, stamps: list[int], clock: _Clock) -> None:
+        self.node = node
+        self.stamps = stamps
+        self.clock = clock
+        self.answered = 0
+        self.published_at: float | None = None
+        self.spins = 0
+
+    def spin_once(self, timeout_sec: float = 0.0) -> None:
+        self.spins += 1
+        self.clock.now_s += min(timeout_sec, 0.01)
+        if len(self.stamps) <= self.answered:
+            return
+        if self.published_at is None:
+            self.published_at = self.clock.now_s
+        if self.answered == 0 and self.clock.now_s - self.published_at < FIRST_COMMAND_DELAY_S:
+            return
+        msg = Float64MultiArray()
+        msg.data = [float(v) for v in self.node.command]
+        self.answered += 1
+        self.node._on_command(msg)
+
+
+def _bridge(context: Any, **params: Any) -> Any:
+    from sim_bridge.servo_bridge_node import ServoBridgeNode
+
+    values = {'scenario': 'exp3', 'profile': 'ideal', 'min_subscribers': 0,
+              'duration_s': 0.005, 'on_finish': 'idle', 'startup_settle_s': 0.0}
+    values.update(params)
+    return ServoBridgeNode(context=context, parameter_overrides=[
+        Parameter(k, value=v) for k, v in values.items()])
+
+
+def test_lockstep_publishes_cycle_0_once_however_late_its_command(context: Any,
+                                                                  clock: _Clock) -> None:
+    node = _bridge(context)
+    stamps: list[int] = []
+    node.pub_js.publish = lambda m: stamps.append(  # type: ignore[method-assign]
+        m.header.stamp.sec * 10**9 + m.header.stamp.nanosec)
+    ex = _Executor(node, stamps, clock)
+    try:
+        node._run_lockstep(ex, lambda: True)
+        # One message per cycle, in order: no re-sent or pre-start sample.
+        assert stamps == [k * 1_000_000 for k in range(6)]
+        # Commands of cycles 0-4; the state of cycle 5 ends the run (duration_s).
+        assert node.commands_received == 5 and node.timeouts == 0
+        assert node.startup_wait_s is not None
+        assert node.startup_wait_s >= FIRST_COMMAND_DELAY_S
+    finally:
+        node.destroy_node()
+
+
+def test_start_up_waits_until_the_matched_subscriptions_stop_changing(context: Any,
+                                                                        clock: _Clock) -> None:
+    node = _bridge(context, startup_settle_s=0.05)
+    ex = _Executor(node, [], clock)
+    # The controller's wrench subscription is matched 30 ms after its joint states (3rd
+    # poll of 10 ms), within the 50 ms settle time.
+    node.pub_ft.get_subscription_count = lambda: 1 if ex.spins >= 3 else 0  # type: ignore
+    try:
+        node.wait_for_peers(ex)
+        # It restarted the settle time at the late match: 5 more polls of 10 ms.
+        assert ex.spins == 3 + 5
+    finally:
+        node.destroy_node()
