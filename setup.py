@@ -22,8 +22,8 @@ setup(
     name=PACKAGE,
     version='0.1.0',
     packages=[
-        'dobhsmic', 'dobhsmic.core', 'dobhsmic.nodes', 'dobhsmic.tools', 'sim_bridge',
-        'sim_experiments', 'sim_experiments.report',
+        'dobhsmic', 'dobhsmic.core', 'dobhsmic.core.identification', 'dobhsmic.nodes',
+        'dobhsmic.tools', 'sim_bridge', 'sim_experiments', 'sim_experiments.report',
     ],
     package_data={'dobhsmic': ['py.typed', 'nodes/*_parameters.yaml'],
                   'sim_bridge': ['py.typed', '*_parameters.yaml'],
