@@ -11,6 +11,7 @@ from dobhsmic.core.identification.base_parameters import (
     full_parameters,
     pseudo_inertia_eigenvalues,
     torque_regressor,
+    with_full_parameters,
 )
 
 
@@ -30,12 +31,13 @@ def _motions(dyn, count, seed):
 
 def test_regressor_times_parameters_is_inverse_dynamics_with_armature(models):
     true, _, _ = models
-    data, ref = true.model.createData(), true.model.createData()
     theta = full_parameters(true)
+    data = true.model.createData()
     for q, dq, ddq in _motions(true, 20, 1):
-        tau = pin.rnea(true.model, ref, q, dq, ddq)
-        np.testing.assert_allclose(torque_regressor(true, data, q, dq, ddq).dot(theta), tau,
+        tau = pin.rnea(true.model, data, q, dq, ddq)
+        np.testing.assert_allclose(torque_regressor(true, q, dq, ddq).dot(theta), tau,
                                    atol=1e-10)
+        np.testing.assert_allclose(true.inverse_dynamics(q, dq, ddq), tau, atol=1e-10)
         # M ddq + C dq + G of the package's own dynamics, armature included.
         np.testing.assert_allclose(true.mass_matrix(q).dot(ddq)
                                    + true.coriolis_matrix(q, dq).dot(dq) + true.gravity(q),
@@ -47,12 +49,11 @@ def test_base_parameters_give_the_same_torque_for_every_motion(models):
     # A 6R arm with a vertical first axis: 36 rigid-body base parameters + 4 separable
     # armatures (joints 3-6; those of joints 1 and 2 fold into Izz combinations).
     assert base.rank == 40 and base.size == 66
-    data = true.model.createData()
     for model in (true, nominal):
         theta = full_parameters(model)
         beta = base.project(theta)
         for q, dq, ddq in _motions(true, 20, 2):
-            y = torque_regressor(model, data, q, dq, ddq)
+            y = torque_regressor(model, q, dq, ddq)
             np.testing.assert_allclose(base.base_regressor(y).dot(beta), y.dot(theta),
                                        atol=1e-10)
     assert len(base.base_names()) == 40
@@ -76,6 +77,18 @@ def test_full_from_base_is_the_smallest_change_with_the_target_base(models):
         other = theta + null.T.dot(rng.normal(size=null.shape[0])) * 1e-3
         np.testing.assert_allclose(base.project(other), target, atol=1e-9)
         assert np.sum(((other - prior) / scale) ** 2) >= cost - 1e-12
+
+
+def test_a_model_with_other_parameters_has_their_dynamics(models):
+    true, nominal, _ = models
+    copy = with_full_parameters(nominal, full_parameters(true))
+    np.testing.assert_array_equal(full_parameters(copy), full_parameters(true))
+    for q, dq, ddq in _motions(true, 5, 4):
+        np.testing.assert_allclose(copy.inverse_dynamics(q, dq, ddq),
+                                   true.inverse_dynamics(q, dq, ddq), atol=1e-10)
+        np.testing.assert_allclose(copy.frame_pose(q), nominal.frame_pose(q), atol=1e-15)
+    assert copy.tool_frame == nominal.tool_frame
+    np.testing.assert_array_equal(copy.reduction_ratio, nominal.reduction_ratio)
 
 
 def test_pseudo_inertia_of_a_physical_body_is_positive(models):

@@ -1,11 +1,14 @@
 """Excitation trajectories (excitation) and the inertial fit on them (inertial_fit)."""
 
 import numpy as np
-import pinocchio as pin
 import pytest
 
 from dobhsmic.core.dynamics import RobotDynamics
-from dobhsmic.core.identification.base_parameters import base_parameters, full_parameters
+from dobhsmic.core.identification.base_parameters import (
+    base_parameters,
+    full_parameters,
+    with_full_parameters,
+)
 from dobhsmic.core.identification.errors import IdentificationError, PlanningError
 from dobhsmic.core.identification.excitation import ExcitationSettings, plan_excitation
 from dobhsmic.core.identification.friction_law import FrictionLaw
@@ -62,11 +65,10 @@ def _recording(true, plan, noise_nm, seed):
     """The true robot tracking the plan exactly, its effort with friction, ripple, noise."""
     rng = np.random.default_rng(seed)
     ripple = RippleModel(6 * true.reduction_ratio, np.full(6, 0.05), np.full(6, -0.02))
-    data = true.model.createData()
     rec = Recording('excitation', true.joint_names, plan.samples)
     for k in range(plan.samples):
         q, dq, ddq = plan.q_rad[k], plan.dq_rad_s[k], plan.ddq_rad_s2[k]
-        tau = (pin.rnea(true.model, data, q, dq, ddq) + FRICTION.torque(dq)
+        tau = (true.inverse_dynamics(q, dq, ddq) + FRICTION.torque(dq)
                + ripple.torque(q) + rng.normal(scale=noise_nm, size=6))
         rec.append(k, q, JointSample(k * DT, q, dq, tau))
     return rec, ripple
@@ -84,10 +86,7 @@ def test_base_parameters_are_recovered_from_the_true_robots_effort(setup):
     # The gravity of the identified parameters is close to the truth near the centre.
     theta = base.full_from_base(fit.beta, full_parameters(nominal),
                                 np.maximum(np.abs(full_parameters(nominal)), 1e-3))
-    model = pin.Model(nominal.model)
-    for i in range(1, 7):
-        model.inertias[i] = pin.Inertia.FromDynamicParameters(theta[10 * (i - 1):10 * i])
-    ident = RobotDynamics(model)
+    ident = with_full_parameters(nominal, theta)
     rng = np.random.default_rng(5)
     worst = max(np.abs(ident.gravity(q) - true.gravity(q)).max()
                 for q in Q0 + rng.uniform(-0.4, 0.4, (100, 6)))

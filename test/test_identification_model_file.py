@@ -1,7 +1,6 @@
 """The identified-model file (model_file) and the procedure settings (settings)."""
 
 import numpy as np
-import pinocchio as pin
 import pytest
 
 from dobhsmic.core.dynamics import RobotDynamics
@@ -46,7 +45,6 @@ def test_dynamics_of_the_file_is_the_model_it_describes(models):
     # The nominal model is left untouched.
     np.testing.assert_array_equal(full_parameters(nominal), full_parameters(
         RobotDynamics.from_urdf('description/rb03a1_like_nominal_paper_like.urdf')))
-    assert isinstance(nominal.model, pin.Model)
 
 
 def test_round_trip_through_yaml(models, tmp_path):

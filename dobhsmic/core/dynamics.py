@@ -379,3 +379,40 @@ class RobotDynamics:
     def tool_kinematics(self) -> ToolKinematics:
         """A :class:`ToolKinematics` of the tool frame with its own ``pin.Data``."""
         return ToolKinematics(self._model, self._tool_id)
+
+    # ------------------------------------------------------------------ inertial parameters
+    def joint_torque_regressor(self, q: ArrayLike, dq: ArrayLike, ddq: ArrayLike) -> Array:
+        """Pinocchio's regressor ``Y`` (n, 10 n): ``M ddq + C_r dq + G = Y theta + armature ddq``.
+
+        ``theta`` holds ten parameters per body in Pinocchio's order
+        (:meth:`inertial_parameters`); the armature is not part of it.
+        """
+        return np.asarray(pin.computeJointTorqueRegressor(
+            self._model, self._data, self._q(q), self._dq(dq), check_vector('ddq', ddq, self.n)))
+
+    def inertial_parameters(self) -> tuple[Array, Array]:
+        """``(theta (10 n,), armature (n,))``: body parameters ``m, m c, I`` in joint frames."""
+        body = [self._model.inertias[i].toDynamicParameters()
+                for i in range(1, self._model.njoints)]
+        return np.concatenate(body), np.array(self._model.armature, dtype=np.float64)
+
+    def with_inertial_parameters(self, theta: ArrayLike, armature_kg_m2: ArrayLike,
+                                 ) -> RobotDynamics:
+        """A copy with other inertial parameters (kinematics, limits and frames kept).
+
+        Args:
+            theta: Ten parameters per body (10 n,) in :meth:`inertial_parameters` order.
+            armature_kg_m2: Armature per joint (n,).
+
+        Raises:
+            InputError: On wrong sizes or non-finite values.
+        """
+        th = check_vector('theta', theta, 10 * self.n)
+        arm = check_vector('armature_kg_m2', armature_kg_m2, self.n)
+        model = pin.Model(self._model)
+        for i in range(1, model.njoints):
+            model.inertias[i] = pin.Inertia.FromDynamicParameters(th[10 * (i - 1):10 * i])
+        model.armature[:] = arm
+        return RobotDynamics(model, tool_frame=self.tool_frame, joint_names=self.joint_names,
+                             reduction_ratio=self.reduction_ratio,
+                             singular_value_threshold=self.singular_value_threshold)

@@ -28,7 +28,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-import pinocchio as pin
 from scipy import linalg
 
 from dobhsmic.core.dynamics import RobotDynamics
@@ -49,24 +48,26 @@ def parameter_names(joint_names: Sequence[str]) -> tuple[str, ...]:
 
 def full_parameters(dynamics: RobotDynamics) -> Array:
     """The model's full parameter vector (10 n body parameters, then n armatures)."""
-    model = dynamics.model
-    body = [model.inertias[i].toDynamicParameters() for i in range(1, model.njoints)]
-    return np.concatenate(body + [np.asarray(model.armature, dtype=np.float64)])
+    theta, armature = dynamics.inertial_parameters()
+    return np.concatenate([theta, armature])
 
 
-def torque_regressor(dynamics: RobotDynamics, data: pin.Data, q: Array, dq: Array,
-                     ddq: Array) -> Array:
+def with_full_parameters(dynamics: RobotDynamics, theta: ArrayLike) -> RobotDynamics:
+    """A copy of ``dynamics`` with a full parameter vector (bodies, then armatures)."""
+    th = np.asarray(theta, dtype=np.float64)
+    return dynamics.with_inertial_parameters(th[:10 * dynamics.n], th[10 * dynamics.n:])
+
+
+def torque_regressor(dynamics: RobotDynamics, q: Array, dq: Array, ddq: Array) -> Array:
     """Full regressor ``(n, 11 n)`` with ``tau = Y theta`` (bodies, then armature columns).
 
     Args:
-        dynamics: The model (its ``data`` is left untouched).
-        data: A ``pin.Data`` of the model owned by the caller.
+        dynamics: The model.
         q: Joint positions (n,), rad.
         dq: Joint velocities (n,), rad/s.
         ddq: Joint accelerations (n,), rad/s^2.
     """
-    y = pin.computeJointTorqueRegressor(dynamics.model, data, q, dq, ddq)
-    return np.hstack([y, np.diag(ddq)])
+    return np.hstack([dynamics.joint_torque_regressor(q, dq, ddq), np.diag(ddq)])
 
 
 @dataclass(frozen=True)
@@ -165,10 +166,9 @@ def base_parameters(dynamics: RobotDynamics, samples: int = 0, seed: int = 0,
     """
     n = dynamics.n
     rng = np.random.default_rng(seed)
-    data = dynamics.model.createData()
     lo = np.where(np.isfinite(dynamics.lower_rad), dynamics.lower_rad, -np.pi)
     hi = np.where(np.isfinite(dynamics.upper_rad), dynamics.upper_rad, np.pi)
-    rows = [torque_regressor(dynamics, data, rng.uniform(lo, hi), rng.normal(size=n),
+    rows = [torque_regressor(dynamics, rng.uniform(lo, hi), rng.normal(size=n),
                              rng.normal(size=n)) for _ in range(samples or 30 * n)]
     w = np.vstack(rows)
     _, r, perm = linalg.qr(w, mode='economic', pivoting=True)

@@ -22,7 +22,6 @@ import math
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-import pinocchio as pin
 
 from dobhsmic.core.dynamics import RobotDynamics
 from dobhsmic.core.errors import ConfigError, as_float, require
@@ -177,11 +176,11 @@ def _scaled(rng: np.random.Generator, centre: Array, settings: ExcitationSetting
 
 
 def _condition(dynamics: RobotDynamics, base: BaseParameters, exc: FourierExcitation,
-               samples: int, data: pin.Data) -> float:
+               samples: int) -> float:
     t = np.linspace(0.0, exc.period_s, samples, endpoint=False)
     e, de, dde = exc.periodic(t)
     q = exc.centre_rad + e
-    rows = [base.base_regressor(torque_regressor(dynamics, data, q[k], de[k], dde[k]))
+    rows = [base.base_regressor(torque_regressor(dynamics, q[k], de[k], dde[k]))
             for k in range(samples)]
     w = np.vstack(rows)
     norms = np.linalg.norm(w, axis=0)
@@ -232,13 +231,12 @@ def plan_excitation(dynamics: RobotDynamics, base: BaseParameters, centre_rad: A
     budget = _budget(dynamics, centre, settings, limits)
     rng = np.random.default_rng(settings.seed)
     t_grid = np.linspace(0.0, settings.period_s, 400, endpoint=False)
-    data = dynamics.model.createData()
     best: tuple[float, FourierExcitation] | None = None
     for _ in range(settings.candidates):
         exc = _scaled(rng, centre, settings, budget, t_grid)
         if not _inside_workspace(dynamics, exc, limits, 60):
             continue
-        cond = _condition(dynamics, base, exc, settings.condition_samples, data)
+        cond = _condition(dynamics, base, exc, settings.condition_samples)
         if best is None or cond < best[0]:
             best = (cond, exc)
     if best is None:

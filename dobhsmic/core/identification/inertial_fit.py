@@ -136,12 +136,10 @@ def excitation_signals(recording: Recording, settings: InertialFitSettings,
 
 def _stack(dynamics: RobotDynamics, base: BaseParameters,
            signals: Sequence[ExcitationSignals]) -> tuple[Array, Array]:
-    data = dynamics.model.createData()
     rows, rhs = [], []
     for s in signals:
         for k in range(s.q_rad.shape[0]):
-            full = torque_regressor(dynamics, data, s.q_rad[k], s.dq_rad_s[k],
-                                    s.ddq_rad_s2[k])
+            full = torque_regressor(dynamics, s.q_rad[k], s.dq_rad_s[k], s.ddq_rad_s2[k])
             rows.append(base.base_regressor(full))
             rhs.append(s.tau_nm[k])
     return np.stack(rows), np.stack(rhs)

@@ -166,7 +166,6 @@ def _check_workspace(dynamics: RobotDynamics, trajectory: JointTrajectory,
     hi = np.asarray(box.upper_m)
     axes = 'xyz'
     for frame in box.frames:
-        dynamics.frame_id(frame)
         for k in idx:
             p = dynamics.frame_pose(trajectory.q_rad[k], frame)[:3, 3]
             bad = np.flatnonzero((p < lo) | (p > hi))
@@ -183,8 +182,7 @@ def _check_torque(dynamics: RobotDynamics, trajectory: JointTrajectory, idx: NDA
     for k in idx:
         q = trajectory.q_rad[k]
         dq = trajectory.dq_rad_s[k]
-        tau = (dynamics.mass_matrix(q).dot(trajectory.ddq_rad_s2[k])
-               + dynamics.coriolis_matrix(q, dq).dot(dq) + dynamics.gravity(q))
+        tau = dynamics.inverse_dynamics(q, dq, trajectory.ddq_rad_s2[k])
         if friction is not None:
             tau = tau + friction(dq)
         bad = np.flatnonzero(np.abs(tau) > limit)

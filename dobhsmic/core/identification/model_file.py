@@ -26,12 +26,14 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-import pinocchio as pin
 import yaml
 
 from dobhsmic.core.dynamics import RobotDynamics
 from dobhsmic.core.errors import ConfigError, ModelError, require
-from dobhsmic.core.identification.base_parameters import parameter_names
+from dobhsmic.core.identification.base_parameters import (
+    parameter_names,
+    with_full_parameters,
+)
 from dobhsmic.core.identification.friction_law import FrictionLaw
 from dobhsmic.core.identification.ripple import RippleModel
 
@@ -111,15 +113,7 @@ class IdentifiedModel:
         require(tuple(nominal.joint_names) == self.joint_names, ModelError,
                 f'identified model: expected joints {list(self.joint_names)}, got '
                 f'{list(nominal.joint_names)}')
-        model = pin.Model(nominal.model)
-        theta = np.asarray(self.parameters, dtype=np.float64)
-        for i in range(1, model.njoints):
-            model.inertias[i] = pin.Inertia.FromDynamicParameters(theta[10 * (i - 1):10 * i])
-        model.armature[:] = theta[10 * self.n:]
-        return RobotDynamics(model, tool_frame=nominal.tool_frame,
-                             joint_names=nominal.joint_names,
-                             reduction_ratio=nominal.reduction_ratio,
-                             singular_value_threshold=nominal.singular_value_threshold)
+        return with_full_parameters(nominal, self.parameters)
 
     def to_mapping(self) -> dict[str, Any]:
         """Plain mapping of the file."""
