@@ -31,10 +31,10 @@ from dobhsmic.core.identification.execution import SafetySettings
 from dobhsmic.core.identification.friction_fit import level_points
 from dobhsmic.core.identification.friction_sweeps import SweepSettings
 from dobhsmic.core.identification.limits import MotionLimits, WorkspaceBox
-from sim_bridge.identification_robot import free_space_robot
-from sim_bridge.identification_truth import true_dynamics, true_friction, true_ripple
 from sim_bridge.profile import SimProfile
 from sim_bridge.world import REFERENCE_TOOL_DOWN_Q
+from sim_experiments.identification_robot import free_space_robot
+from sim_experiments.identification_truth import true_dynamics, true_friction, true_ripple
 
 Q0 = np.array(REFERENCE_TOOL_DOWN_Q) + np.array([0.0, 0.0, 0.3, 0.0, 0.0, 0.0])
 LIMITS = MotionLimits(workspace=WorkspaceBox((-1.0, -1.0, 0.1), (1.0, 1.0, 1.5)))

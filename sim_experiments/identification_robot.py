@@ -1,9 +1,8 @@
 """The simulated arm as a :class:`dobhsmic.core.identification.robot_interface.JointRobot`.
 
 The in-process adapter of the identification procedure: one :meth:`SimulatedRobot.step`
-per command, the encoder, velocity signal and effort of the cycle as the joint sample. It
-belongs to the experiment harness (it will move there with the harness); the procedure
-itself only sees the :class:`JointRobot` protocol.
+per command, the encoder, velocity signal and effort of the cycle as the joint sample. The
+procedure itself only sees the :class:`JointRobot` protocol.
 """
 
 from __future__ import annotations
