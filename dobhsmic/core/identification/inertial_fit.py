@@ -15,7 +15,8 @@ Signal processing (:func:`excitation_signals`), per recording:
 The fit (:func:`fit_base_parameters`) stacks ``Y_base(q, dq, ddq) beta = tau`` for every
 joint and sample, solves it by least squares, estimates each joint's residual standard
 deviation and solves again weighted by its inverse. The covariance is the weighted normal
-matrix inverse scaled by the reduced chi-square.
+matrix inverse scaled by the reduced chi-square and by the residuals' integrated
+autocorrelation time (correlated residuals carry less information than their count).
 """
 
 from __future__ import annotations
@@ -87,6 +88,8 @@ class InertialFit:
         residual_std_nm: Residual standard deviation per joint (n,), N m.
         samples: Samples per joint that entered the fit.
         condition: Condition number of the column-normalised weighted regressor.
+        correlation_time: Integrated autocorrelation time of the residuals the covariance
+            was inflated by (:func:`correlation_time`), samples.
     """
 
     beta: Array
@@ -94,6 +97,7 @@ class InertialFit:
     residual_std_nm: Array
     samples: int
     condition: float
+    correlation_time: float = 1.0
 
 
 def excitation_signals(recording: Recording, settings: InertialFitSettings,
@@ -181,6 +185,30 @@ def fit_base_parameters(dynamics: RobotDynamics, base: BaseParameters,
     res_w = aw.dot(beta) - b * w
     dof = max(m * n - r, 1)
     chi2 = float(res_w.dot(res_w)) / dof
-    cov = np.linalg.inv(aw.T.dot(aw)) * max(chi2, 1.0)
     res = (a.dot(beta) - b).reshape(m, n)
-    return InertialFit(np.asarray(beta), np.sqrt(np.diag(cov)), res.std(axis=0), m, cond)
+    inflation = correlation_time(res)
+    cov = np.linalg.inv(aw.T.dot(aw)) * max(chi2, 1.0) * inflation
+    return InertialFit(np.asarray(beta), np.sqrt(np.diag(cov)), res.std(axis=0), m, cond,
+                       inflation)
+
+
+def correlation_time(residuals: Array, max_lag: int = 50) -> float:
+    """Integrated autocorrelation time of the residuals (samples; 1 for white residuals).
+
+    ``1 + 2 sum_k rho_k`` per joint, summed until the autocorrelation ``rho_k`` first drops
+    below 0.05, averaged over the joints. Correlated residuals (model error, filtered noise)
+    carry less information than their count: the covariance is inflated by this factor.
+    """
+    taus = []
+    for x in (residuals - residuals.mean(axis=0)).T:
+        var = float(x.dot(x))
+        if var <= 0.0:
+            continue
+        tau = 1.0
+        for k in range(1, min(max_lag, x.size - 1)):
+            rho = float(x[:-k].dot(x[k:])) / var
+            if rho < 0.05:
+                break
+            tau += 2.0 * rho
+        taus.append(tau)
+    return float(np.mean(taus)) if taus else 1.0
