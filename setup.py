@@ -42,10 +42,10 @@ setup(
     tests_require=['pytest'],
     entry_points={
         'console_scripts': [
-            'servo_bridge = sim_bridge.servo_bridge_node:main',
-            'disturbance_observer = dobhsmic.nodes.disturbance_observer_node:main',
-            'hsmic_controller = dobhsmic.nodes.hsmic_controller_node:main',
-            'dobhsmic = sim_experiments.cli:main',
+            'servo_bridge = sim_bridge.entry:servo_bridge',
+            'disturbance_observer = dobhsmic.nodes.entry:disturbance_observer',
+            'hsmic_controller = dobhsmic.nodes.entry:hsmic_controller',
+            'dobhsmic = sim_experiments.entry:main',
         ],
     },
 )

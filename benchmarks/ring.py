@@ -39,7 +39,7 @@ def _qos() -> Any:
 
 
 def _executor() -> Any:
-    from dobhsmic.nodes.common import make_executor
+    from dobhsmic.nodes.process import make_executor
 
     return make_executor('events')
 

@@ -13,6 +13,10 @@ controller matches the observer wrench to the joint state of the same stamp. Wit
 ``wrench_source:=sensor`` the controller subscribes ``/ft_sensor/wrench`` and transforms it to
 ``tool0`` by eq. 12 (experiment 2); its ``wrench_topic`` parameter overrides the topic.
 
+Each node gets ``DOBHSMIC_PARENT_PID`` (this launch process): it stops with SIGTERM from the
+kernel when ``ros2 launch`` dies. (``ros2 launch`` answers SIGTERM by exiting at once and
+leaving its processes behind, as it logs; Ctrl-C/SIGINT stops them in order.)
+
 ``launch`` is imported only inside :func:`generate_launch_description`, so this file can be
 imported (and checked) on machines without ``launch`` installed.
 """
@@ -40,6 +44,8 @@ def generate_launch_description() -> Any:
 
     from launch import LaunchDescription  # type: ignore[attr-defined]
 
+    from dobhsmic.stop import PARENT_PID_ENV
+
     share = get_package_share_directory(PACKAGE)
     config = {name: os.path.join(share, 'config', f) for name, f in PARAM_FILES.items()}
     mode = LaunchConfiguration('mode')
@@ -48,6 +54,7 @@ def generate_launch_description() -> Any:
     # The bridge stamps sim time and publishes /clock in both modes; only the controller
     # reads the clock (dobhsmic.tools.bringup.SIM_TIME_NODES).
     sim_time = {'use_sim_time': True}
+    env = {PARENT_PID_ENV: str(os.getpid())}  # dobhsmic.stop.exit_with_parent
     return LaunchDescription([
         DeclareLaunchArgument('mode', default_value='lockstep',
                               description='servo bridge mode: lockstep or realtime'),
@@ -58,15 +65,15 @@ def generate_launch_description() -> Any:
         DeclareLaunchArgument('start_observer', default_value='true',
                               description='start the disturbance_observer node'),
         Node(package=PACKAGE, executable='servo_bridge', name='servo_bridge',
-             output='screen', emulate_tty=True,
+             output='screen', emulate_tty=True, additional_env=env,
              parameters=[config['servo_bridge'],
                          {'mode': mode, 'scenario': LaunchConfiguration('scenario')}]),
         Node(package=PACKAGE, executable='disturbance_observer', name='disturbance_observer',
-             output='screen', emulate_tty=True,
+             output='screen', emulate_tty=True, additional_env=env,
              condition=IfCondition(LaunchConfiguration('start_observer')),
              parameters=[config['disturbance_observer']]),
         Node(package=PACKAGE, executable='hsmic_controller', name='hsmic_controller',
-             output='screen', emulate_tty=True,
+             output='screen', emulate_tty=True, additional_env=env,
              parameters=[config['hsmic_controller'], sim_time,
                          {'input_sync': input_sync, 'wrench_source': wrench_source}]),
     ])

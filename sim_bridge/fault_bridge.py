@@ -159,12 +159,10 @@ class _EffortSpoofer:
 
 def main(args: list[str] | None = None) -> int:
     """Run :class:`FaultInjectingBridge` like the ``servo_bridge`` executable."""
-    import rclpy
+    from dobhsmic.nodes.process import run_node
 
-    from dobhsmic.nodes.common import run_node
-
-    def spin(node: FaultInjectingBridge, ex: Any) -> None:
-        node.run(ex, rclpy.ok)
+    def spin(node: FaultInjectingBridge, ex: Any, ok: Any) -> None:
+        node.run(ex, ok)
 
     return run_node(FaultInjectingBridge, args, spin=spin, logger_name=NODE_NAME,
                     flush_timeout_s=5.0)

@@ -62,12 +62,12 @@ from std_msgs.msg import Float64MultiArray
 from dobhsmic.nodes.common import (
     THROTTLE_S,
     ns_to_stamp,
-    run_node,
     seconds_to_ns,
     wrench_to_msg,
 )
 from dobhsmic.nodes.parameter_table import ParameterTable
 from dobhsmic.nodes.parameters import load_schema
+from dobhsmic.nodes.process import run_node
 
 NODE_NAME = 'servo_bridge'
 QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
@@ -248,30 +248,32 @@ class ServoBridgeNode(Node):
                 self.pub_ft.get_subscription_count(), self.pub_contact.get_subscription_count(),
                 self.sub_cmd.get_publisher_count())
 
-    def wait_for_peers(self, ex: Any) -> None:
+    def wait_for_peers(self, ex: Any, ok: Any = lambda: True) -> None:
         """Start-up: wait for subscribers and a command publisher, then for discovery to settle.
 
         Settled means: no matched subscription (of any publisher) has come or gone for
         ``startup_settle_s``, so a node whose subscriptions are discovered one after the
         other (the controller's wrench topic after its joint states) is matched on all of
-        them before cycle 0 is published.
+        them before cycle 0 is published. Returns early when ``ok()`` turns False (stop).
         """
         cfg = self.params.config
         deadline = time.monotonic() + cfg['startup_timeout_s']
-        while time.monotonic() < deadline:
+        while ok() and time.monotonic() < deadline:
             if (self.pub_js.get_subscription_count() >= cfg['min_subscribers']
                     and (cfg['min_subscribers'] == 0
                          or self.sub_cmd.get_publisher_count() >= 1)):
                 break
             ex.spin_once(timeout_sec=0.02)
         else:
+            if not ok():
+                return
             self.get_logger().warning(
                 f'start-up: expected {cfg["min_subscribers"]} /joint_states subscribers and '
                 f'a command publisher, got {self.pub_js.get_subscription_count()} and '
                 f'{self.sub_cmd.get_publisher_count()}; starting anyway')
         matched = self._matched()
         stable_since = time.monotonic()
-        while time.monotonic() - stable_since < cfg['startup_settle_s']:
+        while ok() and time.monotonic() - stable_since < cfg['startup_settle_s']:
             if time.monotonic() > deadline:
                 self.get_logger().warning('start-up: matched subscriptions still changing '
                                           f'({matched}); starting anyway')
@@ -283,8 +285,8 @@ class ServoBridgeNode(Node):
         self._fresh_command = False
 
     def run(self, ex: Any, ok: Any) -> None:
-        """Main loop (called by :func:`main`); ``ok()`` is ``rclpy.ok``."""
-        self.wait_for_peers(ex)
+        """Main loop (called by :func:`main`); stops when ``ok()`` is False (stop request)."""
+        self.wait_for_peers(ex, ok)
         if self.mode == 'lockstep':
             self._run_lockstep(ex, ok)
         else:
@@ -377,13 +379,12 @@ class ServoBridgeNode(Node):
 def main(args: list[str] | None = None) -> int:
     """Run the ``servo_bridge`` executable (the Jazzy main pattern of the other nodes).
 
-    :func:`dobhsmic.nodes.common.run_node` with the bridge's own timed loop
-    (:meth:`ServoBridgeNode.run`) in place of the ``spin_once`` loop.
+    :func:`dobhsmic.nodes.process.run_node` with the bridge's own timed loop
+    (:meth:`ServoBridgeNode.run`) in place of the ``spin_once`` loop; ``ok()`` turns False
+    on SIGINT/SIGTERM.
     """
-    import rclpy
-
-    def spin(node: ServoBridgeNode, ex: Any) -> None:
-        node.run(ex, rclpy.ok)
+    def spin(node: ServoBridgeNode, ex: Any, ok: Any) -> None:
+        node.run(ex, ok)
 
     return run_node(ServoBridgeNode, args, spin=spin, logger_name=NODE_NAME,
                     flush_timeout_s=5.0)

@@ -4,8 +4,7 @@
   ``joint_names`` parameter (never message order) and drops messages with wrong names or
   count, NaN/Inf, or a stamp not newer than the last accepted one, counting each reason and
   logging a throttled error.
-- :func:`run_node`: the Jazzy ``main()`` pattern (``spin_once`` loop, clean shutdown on
-  SIGINT/SIGTERM, exit code).
+- :func:`run_node` (from :mod:`dobhsmic.nodes.process`): the Jazzy ``main()`` pattern.
 
 Parameters are declared from the node schemas (:mod:`dobhsmic.nodes.parameters`,
 :mod:`dobhsmic.nodes.parameter_table`).
@@ -13,7 +12,7 @@ Parameters are declared from the node schemas (:mod:`dobhsmic.nodes.parameters`,
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 import math
 from typing import Any
@@ -21,15 +20,14 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from dobhsmic.core.errors import DobhsmicError
-
-try:  # rclpy is optional for the pure helpers below (stamp conversion, validation).
-    import rclpy
-    from rclpy.exceptions import ParameterException
-    from rclpy.executors import ExternalShutdownException
-    from rclpy.node import Node
+try:  # re-exported (they moved to dobhsmic.nodes.process); rclpy is optional here
+    from dobhsmic.nodes.process import (
+        flush_publishers as flush_publishers,
+        make_executor as make_executor,
+        run_node as run_node,
+    )
 except ImportError:  # pragma: no cover - exercised only without ROS
-    rclpy = None  # type: ignore[assignment]
+    pass
 
 Array = NDArray[np.float64]
 
@@ -225,97 +223,3 @@ def wrench_to_msg(wrench: Array | Sequence[float], msg: Any) -> Any:
     f, m = msg.wrench.force, msg.wrench.torque
     f.x, f.y, f.z, m.x, m.y, m.z = w
     return msg
-
-
-# --------------------------------------------------------------------------- main()
-
-
-def make_executor(kind: str = 'events') -> Any:
-    """Return an executor: ``events`` (EventsExecutor, falls back) or ``single``."""
-    if kind == 'events':
-        try:
-            from rclpy.experimental import EventsExecutor
-            return EventsExecutor()
-        except ImportError:  # pragma: no cover - older rclpy
-            pass
-    return rclpy.executors.SingleThreadedExecutor()
-
-
-def run_node(factory: Callable[[], Node], args: list[str] | None = None, *,
-             executor: str = 'events', spin_timeout_s: float = 0.1,
-             spin: Callable[[Any, Any], None] | None = None, logger_name: str = 'dobhsmic',
-             flush_timeout_s: float = 2.0) -> int:
-    """Run one node with the Jazzy main() pattern and return the process exit code.
-
-    ``spin_once`` in a loop (``EventsExecutor.spin()`` ignores SIGINT/SIGTERM); the loop ends
-    on Ctrl-C, SIGTERM (external shutdown) or when the node sets ``exit_requested``. A
-    configuration error during construction is logged with its reason and gives exit code 2.
-
-    Args:
-        factory: Builds the node (after ``rclpy.init``).
-        args: Command-line arguments (``--ros-args ...``); ``sys.argv`` when None.
-        executor: ``events`` or ``single``.
-        spin_timeout_s: Timeout of each ``spin_once``.
-        spin: Replaces the ``spin_once`` loop: called as ``spin(node, executor)`` (the node's
-            own timed loop, e.g. the servo bridge's); returns when the node is done.
-        logger_name: Logger of the ``cannot start`` message.
-        flush_timeout_s: Upper bound of the publisher flush before destroying the node, s.
-
-    Returns:
-        0 on a clean exit, 2 on a configuration error, 1 on another exception.
-    """
-    rclpy.init(args=args)
-    node: Node | None = None
-    ex = None
-    code = 0
-    try:
-        try:
-            node = factory()
-        except (DobhsmicError, ValueError, ParameterException) as exc:
-            rclpy.logging.get_logger(logger_name).fatal(f'cannot start: {exc}')
-            return 2
-        ex = make_executor(executor)
-        ex.add_node(node)
-        if spin is not None:
-            spin(node, ex)
-        else:
-            while rclpy.ok() and not getattr(node, 'exit_requested', False):
-                ex.spin_once(timeout_sec=spin_timeout_s)
-        code = int(getattr(node, 'exit_code', 0))
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if ex is not None:
-            ex.shutdown()
-        if node is not None:
-            flush_publishers(node, timeout_s=flush_timeout_s)
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return code
-
-
-def flush_publishers(node: Node, timeout_s: float = 2.0) -> bool:
-    """Wait until every reliable subscriber has acknowledged what ``node`` published.
-
-    Called before a node is destroyed on a clean exit, so that a slow subscriber (a bag
-    recorder catching up) does not lose the last messages with the writer. Does nothing when
-    the context is already shut down (Ctrl-C), where the middleware cannot be asked.
-
-    Args:
-        node: The node whose publishers to flush.
-        timeout_s: Upper bound of the wait per publisher, s.
-
-    Returns:
-        True when every publisher reported all messages acknowledged.
-    """
-    from rclpy.duration import Duration
-
-    if not node.context.ok():
-        return False
-    acked = True
-    for pub in list(node.publishers):
-        try:
-            acked = bool(pub.wait_for_all_acked(Duration(seconds=timeout_s))) and acked
-        except Exception:  # noqa: BLE001 - best effort at shutdown
-            acked = False
-    return acked

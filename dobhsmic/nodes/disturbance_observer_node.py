@@ -49,11 +49,11 @@ from dobhsmic.nodes.common import (
     JointSample,
     JointStateFilter,
     ns_to_stamp,
-    run_node,
     wrench_to_msg,
 )
 from dobhsmic.nodes.parameter_table import ParameterTable
 from dobhsmic.nodes.parameters import load_schema, settings_values
+from dobhsmic.nodes.process import run_node
 
 NODE_NAME = 'disturbance_observer'
 SENSOR_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
@@ -164,7 +164,7 @@ class DisturbanceObserverNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Entry point of the ``disturbance_observer`` executable."""
-    return run_node(DisturbanceObserverNode, args)
+    return run_node(DisturbanceObserverNode, args, logger_name=NODE_NAME)
 
 
 if __name__ == '__main__':

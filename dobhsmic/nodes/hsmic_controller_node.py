@@ -64,12 +64,12 @@ from dobhsmic.nodes.common import (
     THROTTLE_S,
     JointSample,
     JointStateFilter,
-    run_node,
     stamp_to_ns,
     wrench_from_msg,
 )
 from dobhsmic.nodes.parameter_table import ParameterTable
 from dobhsmic.nodes.parameters import load_schema, settings_values
+from dobhsmic.nodes.process import run_node
 
 Array = NDArray[np.float64]
 NODE_NAME = 'hsmic_controller'
@@ -310,7 +310,7 @@ class HsmicControllerNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Entry point of the ``hsmic_controller`` executable."""
-    return run_node(HsmicControllerNode, args)
+    return run_node(HsmicControllerNode, args, logger_name=NODE_NAME)
 
 
 if __name__ == '__main__':

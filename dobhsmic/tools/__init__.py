@@ -19,6 +19,8 @@ import threading
 import time
 from typing import Any
 
+from dobhsmic import stop
+
 
 def import_message_type(type_name: str) -> Any:
     """Return the Python class of a ROS interface type.
@@ -74,6 +76,9 @@ def wait_for_topic_types(node: Any, topics: list[str], timeout_s: float,
 class SignalStop:
     """SIGINT and SIGTERM set an event instead of raising, until :meth:`restore`.
 
+    A stop requested before (the entry point's :mod:`dobhsmic.stop` handlers) sets the
+    event at once.
+
     Installs the handlers on construction; also a context manager (restores on exit).
 
     Attributes:
@@ -85,6 +90,8 @@ class SignalStop:
     def __init__(self) -> None:
         self.event = threading.Event()
         self._old = {s: signal.signal(s, self._on_signal) for s in self.SIGNALS}
+        if stop.REQUEST.is_set():  # a signal during the start-up (dobhsmic.stop handlers)
+            self.event.set()
 
     def _on_signal(self, signum: int, frame: Any) -> None:
         self.event.set()

@@ -5,7 +5,14 @@ Each node runs as its own process, started like ``ros2 run dobhsmic <exe>`` woul
 ``python -m <module>``) with ``--ros-args --params-file config/<node>.yaml`` plus a generated
 overrides file for ``-p``/scenario/mode settings. Their output is forwarded line by line with
 a ``[node]`` prefix. Ctrl-C (or SIGTERM) stops all of them: SIGINT first, then SIGTERM and
-SIGKILL after a grace period. The exit code is non-zero when a node crashed.
+SIGKILL after a grace period. A node that dies is reported by name with its exit code or
+signal, the others are stopped, and the exit code is 1.
+
+The node processes go with ``dobhsmic run`` however it ends: each is started with
+``PR_SET_PDEATHSIG`` (SIGTERM when ``dobhsmic run`` dies, even by SIGKILL) and with SIGINT and
+SIGTERM blocked until its stop handlers are installed (:mod:`dobhsmic.stop`: a signal during
+its start-up is handled, not lost and not a traceback). The death signal follows the thread
+that started the process: call :meth:`BringUp.start` from a thread that outlives the run.
 
 Clock: the bridge stamps sim time and publishes ``/clock``; the controller runs on it
 (``use_sim_time``: its input-age checks compare stamps with the node clock). The bridge (the
@@ -47,6 +54,7 @@ from typing import Any, TextIO
 
 import yaml
 
+from dobhsmic import stop
 from dobhsmic.core.errors import ConfigError
 from dobhsmic.core.paths import share_dir
 from dobhsmic.tools import SignalStop
@@ -231,6 +239,8 @@ class BringUp:
         env.update(self.extra_env)
         env['PYTHONUNBUFFERED'] = '1'
         env.setdefault('RCUTILS_COLORIZED_OUTPUT', '0')
+        env[stop.PARENT_PID_ENV] = str(os.getpid())
+        stop.prepare_children()
         self._tmp = tempfile.TemporaryDirectory(prefix='dobhsmic_run_')
         for node in self.nodes:
             overrides_file = Path(self._tmp.name) / f'{node}_overrides.yaml'
@@ -239,7 +249,7 @@ class BringUp:
             argv = self.command(node, overrides_file)
             proc = subprocess.Popen(argv, env=env, stdout=subprocess.PIPE,
                                     stderr=subprocess.STDOUT, text=True, bufsize=1,
-                                    start_new_session=True)
+                                    start_new_session=True, preexec_fn=stop.child_preexec)
             self.processes[node] = proc
             thread = threading.Thread(target=self._forward, args=(node, proc), daemon=True)
             thread.start()
@@ -369,21 +379,54 @@ def main(argv: list[str] | None = None) -> int:
     except ConfigError as exc:
         print(f'dobhsmic run: error: {exc}', file=sys.stderr)
         return 2
-    with SignalStop() as stop:
+    with SignalStop() as stop_event:
         try:
             up.start()
-            while not stop.is_set():
-                codes = up.poll()
-                if any(rc is not None for rc in codes.values()):
-                    break  # the bridge finished its duration, or a node crashed
-                stop.wait(0.1)
+            while not stop_event.is_set():
+                if any(rc is not None for rc in up.poll().values()):
+                    break  # the bridge finished its duration, or a node died
+                stop_event.wait(0.1)
         finally:
+            ended = {n: rc for n, rc in up.poll().items() if rc is not None}
             codes = up.stop()
-    bad = {n: rc for n, rc in codes.items() if rc not in (0, -signal.SIGINT, 130)}
-    if bad:
-        print(f'dobhsmic run: nodes failed: {bad}', file=sys.stderr)
-        return 1
-    return 0
+    failed = run_failures(ended, codes)
+    for line in failed:
+        print(f'dobhsmic run: {line}', file=sys.stderr, flush=True)
+    return 1 if failed else 0
+
+
+def describe_exit(code: int | None) -> str:
+    """``exited with code 1`` / ``was killed by SIGKILL`` / ``is still running``."""
+    if code is None:
+        return 'is still running'
+    if code < 0:
+        try:
+            return f'was killed by {signal.Signals(-code).name}'
+        except ValueError:
+            return f'was killed by signal {-code}'
+    return f'exited with code {code}'
+
+
+def run_failures(ended: Mapping[str, int | None],
+                 codes: Mapping[str, int | None]) -> list[str]:
+    """What went wrong in a run, one line per node, named (empty: a clean run).
+
+    Args:
+        ended: Exit codes of the nodes that had ended before the stop (the cause).
+        codes: Exit codes after :meth:`BringUp.stop`.
+
+    Returns:
+        ``node 'X' died: ...`` for a node that ended on its own other than the bridge
+        finishing cleanly, ``node 'X' ... while stopping`` for one that did not stop with 0.
+    """
+    lines = []
+    for node, rc in ended.items():
+        if not (node == 'servo_bridge' and rc == 0):
+            lines.append(f'node {node!r} died: it {describe_exit(rc)}')
+    for node, rc in codes.items():
+        if node not in ended and rc != 0:
+            lines.append(f'node {node!r} {describe_exit(rc)} while stopping')
+    return lines
 
 
 if __name__ == '__main__':

@@ -1,0 +1,24 @@
+"""Console-script entry points of the node executables (``setup.py``).
+
+Each installs the stop handlers (:func:`dobhsmic.stop.install`) before it imports the node
+module (numpy, Pinocchio, rclpy: a second or more), so that SIGINT/SIGTERM at any moment of
+the start-up ends the process cleanly (exit code 0, no traceback).
+"""
+
+from __future__ import annotations
+
+from dobhsmic import stop
+
+
+def disturbance_observer() -> int:
+    """The ``disturbance_observer`` executable."""
+    stop.install()
+    from dobhsmic.nodes.disturbance_observer_node import main
+    return main()
+
+
+def hsmic_controller() -> int:
+    """The ``hsmic_controller`` executable."""
+    stop.install()
+    from dobhsmic.nodes.hsmic_controller_node import main
+    return main()

@@ -1,0 +1,175 @@
+"""Stop requests of a dobhsmic process: SIGINT and SIGTERM set a flag, they never raise.
+
+Every entry point (the three node executables and the ``dobhsmic`` command) calls
+:func:`install` as its first statement, before the heavy imports (numpy, Pinocchio, MuJoCo,
+rclpy). From then on a signal only sets :data:`REQUEST`; the process checks it where it is
+safe to stop (the nodes between two callbacks, :mod:`dobhsmic.nodes.process`), then shuts
+down in order: executor, publishers flushed, nodes destroyed, context shut down. Why not the
+defaults:
+
+- rclpy's handlers shut the context down inside the signal handler, while callbacks still
+  run: ``RCLError: ... publisher's context is invalid``, ``Failed to publish``, and the
+  EventsExecutor's ``[FATAL] Exception in '...' callback``;
+- Python's SIGINT handler raises ``KeyboardInterrupt`` at any bytecode (an import, a
+  callback): a traceback; the default SIGTERM action kills the process (exit -15).
+
+Only the stdlib is imported here (it runs before anything else).
+
+Processes started by ``dobhsmic run`` get :func:`child_preexec`: SIGINT and SIGTERM blocked
+from the fork until :func:`install` unblocks them (a signal during the interpreter's start-up
+stays pending and is handled then), and ``PR_SET_PDEATHSIG`` (SIGTERM when the parent dies).
+A process that finds :data:`PARENT_PID_ENV` in its environment (set by ``dobhsmic run`` and
+the launch file) asks for the same SIGTERM when that parent dies (:func:`exit_with_parent`).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import functools
+import os
+import signal
+import sys
+import threading
+from types import FrameType
+from typing import Any
+
+STOP_SIGNALS: tuple[signal.Signals, ...] = (signal.SIGINT, signal.SIGTERM)
+PARENT_PID_ENV = 'DOBHSMIC_PARENT_PID'
+"""Environment variable with the pid of the process whose death stops this one."""
+_PR_SET_PDEATHSIG = 1
+
+
+class StopRequest:
+    """The process's stop request: set by the first SIGINT/SIGTERM (or :meth:`set`).
+
+    Attributes:
+        signum: The signal that asked to stop (None: not requested, or by :meth:`set`).
+        reason: Why the process stops, for the log.
+    """
+
+    def __init__(self) -> None:
+        self._event = threading.Event()
+        self.signum: int | None = None
+        self.reason = ''
+
+    def is_set(self) -> bool:
+        """True once a stop was requested."""
+        return self._event.is_set()
+
+    def set(self, reason: str = 'stop requested') -> None:
+        """Request the stop (idempotent: the first reason is kept)."""
+        if not self._event.is_set():
+            self.reason = reason
+        self._event.set()
+
+    def wait(self, timeout_s: float | None = None) -> bool:
+        """Wait up to ``timeout_s`` for the request; True when it is set."""
+        return self._event.wait(timeout_s)
+
+    def handle(self, signum: int, frame: FrameType | None = None) -> None:
+        """The signal handler: remember the first signal, set the request."""
+        if self.signum is None and not self._event.is_set():
+            self.signum = signum
+        self.set(f'{signal.Signals(signum).name} received')
+
+
+REQUEST = StopRequest()
+"""The stop request of this process (one per process)."""
+_installed = False
+
+
+def install() -> StopRequest:
+    """Install the flag-setting SIGINT/SIGTERM handlers (idempotent) and unblock them.
+
+    Call it first in every entry point, from the main thread. Signals that arrived while
+    they were blocked (:func:`child_preexec`) are handled now and set the request.
+
+    Returns:
+        :data:`REQUEST`.
+    """
+    global _installed
+    if not _installed:
+        for sig in STOP_SIGNALS:
+            signal.signal(sig, REQUEST.handle)
+        _installed = True
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, STOP_SIGNALS)
+    exit_with_parent()
+    return REQUEST
+
+
+def installed() -> bool:
+    """True when :func:`install` has run in this process."""
+    return _installed
+
+
+def restore_defaults() -> None:
+    """Give SIGINT/SIGTERM back their Python defaults; re-deliver a signal already received.
+
+    For commands that stop by ``KeyboardInterrupt`` (the in-process experiment runner): an
+    early Ctrl-C, caught by the flag handler during start-up, then acts as it would have.
+    """
+    global _installed
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    _installed = False
+    if REQUEST.signum is not None:
+        signal.raise_signal(REQUEST.signum)
+
+
+def set_parent_death_signal(sig: int = signal.SIGTERM) -> bool:
+    """``prctl(PR_SET_PDEATHSIG, sig)``: ``sig`` is sent when the parent thread exits.
+
+    Returns:
+        True when the kernel accepted it (Linux), False elsewhere.
+    """
+    prctl = _prctl()
+    return prctl is not None and int(prctl(_PR_SET_PDEATHSIG, int(sig), 0, 0, 0)) == 0
+
+
+@functools.lru_cache(maxsize=1)
+def _prctl() -> Any:
+    """Libc's ``prctl`` (None off Linux); resolved once, before any fork uses it."""
+    if not sys.platform.startswith('linux'):
+        return None
+    try:
+        return ctypes.CDLL(None, use_errno=True).prctl
+    except (OSError, AttributeError):
+        return None
+
+
+def exit_with_parent(env: dict[str, str] | Any = None) -> bool:
+    """Stop when the process named by :data:`PARENT_PID_ENV` dies (SIGTERM from the kernel).
+
+    The variable names the parent's pid so that a parent that died before this process got
+    here is noticed (the parent pid then differs) and stops it at once.
+
+    Args:
+        env: The environment to read (``os.environ`` when None).
+
+    Returns:
+        True when the variable was set and the death signal is armed (or the stop requested).
+    """
+    text = (os.environ if env is None else env).get(PARENT_PID_ENV, '')
+    if not text.strip().isdigit():
+        return False
+    if not set_parent_death_signal(signal.SIGTERM):
+        return False
+    if os.getppid() != int(text):
+        REQUEST.set(f'parent process {text} is gone')
+    return True
+
+
+def prepare_children() -> None:
+    """Resolve what :func:`child_preexec` calls, in the parent (before any fork)."""
+    _prctl()
+
+
+def child_preexec() -> None:
+    """``preexec_fn`` of node processes: block SIGINT/SIGTERM, die with the parent.
+
+    Runs in the child between fork and exec; the mask and the death signal survive the exec
+    (and the ROS wheels' re-exec), so a signal during the interpreter's start-up stays
+    pending until :func:`install` unblocks it.
+    """
+    signal.pthread_sigmask(signal.SIG_BLOCK, STOP_SIGNALS)
+    set_parent_death_signal(signal.SIGTERM)
