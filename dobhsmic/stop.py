@@ -1,11 +1,16 @@
 """Stop requests of a dobhsmic process: SIGINT and SIGTERM set a flag, they never raise.
 
 Every entry point (the three node executables and the ``dobhsmic`` command) calls
-:func:`install` as its first statement, before the heavy imports (numpy, Pinocchio, MuJoCo,
-rclpy). From then on a signal only sets :data:`REQUEST`; the process checks it where it is
-safe to stop (the nodes between two callbacks, :mod:`dobhsmic.nodes.process`), then shuts
-down in order: executor, publishers flushed, nodes destroyed, context shut down. Why not the
-defaults:
+``install(immediate=True)`` as its first statement, before the heavy imports (numpy,
+Pinocchio, MuJoCo, rclpy, numba kernels compiled at import: seconds on a loaded machine):
+there a signal ends the process at once with exit code 0 (``os._exit``: nothing to clean
+up yet; a watchdog thread makes it prompt even inside a long compile). Once the process
+has something to shut down, ``install()`` makes a signal only set :data:`REQUEST`; the
+process checks it where it is safe to stop (the nodes between two callbacks,
+:mod:`dobhsmic.nodes.process`), then shuts down in order: executor, publishers flushed,
+nodes destroyed, context shut down. At the very end :func:`ignore_further` ignores
+later signals (the interpreter's finalisation would otherwise restore the default actions:
+a second Ctrl-C there killed the process, exit -2). Why not the defaults:
 
 - rclpy's handlers shut the context down inside the signal handler, while callbacks still
   run: ``RCLError: ... publisher's context is invalid``, ``Failed to publish``, and the
@@ -51,6 +56,8 @@ class StopRequest:
         self._event = threading.Event()
         self.signum: int | None = None
         self.reason = ''
+        self.immediate = False
+        """True during the start-up imports: a signal exits at once (see :func:`install`)."""
 
     def is_set(self) -> bool:
         """True once a stop was requested."""
@@ -67,10 +74,15 @@ class StopRequest:
         return self._event.wait(timeout_s)
 
     def handle(self, signum: int, frame: FrameType | None = None) -> None:
-        """The signal handler: remember the first signal, set the request."""
+        """The signal handler: remember the first signal, set the request.
+
+        While :attr:`immediate` (the start-up imports) the process exits with code 0.
+        """
         if self.signum is None and not self._event.is_set():
             self.signum = signum
         self.set(f'{signal.Signals(signum).name} received')
+        if self.immediate:
+            _exit_now()
 
 
 REQUEST = StopRequest()
@@ -78,16 +90,25 @@ REQUEST = StopRequest()
 _installed = False
 
 
-def install() -> StopRequest:
-    """Install the flag-setting SIGINT/SIGTERM handlers (idempotent) and unblock them.
+def install(*, immediate: bool = False) -> StopRequest:
+    """Install the SIGINT/SIGTERM handlers (idempotent) and unblock them.
 
     Call it first in every entry point, from the main thread. Signals that arrived while
-    they were blocked (:func:`child_preexec`) are handled now and set the request.
+    they were blocked (:func:`child_preexec`) are handled now.
+
+    Args:
+        immediate: A signal ends the process at once with exit code 0: for the imports,
+            before anything needs shutting down. A Python handler runs only when the main
+            thread is back in the interpreter loop, which a compile (numba kernels are
+            compiled at import) can delay by seconds; so a watchdog thread, woken through
+            :func:`signal.set_wakeup_fd` by the C-level handler, exits too. False: a signal
+            only sets the request (the watchdog is disarmed).
 
     Returns:
         :data:`REQUEST`.
     """
     global _installed
+    set_immediate(immediate)
     if not _installed:
         for sig in STOP_SIGNALS:
             signal.signal(sig, REQUEST.handle)
@@ -95,6 +116,60 @@ def install() -> StopRequest:
     signal.pthread_sigmask(signal.SIG_UNBLOCK, STOP_SIGNALS)
     exit_with_parent()
     return REQUEST
+
+
+def set_immediate(immediate: bool) -> None:
+    """Switch between "exit at once" (start-up) and "set the request" (see :func:`install`).
+
+    Call it from the main thread.
+    """
+    REQUEST.immediate = immediate
+    if immediate:
+        signal.set_wakeup_fd(_watchdog_fd(), warn_on_full_buffer=False)
+    elif _watchdog_pipe:
+        signal.set_wakeup_fd(-1)
+
+
+_watchdog_pipe: list[int] = []
+
+
+def _watchdog_fd() -> int:
+    """The write end of the watchdog's pipe (the watchdog thread started on first use)."""
+    if not _watchdog_pipe:
+        read_fd, write_fd = os.pipe()
+        os.set_blocking(write_fd, False)
+        _watchdog_pipe.extend((read_fd, write_fd))
+        threading.Thread(target=_watch, args=(read_fd,), name='dobhsmic-stop-watchdog',
+                         daemon=True).start()
+    return _watchdog_pipe[1]
+
+
+def _watch(read_fd: int) -> None:
+    """Exit when a stop signal arrives while :attr:`StopRequest.immediate`."""
+    wanted = {int(s) for s in STOP_SIGNALS}
+    while True:
+        data = os.read(read_fd, 64)
+        if not data:
+            return
+        if REQUEST.immediate and wanted & set(data):
+            REQUEST.set(f'{signal.Signals(next(iter(wanted & set(data)))).name} received')
+            _exit_now()
+
+
+def _exit_now() -> None:
+    """Leave with exit code 0 without the interpreter's finalisation (start-up only)."""
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError, AttributeError):
+            pass
+    os._exit(0)
+
+
+def ignore_further() -> None:
+    """Ignore SIGINT/SIGTERM from now on: the process has shut down and is exiting."""
+    for sig in STOP_SIGNALS:
+        signal.signal(sig, signal.SIG_IGN)
 
 
 def installed() -> bool:

@@ -42,9 +42,8 @@ def generate_launch_description() -> Any:
     from launch.substitutions import LaunchConfiguration, PythonExpression
     from launch_ros.actions import Node
 
-    from launch import LaunchDescription  # type: ignore[attr-defined]
-
     from dobhsmic.stop import PARENT_PID_ENV
+    from launch import LaunchDescription  # type: ignore[attr-defined]
 
     share = get_package_share_directory(PACKAGE)
     config = {name: os.path.join(share, 'config', f) for name, f in PARAM_FILES.items()}

@@ -1,9 +1,10 @@
 """Console-script entry point of the ``dobhsmic`` command (``setup.py``).
 
 The stop handlers (:func:`dobhsmic.stop.install`) are in place before the imports, so that
-``dobhsmic run`` and ``dobhsmic record`` stop cleanly on SIGINT/SIGTERM at any moment (their
-own handlers take over the request). The other subcommands stop by ``KeyboardInterrupt``
-as before: their Python defaults come back (a signal already received is re-delivered).
+``dobhsmic run`` and ``dobhsmic record`` stop cleanly on SIGINT/SIGTERM at any moment (exit
+0 during the imports; then their own handlers take over; ignored once they are done). The
+other subcommands stop by ``KeyboardInterrupt`` as before: their Python defaults come back
+(a signal already received is re-delivered).
 """
 
 from __future__ import annotations
@@ -18,9 +19,14 @@ FLAG_COMMANDS = ('run', 'record')
 
 def main() -> int:
     """The ``dobhsmic`` executable."""
-    stop.install()
+    stop.install(immediate=True)
     argv = sys.argv[1:]
     if not (argv and argv[0] in FLAG_COMMANDS):
         stop.restore_defaults()
+        from sim_experiments.cli import main as cli_main
+        return cli_main(argv)
     from sim_experiments.cli import main as cli_main
-    return cli_main(argv)
+    try:
+        return cli_main(argv)
+    finally:
+        stop.ignore_further()

@@ -62,6 +62,9 @@ def test_resolve_command_and_set_parsing(tmp_path: Path, monkeypatch: Any) -> No
     monkeypatch.setenv('PATH', str(tmp_path / 'none'))
     assert bringup.resolve_command('servo_bridge', 'sim_bridge.servo_bridge_node') == [
         sys.executable, '-m', 'sim_bridge.servo_bridge_node']
+    assert bringup.resolve_command('servo_bridge', 'sim_bridge.entry:servo_bridge') == [
+        sys.executable, '-c',
+        'import sys; from sim_bridge.entry import servo_bridge; sys.exit(servo_bridge())']
     parsed = bringup._parse_set(['hsmic_controller.desired_force_n:=-60',
                                  'servo_bridge.mode:=realtime'])
     assert parsed == {'hsmic_controller': {'desired_force_n': -60},

@@ -14,7 +14,7 @@ composed process running several nodes on one executor):
    context is valid and no node set ``exit_requested``;
 5. on the way out, nodes with ``on_process_stop()`` run it (lifecycle shutdown), the
    executor is shut down, the publishers flushed (bounded), the nodes destroyed;
-6. the context is shut down.
+6. the context is shut down, later signals are ignored (the process is exiting).
 
 A stop requested at any point (even during the imports or the node construction) gives exit
 code 0 and no traceback.
@@ -163,6 +163,7 @@ def _shut_down(nodes: Sequence[Node], ex: Any, flush_timeout_s: float) -> None:
         flush_publishers(node, timeout_s=flush_timeout_s)
         node.destroy_node()
     rclpy.try_shutdown()
+    stop.ignore_further()
 
 
 def flush_publishers(node: Node, timeout_s: float = 2.0) -> bool:

@@ -90,6 +90,7 @@ class SignalStop:
     def __init__(self) -> None:
         self.event = threading.Event()
         self._old = {s: signal.signal(s, self._on_signal) for s in self.SIGNALS}
+        stop.set_immediate(False)  # from now on something needs an orderly stop
         if stop.REQUEST.is_set():  # a signal during the start-up (dobhsmic.stop handlers)
             self.event.set()
 

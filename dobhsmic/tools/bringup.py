@@ -61,11 +61,11 @@ from dobhsmic.tools import SignalStop
 
 PACKAGE = 'dobhsmic'
 NODES: dict[str, tuple[str, str, str]] = {
-    # node name: (executable, python module, parameter file under config/)
-    'servo_bridge': ('servo_bridge', 'sim_bridge.servo_bridge_node', 'servo_bridge.yaml'),
-    'disturbance_observer': ('disturbance_observer', 'dobhsmic.nodes.disturbance_observer_node',
-                             'observer.yaml'),
-    'hsmic_controller': ('hsmic_controller', 'dobhsmic.nodes.hsmic_controller_node',
+    # node name: (executable, its entry point as in setup.py, parameter file under config/)
+    'servo_bridge': ('servo_bridge', 'sim_bridge.entry:servo_bridge', 'servo_bridge.yaml'),
+    'disturbance_observer': ('disturbance_observer',
+                             'dobhsmic.nodes.entry:disturbance_observer', 'observer.yaml'),
+    'hsmic_controller': ('hsmic_controller', 'dobhsmic.nodes.entry:hsmic_controller',
                          'controller.yaml'),
 }
 MODES = ('lockstep', 'realtime')
@@ -101,7 +101,8 @@ def resolve_command(executable: str, module: str) -> list[str]:
 
     Args:
         executable: Console-script name.
-        module: Python module with a ``main()`` (fallback ``python -m module``).
+        module: Its entry point ``module:function`` (fallback: the interpreter calls it), or
+            a module with a ``__main__`` block (fallback ``python -m module``).
 
     Returns:
         The argv prefix (before ``--ros-args``).
@@ -114,6 +115,9 @@ def resolve_command(executable: str, module: str) -> list[str]:
     found = shutil.which(executable)
     if found:
         return [found]
+    if ':' in module:
+        mod, func = module.split(':', 1)
+        return [sys.executable, '-c', f'import sys; from {mod} import {func}; sys.exit({func}())']
     return [sys.executable, '-m', module]
 
 
