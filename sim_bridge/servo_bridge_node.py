@@ -59,6 +59,8 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
+from dobhsmic.core.description import JOINT_NAMES
+from dobhsmic.core.errors import ConfigError
 from dobhsmic.nodes.common import (
     THROTTLE_S,
     ns_to_stamp,
@@ -105,7 +107,17 @@ class ServoBridgeNode(Node):
         world, profile, q0, seed = _scenario_world(cfg)
         self.sim = SimulatedRobot(world, profile, seed=seed, q_initial=q0)
         self.dt_s = float(profile.control_dt_s)
-        self.joint_names = list(cfg['joint_names'])
+        arm_joints = list(self.sim.joint_names)
+        self.joint_names = (arm_joints if list(cfg['joint_names']) == list(JOINT_NAMES)
+                            else list(cfg['joint_names']))
+        if sorted(self.joint_names) != sorted(arm_joints):
+            raise ConfigError(f'joint_names: expected the arm joints {arm_joints} in any order, '
+                              f'got {self.joint_names}')
+        # Command entries in joint_names order -> simulator (model) order.
+        self._to_sim = np.array([self.joint_names.index(n) for n in arm_joints])
+        self._from_sim = np.array([arm_joints.index(n) for n in self.joint_names])
+        self._extra_names = list(self.sim.extra_joint_names)
+        self._identity = self.joint_names == arm_joints
         self.mode = cfg['mode']
         self.signals = self.sim.signals()
         self.command = np.array(q0, dtype=float)
@@ -132,7 +144,10 @@ class ServoBridgeNode(Node):
         self.loop_cycles = 0
         self.startup_wait_s: float | None = None  # lockstep: cycle 0 -> its command, wall s
         self._js = JointState()
-        self._js.name = self.joint_names
+        self._js.name = self.joint_names + self._extra_names
+        self._description_pub = None
+        if cfg['publish_robot_description']:
+            self._publish_description(profile)
         self._ft = WrenchStamped()
         self._ft.header.frame_id = 'ft_sensor'
         self._contact = WrenchStamped()
@@ -142,6 +157,17 @@ class ServoBridgeNode(Node):
             f'{self.mode} mode, scenario {cfg["scenario"]!r}, profile {profile.name!r}, '
             f'seed {seed}, dt {self.dt_s * 1e3:.3f} ms, duration '
             f'{cfg["duration_s"] or "unlimited"} s')
+
+    def _publish_description(self, profile: Any) -> None:
+        """The nominal URDF on the latched ``/robot_description`` (as robot_state_publisher)."""
+        from std_msgs.msg import String
+
+        from dobhsmic.nodes.robot_description import LATCHED_QOS, TOPIC
+        from sim_bridge.urdf_nominal import nominal_description
+
+        text = nominal_description(self.sim.world.arm, profile)
+        self._description_pub = self.create_publisher(String, TOPIC, LATCHED_QOS)
+        self._description_pub.publish(String(data=text))
 
     # ------------------------------------------------------------------ commands
 
@@ -164,7 +190,8 @@ class ServoBridgeNode(Node):
         if not math.isfinite(sum(values)) and not all(map(math.isfinite, values)):
             self._reject(f'expected finite joint positions, got {list(values)}')
             return
-        self.command = np.array(values, dtype=np.float64)
+        cmd = np.array(values, dtype=np.float64)
+        self.command = cmd if self._identity else cmd[self._to_sim]
         self.commands_received += 1
         self._fresh_command = True
         if self._t_published is not None:
@@ -187,9 +214,21 @@ class ServoBridgeNode(Node):
         self.pub_clock.publish(self._clock_msg)
         js = self._js
         ns_to_stamp(stamp_ns, js.header.stamp)
-        js.position = sig.q_rad.tolist()
-        js.velocity = sig.dq_rad_s.tolist()
-        js.effort = sig.tau_nm.tolist()
+        if self._extra_names:
+            order = self._from_sim
+            js.position = sig.q_rad[order].tolist() + self.sim.extra_joint_positions().tolist()
+            js.velocity = (sig.dq_rad_s[order].tolist()
+                           + self.sim.extra_joint_velocities().tolist())
+            js.effort = sig.tau_nm[order].tolist() + [0.0] * len(self._extra_names)
+        elif self._identity:
+            js.position = sig.q_rad.tolist()
+            js.velocity = sig.dq_rad_s.tolist()
+            js.effort = sig.tau_nm.tolist()
+        else:
+            order = self._from_sim
+            js.position = sig.q_rad[order].tolist()
+            js.velocity = sig.dq_rad_s[order].tolist()
+            js.effort = sig.tau_nm[order].tolist()
         self.pub_js.publish(js)
         cfg = self.params.config
         if self.cycle % cfg['ft_publish_divisor'] == 0 and self.pub_ft.get_subscription_count():

@@ -30,9 +30,17 @@ servo_bridge:
   joint_names:
     type: string_array
     default_value: [joint_1, joint_2, joint_3, joint_4, joint_5, joint_6]
-    description: joint order of commands and joint states
+    description: "joint order of commands and joint states (for a scenario's other arm the
+      default means that arm's joints; extra joints such as a gripper's follow in
+      /joint_states)"
     read_only: true
     validation: {not_empty<>: [], unique<>: []}
+  publish_robot_description:
+    type: bool
+    default_value: true
+    description: "publish the nominal model's URDF on the latched /robot_description (as
+      robot_state_publisher does) for nodes started with robot_description_timeout_s > 0"
+    read_only: true
   q_initial:
     type: double_array
     default_value: []

@@ -27,7 +27,7 @@ from dobhsmic.core.description import COM_SHIFT_DIRECTIONS
 from dobhsmic.core.errors import ConfigError, require
 from dobhsmic.core.robot_model import RobotModel, build_robot_model
 from sim_bridge.arm import SimArm
-from sim_bridge.profile import NominalModelConfig
+from sim_bridge.profile import NominalModelConfig, SimProfile
 
 _INERTIA_KEYS = ('ixx', 'ixy', 'ixz', 'iyy', 'iyz', 'izz')
 
@@ -102,3 +102,22 @@ def true_robot_model(arm: SimArm) -> RobotModel:
     if arm.urdf_true is None:
         raise ConfigError(f'{arm.name}: expected a URDF arm, got builder={arm.builder!r}')
     return build_robot_model(arm.urdf_true, dataclasses.replace(arm.config, tool_mount=None))
+
+
+def nominal_description(arm: SimArm, profile: SimProfile) -> str:
+    """URDF text of the nominal model of the simulated arm under ``profile``.
+
+    What a robot_state_publisher would publish for the simulated robot: the RB03A1-like arm's
+    nominal URDF (:func:`dobhsmic.core.description.nominal_spec` with the profile's
+    perturbation), or a URDF arm's perturbed URDF (:func:`nominal_urdf`).
+    """
+    if arm.builder == 'spec':
+        from dobhsmic.core import description
+        from dobhsmic.core.description import NominalPerturbation
+
+        nominal = profile.nominal_model
+        pert = NominalPerturbation(tuple(nominal.link_mass_scale), nominal.com_shift_m,
+                                   nominal.tool_mass_kg)
+        return description.generate_urdf(description.nominal_spec(description.load_spec(),
+                                                                  pert))
+    return nominal_urdf(arm, arm.scale_profile(profile).nominal_model)

@@ -26,6 +26,7 @@ import numpy as np
 import yaml
 
 from dobhsmic.core.errors import ConfigError
+from sim_bridge.scene import DEFAULT_ARM
 from sim_experiments.models import (
     default_trajectory,
     nominal_friction,
@@ -65,7 +66,8 @@ def scenario_node_parameters(scenario: Scenario) -> dict[str, dict[str, Any]]:
         ``{node: {parameter: value}}`` (the bridge's ``scenario`` is set by the caller).
     """
     profile = scenario_profile(scenario)
-    urdf = str(nominal_urdf(scenario.profile, scenario.observer.model))
+    urdf = str(nominal_urdf(scenario.profile, scenario.observer.model, scenario.arm).resolve())
+    arm = {} if scenario.arm == DEFAULT_ARM else {'arm': scenario.arm}
     friction = nominal_friction(profile, scenario.observer.model)
     _, q0 = build_world(scenario, profile)
     motion = scenario.motion
@@ -78,14 +80,14 @@ def scenario_node_parameters(scenario: Scenario) -> dict[str, dict[str, Any]]:
         'servo_bridge': {'profile': scenario.profile, 'seed': int(scenario.seed),
                          'duration_s': t_end, 'on_finish': 'exit'},
         'disturbance_observer': {
-            'model_file': urdf, 'gains_per_s': [float(v) for v in observer_gains(scenario)],
+            **arm, 'model_file': urdf, 'gains_per_s': [float(v) for v in observer_gains(scenario)],
             'dt_s': CONTROL_DT_S,
             'friction.viscous_nm_s_rad': [float(v) for v in friction.viscous_nm_s_rad],
             'friction.coulomb_nm': [float(v) for v in friction.coulomb_nm],
             'friction.sign_velocity_rad_s': float(friction.sign_velocity_rad_s),
             'compensation_file': str(comp)},
         'hsmic_controller': {
-            'model_file': urdf, 'controller_type': ctrl.type, 'gain_set': ctrl.gain_set,
+            **arm, 'model_file': urdf, 'controller_type': ctrl.type, 'gain_set': ctrl.gain_set,
             'desired_force_n': float(ctrl.desired_force_n), 'dt_s': CONTROL_DT_S,
             'q_start': [float(v) for v in q0],
             'trajectory.direction': [float(v) for v in motion.unit_direction],
@@ -175,7 +177,8 @@ def _run_info(scenario: Scenario, params: dict[str, dict[str, Any]],
             'desired_force_n': ctrl.desired_force_n if has_ctrl else None,
             'window_s': [scenario.timing.window_start_s, motion_end],
             'sim_time_s': params['servo_bridge']['duration_s'], 'wall_time_s': attempt.wall_s,
-            'urdf': params['hsmic_controller']['model_file'], 'exit_codes': attempt.codes}
+            'urdf': params['hsmic_controller']['model_file'],
+            'arm': params['hsmic_controller'].get('arm', ''), 'exit_codes': attempt.codes}
 
 
 def run_scenario(scenario: Scenario, out_dir: str | Path, *, timeout_s: float = 3600.0,

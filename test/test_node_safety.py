@@ -92,8 +92,9 @@ def test_bad_joint_states_from_a_publisher_are_dropped(context: Any, controller:
         good = list(commands)
         t_bad = now + 2 * 10**6
         bad = [
-            joint_state(t_bad + 10**6, Q_TEST[:5], NAMES[:5]),                # wrong count
-            joint_state(t_bad + 10**6, Q_TEST, NAMES[:5] + ['elbow']),         # wrong names
+            joint_state(t_bad + 10**6, Q_TEST[:5], NAMES),                    # wrong count
+            joint_state(t_bad + 10**6, Q_TEST, NAMES[:5] + ['elbow']),         # joint_6 missing
+            joint_state(t_bad + 10**6, Q_TEST[:5], NAMES[:5]),                # joint_6 missing
             joint_state(t_bad + 10**6, np.where(np.arange(6) == 1, np.nan, Q_TEST)),  # NaN
             joint_state(t_bad + 10**6, np.where(np.arange(6) == 2, np.inf, Q_TEST)),  # Inf
             joint_state(now),                                                 # out of order
@@ -107,7 +108,8 @@ def test_bad_joint_states_from_a_publisher_are_dropped(context: Any, controller:
             assert spin_until(ex, lambda n=i + 1: controller.filter.rejected.total >= n)
         spin_until(ex, lambda: False, 0.2)
         assert counts['wrong_count'] == 1
-        assert counts['wrong_names'] == 2
+        assert counts['missing_joint'] == 2
+        assert counts['wrong_names'] == 1                                   # duplicate name
         assert counts['non_finite'] == 2
         assert counts['out_of_order'] == 1
         assert commands == good  # nothing was published for the bad messages
@@ -115,6 +117,13 @@ def test_bad_joint_states_from_a_publisher_are_dropped(context: Any, controller:
         # Joint order comes from the names, not the message order.
         rev = joint_state(t_bad + 2 * 10**6, Q_TEST[::-1], NAMES[::-1])
         sample = controller.filter.accept(rev)
+        assert sample is not None
+        np.testing.assert_array_equal(sample.q_rad, Q_TEST)
+        # Extra joints (a gripper's fingers) are ignored, any order.
+        extra = joint_state(t_bad + 3 * 10**6, np.concatenate([[0.04], Q_TEST[::-1], [0.04]]),
+                            ['finger_1'] + NAMES[::-1] + ['finger_2'])
+        extra.velocity[0] = float('nan')                  # an extra joint's value is not read
+        sample = controller.filter.accept(extra)
         assert sample is not None
         np.testing.assert_array_equal(sample.q_rad, Q_TEST)
     finally:

@@ -23,8 +23,8 @@ SCHEMAS = {
                              ObserverSettings),
 }
 NODE_ONLY = {'hsmic_controller': {'motion_start_s', 'wrench_topic', 'input_sync',
-                                  'max_input_age_s', 'enabled'},
-             'disturbance_observer': {'publish_naive'}}
+                                  'max_input_age_s', 'enabled', 'robot_description_timeout_s'},
+             'disturbance_observer': {'publish_naive', 'robot_description_timeout_s'}}
 
 
 def _schema(node: str) -> Any:

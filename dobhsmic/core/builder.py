@@ -17,7 +17,7 @@ the in-process runner build the same objects from the same flat values:
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import ClassVar
 
@@ -164,9 +164,13 @@ class ObserverSettings:
     """Everything the momentum observer is built from (the observer node's parameters).
 
     Attributes:
-        joint_names: Joint order of every vector.
-        model_file: Nominal URDF (share-relative or absolute).
-        tool_frame: Frame of the estimated wrench.
+        joint_names: Joint order of every vector (with ``arm``: the default means the arm's).
+        model_file: Nominal URDF (share-relative or absolute; with ``arm``: the default means
+            the arm YAML's ``model.urdf``).
+        tool_frame: Frame of the estimated wrench (with ``arm``: the default means the arm's).
+        arm: Arm YAML (``config/arms/<name>.yaml`` or a path; '' = none): joints by name,
+            frames, drive data and tool mount for any URDF (:mod:`dobhsmic.core.robot_model`).
+        robot_description: URDF text (robot_state_publisher's parameter); '' = ``model_file``.
         gain_set: Gain set whose ``observer.k_i`` is K_I when ``gains_per_s`` is empty (a set
             without one falls back to :data:`DEFAULT_GAIN_SET`).
         gains_per_s: K_I (eq. 9) per joint, 1/s (> 0), or empty for the gain set's.
@@ -179,6 +183,8 @@ class ObserverSettings:
     joint_names: tuple[str, ...] = JOINT_NAMES
     model_file: str = DEFAULT_MODEL_FILE
     tool_frame: str = DEFAULT_TOOL_FRAME
+    arm: str = ''
+    robot_description: str = ''
     gain_set: str = DEFAULT_GAIN_SET
     gains_per_s: tuple[float, ...] = ()
     dt_s: float = CONTROL_DT_S
@@ -213,8 +219,16 @@ class ObserverSettings:
             require(size in (1, n_joints), ConfigError,
                     f'gains_per_s: expected {n_joints} values (one per joint of the model), '
                     f'got {size}')
-            config.friction.for_joints(n_joints)
+            if not (self.arm and self.default_friction()):   # an arm's default: its own
+                config.friction.for_joints(n_joints)
         return config
+
+    def default_friction(self) -> bool:
+        """``friction`` is :data:`NOMINAL_FRICTION` (the RB03A1-like arm's default)."""
+        f, d = self.friction, NOMINAL_FRICTION
+        return (f.n == d.n and bool(np.array_equal(f.viscous, d.viscous))
+                and bool(np.array_equal(f.coulomb, d.coulomb))
+                and f.sign_velocity_rad_s == d.sign_velocity_rad_s)
 
     def compensation_path(self) -> Path | None:
         """The resolved compensation file, or None."""
@@ -226,9 +240,13 @@ class ControllerSettings:
     """Everything the control pipeline is built from (the controller node's parameters).
 
     Attributes:
-        joint_names: Joint order of states and commands.
-        model_file: Nominal URDF (share-relative or absolute).
-        tool_frame: Controlled frame.
+        joint_names: Joint order of states and commands (with ``arm``: the default means the
+            arm's).
+        model_file: Nominal URDF (share-relative or absolute; with ``arm``: the default means
+            the arm YAML's ``model.urdf``).
+        tool_frame: Controlled frame (with ``arm``: the default means the arm's).
+        arm: Arm YAML ('' = none), see :class:`ObserverSettings`.
+        robot_description: URDF text; '' = ``model_file``.
         controller_type: One of :data:`dobhsmic.core.config.CONTROLLER_TYPES`.
         q_start: Joints whose tool pose starts the trajectory and whose command is held
             first, rad (empty: the caller's, e.g. the first joint state).
@@ -248,6 +266,8 @@ class ControllerSettings:
     joint_names: tuple[str, ...] = JOINT_NAMES
     model_file: str = DEFAULT_MODEL_FILE
     tool_frame: str = DEFAULT_TOOL_FRAME
+    arm: str = ''
+    robot_description: str = ''
     controller_type: str = 'hsmic'
     q_start: tuple[float, ...] = ()
     gain_set: str = DEFAULT_GAIN_SET
@@ -270,7 +290,7 @@ class ControllerSettings:
         require(self.wrench_source in WRENCH_SOURCES, ConfigError,
                 f'wrench_source: expected one of {list(WRENCH_SOURCES)}, got '
                 f'{self.wrench_source!r}')
-        require(len(self.q_start) in (0, len(self.joint_names)), ConfigError,
+        require(len(self.q_start) in (0, len(self.joint_names)) or bool(self.arm), ConfigError,
                 f'q_start: expected {len(self.joint_names)} values or none, got '
                 f'{len(self.q_start)}')
         require(abs(self.desired_force_n) <= DESIRED_FORCE_LIMIT_N, ConfigError,
@@ -294,10 +314,34 @@ class ControllerSettings:
         return self.ft_sensor if self.wrench_source == 'sensor' else None
 
 
-def build_dynamics(settings: ObserverSettings | ControllerSettings) -> RobotDynamics:
-    """The nominal model of either settings (``model_file``, ``tool_frame``, joints)."""
-    return RobotDynamics.from_urdf(settings.model_file, tool_frame=settings.tool_frame,
-                                   joint_names=settings.joint_names)
+def build_dynamics(settings: ObserverSettings | ControllerSettings,
+                   robot_description: str = '') -> RobotDynamics:
+    """The nominal model of either settings.
+
+    Without ``arm`` and URDF text: :meth:`RobotDynamics.from_urdf` of ``model_file``,
+    ``tool_frame``, ``joint_names`` (as always). Otherwise
+    :func:`dobhsmic.core.robot_model.build_robot_model` of the URDF text
+    (``robot_description`` given here, e.g. from the latched topic, else the setting), else
+    ``model_file`` (the arm's ``model.urdf`` when it is the default), with the arm YAML; a
+    default ``joint_names`` / ``tool_frame`` then means the arm's (or every 1-DoF joint and
+    ``tool0`` without an arm).
+    """
+    text = robot_description or settings.robot_description
+    if not settings.arm and not text:
+        return RobotDynamics.from_urdf(settings.model_file, tool_frame=settings.tool_frame,
+                                       joint_names=settings.joint_names)
+    from dobhsmic.core.arm_config import ArmConfig
+    from dobhsmic.core.robot_model import build_robot_model
+
+    arm = ArmConfig.load(settings.arm) if settings.arm else None
+    source = text or settings.model_file
+    if arm is not None and not text and settings.model_file == DEFAULT_MODEL_FILE and arm.urdf:
+        source = arm.urdf
+    joints = None if settings.joint_names == JOINT_NAMES and arm is not None else \
+        settings.joint_names
+    tool = None if settings.tool_frame == DEFAULT_TOOL_FRAME and arm is not None else \
+        settings.tool_frame
+    return build_robot_model(source, arm, joint_names=joints, tool_frame=tool).dynamics()
 
 
 def build_observer(settings: ObserverSettings, dynamics: RobotDynamics | None = None,
@@ -316,7 +360,11 @@ def build_observer(settings: ObserverSettings, dynamics: RobotDynamics | None = 
     if compensation is None:
         path = settings.compensation_path()
         compensation = TorqueCompensation.load(path) if path is not None else None
-    return MomentumObserver(dyn, settings.observer_config(), compensation)
+    config = settings.observer_config()
+    if settings.arm and dyn.nominal_friction is not None and settings.default_friction():
+        # An arm's observer with the default friction: the arm's own nominal friction.
+        config = replace(config, friction=dyn.nominal_friction)
+    return MomentumObserver(dyn, config, compensation)
 
 
 def build_trajectory(settings: TrajectorySettings, start_pose: ArrayLike) -> LinearSegment:

@@ -179,6 +179,8 @@ class RobotDynamics:
         self.reduction_ratio: Array = (np.ones(self.n) if reduction_ratio is None
                                        else np.array(reduction_ratio, dtype=np.float64))
         self._frame_ids: dict[str, int] = {f.name: i for i, f in enumerate(model.frames)}
+        self.nominal_friction: FrictionModel | None = None
+        """Eq. 2 friction of the robot description (arm YAML / URDF), when it has one."""
 
     @classmethod
     def from_urdf(cls, urdf_path: str | Path, *, tool_frame: str = 'tool0',

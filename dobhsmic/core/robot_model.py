@@ -99,9 +99,14 @@ class RobotModel:
             tool_frame: Default frame of poses/Jacobians (default :attr:`tool_frame`).
             singular_value_threshold: ``s_thr`` of the damped inverse.
         """
-        return RobotDynamics(pin.Model(self.model), tool_frame=tool_frame or self.tool_frame,
-                             joint_names=self.joint_names, reduction_ratio=self.reduction_ratio,
-                             singular_value_threshold=singular_value_threshold)
+        from dobhsmic.core.friction import FrictionModel
+
+        dyn = RobotDynamics(pin.Model(self.model), tool_frame=tool_frame or self.tool_frame,
+                            joint_names=self.joint_names, reduction_ratio=self.reduction_ratio,
+                            singular_value_threshold=singular_value_threshold)
+        dyn.nominal_friction = FrictionModel(viscous_nm_s_rad=self.viscous_nm_s_rad,
+                                             coulomb_nm=self.coulomb_nm)
+        return dyn
 
 
 def _one_dof_joints(model: pin.Model) -> list[str]:

@@ -70,7 +70,8 @@ class JointSample:
     tau_nm: Array
 
 
-REJECT_REASONS = ('wrong_names', 'wrong_count', 'non_finite', 'out_of_order', 'duplicate')
+REJECT_REASONS = ('wrong_names', 'missing_joint', 'wrong_count', 'non_finite', 'out_of_order',
+                  'duplicate')
 
 
 @dataclass
@@ -90,7 +91,12 @@ class RejectCounter:
 
 
 class JointStateFilter:
-    """Validates ``sensor_msgs/JointState`` messages and reorders them by joint name.
+    """Validates ``sensor_msgs/JointState`` messages and picks the model's joints by name.
+
+    Any order; joints the model does not have (a gripper's fingers, as ros2_control's
+    ``joint_state_broadcaster`` publishes them) are ignored; a message without one of the
+    model's joints is dropped as ``missing_joint`` with the missing names in the (throttled)
+    error, and the nodes hold as for any dropped input.
 
     Args:
         joint_names: The expected joint names in the order the core uses.
@@ -117,7 +123,7 @@ class JointStateFilter:
     def _index(self, names: tuple[str, ...]) -> NDArray[np.intp] | None:
         if names not in self._index_cache:
             idx: NDArray[np.intp] | None = None
-            if len(set(names)) == len(names) and set(names) == set(self.joint_names):
+            if len(set(names)) == len(names) and set(self.joint_names) <= set(names):
                 idx = np.array([names.index(n) for n in self.joint_names], dtype=np.intp)
             self._index_cache[names] = idx
         return self._index_cache[names]
@@ -139,17 +145,23 @@ class JointStateFilter:
         n = len(self.joint_names)
         names = tuple(msg.name)
         position, velocity, effort = msg.position, msg.velocity, msg.effort
+        m = len(names)
         n_vel, n_eff = len(velocity), len(effort)
-        if len(names) != n or len(position) != n or (
-                self._require_velocity and n_vel != n) or (
-                self._require_effort and n_eff != n):
+        if len(position) != m or (self._require_velocity and n_vel != m) or (
+                self._require_effort and n_eff != m):
             return None, 'wrong_count'
         if names == self.joint_names:
             idx = None  # already in joint_names order: no reindexing
         else:
             idx = self._index(names)
             if idx is None:
-                return None, 'wrong_names'
+                return None, ('wrong_names' if len(set(names)) != m else 'missing_joint')
+            if m != n:   # extra joints: pick the model's, check only those
+                position = [position[i] for i in idx]
+                velocity = [velocity[i] for i in idx] if n_vel == m else velocity
+                effort = [effort[i] for i in idx] if n_eff == m else effort
+                n_vel, n_eff = len(velocity), len(effort)
+                idx = None
         # One sum per vector: finite iff every element is finite (NaN and +-Inf propagate);
         # only a sum that overflows or is non-finite needs the element-wise check.
         has_vel, has_eff = n_vel == n, n_eff == n
@@ -202,7 +214,11 @@ class JointStateFilter:
                     f'got {len(msg.name)}/{len(msg.position)}/{len(msg.velocity)}/'
                     f'{len(msg.effort)}')
         if reason == 'wrong_names':
-            return f'expected joints {list(self.joint_names)}, got {list(msg.name)}'
+            return f'expected distinct joint names, got {list(msg.name)}'
+        if reason == 'missing_joint':
+            missing = [j for j in self.joint_names if j not in set(msg.name)]
+            return (f'expected joints {list(self.joint_names)} (any order, extras ignored), '
+                    f'got {list(msg.name)}: missing {missing}')
         if reason == 'non_finite':
             return 'expected finite position/velocity/effort, got NaN or Inf'
         return (f'expected a stamp newer than {self.last_stamp_ns} ns, got '

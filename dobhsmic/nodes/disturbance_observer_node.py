@@ -2,8 +2,14 @@
 
 Subscriptions:
     ``/joint_states`` (sensor_msgs/JointState): position = encoder (rad), velocity = motor
-    velocity signal (rad/s), effort = joint torque from the motor current (N m). Joint order
-    comes from the ``joint_names`` parameter, never from message order.
+    velocity signal (rad/s), effort = joint torque from the motor current (N m). The model's
+    joints are picked by name: any order, extra joints (a gripper's) ignored, a message
+    without one of them dropped (``missing_joint``, throttled error naming it).
+
+Robot model: ``model_file`` (the RB03A1-like arm's nominal URDF by default), or with ``arm``
+(``config/arms/NAME.yaml``) any serial arm with 6 or 7 joints, its URDF from the
+``robot_description`` parameter, the latched ``/robot_description`` topic
+(``robot_description_timeout_s`` > 0) or the arm YAML (:mod:`dobhsmic.nodes.robot_description`).
 
 Publications (header stamp = stamp of the joint state they were computed from):
     ``~/wrench`` (geometry_msgs/WrenchStamped, frame ``tool_frame`` = ``tool0``): estimated
@@ -22,7 +28,9 @@ Services:
 Parameters: ``dobhsmic/nodes/disturbance_observer_parameters.yaml`` (names, types, defaults,
 units, constraints; the README's table is generated from it); the observer is built by
 :func:`dobhsmic.core.builder.build_observer` from them. Gains, friction and compensation can
-be changed at run time (validated; the observer restarts with the new values).
+be changed at run time (validated; the observer restarts with the new values). A new
+``compensation_file`` alone is hot-loaded into the running observer (its state is kept), as
+``dobhsmic calibrate --observer`` does after a calibration.
 
 Invalid joint states (wrong names or count, NaN/Inf, an older stamp, or the stamp of the last
 one processed) are dropped and counted with a throttled error: each accepted joint state
@@ -73,10 +81,15 @@ class ObserverNodeConfig:
     publish_naive: bool
 
 
-def build_config(values: dict[str, Any]) -> ObserverNodeConfig:
-    """Build the node configuration from coerced parameter values (raises ConfigError)."""
+def build_config(values: dict[str, Any], n_joints: int | None = None) -> ObserverNodeConfig:
+    """Build the node configuration from coerced parameter values (raises ConfigError).
+
+    ``n_joints``: the model's joint count once known (without an arm: ``joint_names``).
+    """
     settings = parse(ObserverSettings, settings_values(values, list(SETTINGS_DEFAULTS)))
-    settings.observer_config(len(settings.joint_names))  # K_I, friction validated now
+    if n_joints is None and not settings.arm:
+        n_joints = len(settings.joint_names)
+    settings.observer_config(n_joints)  # K_I, friction validated now
     path = settings.compensation_path()
     if path is not None:
         TorqueCompensation.load(path)  # validate now, reason reported to the caller
@@ -88,12 +101,17 @@ class DisturbanceObserverNode(Node):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(NODE_NAME, **kwargs)
-        self.params = ParameterTable(self, SCHEMA, build_config, self._on_config)
+        self._n_joints: int | None = None
+        self.params = ParameterTable(self, SCHEMA, self._build_config, self._on_config)
         cfg = self.params.config
         settings = cfg.settings
-        self.dynamics = build_dynamics(settings)
+        description, source = self._description(settings)
+        self.dynamics = build_dynamics(settings, description)
+        self._n_joints = self.dynamics.n
+        build_config(dict(self.params.values), self._n_joints)   # sizes against the model
         self.observer = self._make_observer(cfg)
-        self.filter = JointStateFilter(settings.joint_names, self.get_logger())
+        joints = self.dynamics.joint_names
+        self.filter = JointStateFilter(joints, self.get_logger())
         self.pub_wrench = self.create_publisher(WrenchStamped, '~/wrench', SENSOR_QOS)
         self.pub_naive = self.create_publisher(WrenchStamped, '~/naive_wrench', SENSOR_QOS)
         self.pub_joint = self.create_publisher(JointState, '~/joint_disturbance', SENSOR_QOS)
@@ -106,17 +124,42 @@ class DisturbanceObserverNode(Node):
         self._naive_msg = WrenchStamped()
         self._naive_msg.header.frame_id = settings.tool_frame
         self._joint_msg = JointState()
-        self._joint_msg.header.frame_id = settings.tool_frame
-        self._joint_msg.name = list(settings.joint_names)
+        self._joint_msg.header.frame_id = self.dynamics.tool_frame
+        self._joint_msg.name = list(joints)
+        for msg in (self._wrench_msg, self._naive_msg):
+            msg.header.frame_id = self.dynamics.tool_frame
         self.get_logger().info(
-            f'observing {list(settings.joint_names)} with model {settings.model_file}, '
-            f'K_I={list(settings.gains())} 1/s, wrench in {settings.tool_frame}')
+            f'observing {list(joints)} with model {source}, '
+            f'K_I={list(settings.gains())} 1/s, wrench in {self.dynamics.tool_frame}')
+
+    def _build_config(self, values: dict[str, Any]) -> ObserverNodeConfig:
+        return build_config(values, self._n_joints)
+
+    def _description(self, settings: ObserverSettings) -> tuple[str, str]:
+        """URDF text from the parameter or the latched topic (``''`` if neither), source."""
+        if settings.robot_description:
+            return settings.robot_description, 'parameter robot_description'
+        timeout = float(self.params.values.get('robot_description_timeout_s', 0.0))
+        if timeout > 0.0:
+            from dobhsmic.nodes.robot_description import TOPIC, wait_for_topic_description
+            text = wait_for_topic_description(self, timeout)
+            if text:
+                return text, f'topic {TOPIC}'
+            self.get_logger().warning(f'no {TOPIC} within {timeout:g} s: using the model file')
+        return '', settings.arm or settings.model_file
 
     def _make_observer(self, cfg: ObserverNodeConfig) -> MomentumObserver:
         """A fresh observer (its compensation table read anew: no search state carried)."""
         return build_observer(cfg.settings, self.dynamics)
 
     def _on_config(self, cfg: ObserverNodeConfig, changed: set[str]) -> None:
+        if changed == {'compensation_file'}:
+            path = cfg.settings.compensation_path()
+            table = TorqueCompensation.load(path) if path is not None else None
+            self.observer.compensation = table
+            self.get_logger().info(f'compensation table {path or "none"} loaded (observer '
+                                   'state kept)')
+            return
         self.observer = self._make_observer(cfg)
         self.get_logger().info(f'parameters {sorted(changed)} changed: observer restarted')
 

@@ -113,8 +113,8 @@ class HsmicControllerNode(Node):
         self.params = ParameterTable(self, SCHEMA, _build, self._on_config)
         cfg = self.params.config
         v = cfg.values
-        self.dynamics = build_dynamics(cfg.settings)
-        self.filter = JointStateFilter(cfg.settings.joint_names, self.get_logger())
+        self.dynamics = build_dynamics(cfg.settings, self._description(cfg.settings))
+        self.filter = JointStateFilter(self.dynamics.joint_names, self.get_logger())
         self.pipeline: ForceControlPipeline | None = None
         self.enabled = bool(v['enabled'])
         self.exact = v['input_sync'] == 'exact'
@@ -139,7 +139,8 @@ class HsmicControllerNode(Node):
         self.create_service(SetBool, '~/enable', self._on_enable)
         self.create_service(Trigger, '~/reset', self._on_reset)
         self._cmd = Float64MultiArray()
-        self._cmd.layout.dim = [MultiArrayDimension(label='joints', size=6, stride=6)]
+        n = self.dynamics.n
+        self._cmd.layout.dim = [MultiArrayDimension(label='joints', size=n, stride=n)]
         self._state = Float64MultiArray()
         self._state.layout.dim = [MultiArrayDimension(label=','.join(STATE_LABELS),
                                                       size=len(STATE_LABELS),
@@ -148,6 +149,19 @@ class HsmicControllerNode(Node):
             f'{cfg.controller.type} with gain set {cfg.controller.gain_set.name!r}, '
             f'desired fz {cfg.controller.desired_force_n} N, wrench from {topic} '
             f'({v["wrench_source"]}), input_sync {v["input_sync"]}')
+
+    def _description(self, settings: Any) -> str:
+        """URDF text from the parameter or the latched ``/robot_description`` ('' if none)."""
+        if settings.robot_description:
+            return str(settings.robot_description)
+        timeout = float(self.params.values.get('robot_description_timeout_s', 0.0))
+        if timeout > 0.0:
+            from dobhsmic.nodes.robot_description import TOPIC, wait_for_topic_description
+            text = wait_for_topic_description(self, timeout)
+            if text:
+                return text
+            self.get_logger().warning(f'no {TOPIC} within {timeout:g} s: using the model file')
+        return ''
 
     # ------------------------------------------------------------------ parameters/services
 

@@ -18,6 +18,21 @@ hsmic_controller:
     description: controlled frame (URDF frame name)
     read_only: true
     validation: {not_empty<>: []}
+  arm:
+    type: string
+    description: "arm YAML (config/arms/NAME.yaml or a path; '' = none): joints by name, frames, drive data, tool mount for any URDF; with an arm the defaults of joint_names, model_file and tool_frame mean the arm's"
+    read_only: true
+  robot_description:
+    type: string
+    description: "URDF text (as robot_state_publisher takes it); '' = model_file, or the latched /robot_description topic when robot_description_timeout_s > 0"
+    read_only: true
+  robot_description_timeout_s:
+    type: double
+    default_value: 0.0
+    unit: s
+    description: wait this long at start-up for the latched /robot_description topic (0 = do not)
+    read_only: true
+    validation: {gt_eq<>: 0.0}
   controller_type:
     type: string
     description: hsmic, impedance, proportional, or none (follow the planned trajectory)

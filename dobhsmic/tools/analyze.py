@@ -102,6 +102,18 @@ def _align(stamps: Array, series: dict[str, Any] | None) -> Array | None:
     return np.asarray(series['data'][rows], dtype=float)
 
 
+def _model(urdf: str, arm: str) -> Any:
+    """The nominal model of a run: its URDF, with the arm YAML for a non-default arm."""
+    from dobhsmic.core.dynamics import RobotDynamics
+
+    if not arm:
+        return RobotDynamics.from_urdf(urdf)
+    from dobhsmic.core.arm_config import ArmConfig
+    from dobhsmic.core.robot_model import build_robot_model
+
+    return build_robot_model(urdf, ArmConfig.load(arm)).dynamics()
+
+
 def analyze(bag: str | Path, out_dir: str | Path | None, *, desired_force_n: float | None = None,
             window_s: tuple[float, float] | None = None, urdf: str | None = None,
             plots: bool = True, info: dict[str, Any] | None = None) -> dict[str, Any]:
@@ -124,7 +136,6 @@ def analyze(bag: str | Path, out_dir: str | Path | None, *, desired_force_n: flo
     Raises:
         ConfigError: When the bag lacks ``/joint_states`` or the observer wrench.
     """
-    from dobhsmic.core.dynamics import RobotDynamics
     from dobhsmic.core.ft_sensor import FtSensorAdapter
     from dobhsmic.core.metrics import compute_metrics, filtered_sensor
 
@@ -150,14 +161,15 @@ def analyze(bag: str | Path, out_dir: str | Path | None, *, desired_force_n: flo
     stamps = stamps[keep]
     t0_ns = int(run_info.get('motion_start_ns', 0))
     t_s = (stamps - t0_ns) * 1e-9
-    q = rows[:, :6]
+    dyn = _model(urdf or run_info.get('urdf') or DEFAULT_URDF, str(run_info.get('arm', '')))
+    names = list(js.get('names') or dyn.joint_names)
+    q = rows[:, [names.index(n) for n in dyn.joint_names]]      # by name, extras ignored
     observer = _align(stamps, data.get('observer'))
     naive = _align(stamps, data.get('naive'))
     contact = _align(stamps, data.get('contact'))
     raw = _align(stamps, data.get('sensor'))
     sensor_tool0 = None
     if raw is not None:
-        dyn = RobotDynamics.from_urdf(urdf or run_info.get('urdf') or DEFAULT_URDF)
         rot = np.array([dyn.frame_pose(qk, 'ft_sensor')[:3, :3] for qk in q])
         sensor_tool0 = FtSensorAdapter().to_tool0_series(raw, rot)
     controller = run_info.get('controller', 'hsmic' if desired_force_n is not None else 'none')
