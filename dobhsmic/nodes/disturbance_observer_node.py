@@ -30,7 +30,7 @@ units, constraints; the README's table is generated from it); the observer is bu
 :func:`dobhsmic.core.builder.build_observer` from them. Gains, friction and compensation can
 be changed at run time (validated; the observer restarts with the new values). A new
 ``compensation_file`` alone is hot-loaded into the running observer (its state is kept), as
-``dobhsmic calibrate --observer`` does after a calibration.
+``python -m dobhsmic.tools.calibrate --observer`` does after a calibration.
 
 Invalid joint states (wrong names or count, NaN/Inf, an older stamp, or the stamp of the last
 one processed) are dropped and counted with a throttled error: each accepted joint state

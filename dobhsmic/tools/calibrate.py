@@ -1,0 +1,168 @@
+r"""``python -m dobhsmic.tools.calibrate``: the free-space calibration on any robot over ROS.
+
+Put the tool at the start of the contact path (touching, or just above, the workpiece), stop
+the force controller, then run::
+
+    python -m dobhsmic.tools.calibrate --arm ur5 --direction 1 0 0 --length 0.15 --speed 0.01 \\
+        --out ur5_calibration.npz --observer /disturbance_observer
+
+The procedure (:mod:`dobhsmic.core.calibration_procedure`, the same code the simulation
+harness runs in process) lifts the tool by ``--lift`` (2 cm), runs the contact path in the
+air with a fast observer of its own on the driver's joint states, builds the compensation
+table and writes it. With ``--observer`` it then sets that node's ``compensation_file``
+parameter, so a running ``disturbance_observer`` loads the table at once (hot reload).
+
+Safety: the plan is checked before anything moves (joint range minus a margin, speed,
+acceleration, predicted torque, the ``--workspace`` box for the tool frame); while moving,
+joint range, effort, tracking error and the force limit (``--force-limit``, the calibration
+observer's estimate: an unexpected contact) stop the motion with a deceleration to a hold.
+The robot: commands on ``--command-topic`` (a ``forward_command_controller``, joints in
+``--command-joints`` order), joint states on ``/joint_states`` (by name, extras ignored).
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Sequence
+import sys
+from typing import Any
+
+import numpy as np
+
+from dobhsmic.core.errors import DobhsmicError
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The command line of the ROS calibration tool."""
+    p = argparse.ArgumentParser(prog='python -m dobhsmic.tools.calibrate',
+                                description=__doc__.split('\n')[0])
+    p.add_argument('--arm', default='', help='arm YAML name or file (config/arms/NAME.yaml)')
+    p.add_argument('--model-file', default='', help='URDF file (default: robot_description '
+                   'or the arm YAML)')
+    p.add_argument('--description-timeout', type=float, default=3.0,
+                   help='wait for /robot_description, s (0: do not)')
+    p.add_argument('--direction', type=float, nargs=3, default=(1.0, 0.0, 0.0),
+                   help='path direction in the base frame')
+    p.add_argument('--length', type=float, default=0.15, help='path length, m')
+    p.add_argument('--speed', type=float, default=0.01, help='path speed, m/s')
+    p.add_argument('--blend', type=float, default=0.5, help='trapezoid blend, s')
+    p.add_argument('--lift', type=float, default=0.02, help='height of the pass, m')
+    p.add_argument('--gain', type=float, default=50.0, help='calibration observer K_I, 1/s')
+    p.add_argument('--ripple-order', type=int, default=6, help='ripple harmonic per motor rev')
+    p.add_argument('--force-limit', type=float, default=30.0, help='stop above this force '
+                   'estimate, N')
+    p.add_argument('--workspace', type=float, nargs=6, default=None,
+                   metavar=('XMIN', 'YMIN', 'ZMIN', 'XMAX', 'YMAX', 'ZMAX'),
+                   help='box the tool frame must stay in (base frame), m')
+    p.add_argument('--period', type=float, default=0.001, help='driver control period, s')
+    p.add_argument('--command-topic', default='/forward_position_controller/commands')
+    p.add_argument('--command-joints', nargs='*', default=None,
+                   help="the command controller's joint order (default: the model's)")
+    p.add_argument('--coulomb', type=float, nargs='*', default=None,
+                   help='nominal Coulomb friction per joint, N m (default: the model)')
+    p.add_argument('--viscous', type=float, nargs='*', default=None,
+                   help='nominal viscous friction per joint, N m s/rad (default: the model)')
+    p.add_argument('--out', required=True, help='table file (.npz or .yaml)')
+    p.add_argument('--observer', default='', help='set compensation_file of this observer '
+                   'node afterwards (e.g. /disturbance_observer)')
+    p.add_argument('--timeout', type=float, default=2.0, help='joint-state timeout, s')
+    return p
+
+
+def _set_observer_table(node: Any, observer: str, path: str, timeout_s: float = 5.0) -> str:
+    """Set ``compensation_file`` of ``observer`` through its SetParameters service."""
+    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+    from rcl_interfaces.srv import SetParameters
+    import rclpy
+
+    client = node.create_client(SetParameters, f'{observer.rstrip("/")}/set_parameters')
+    if not client.wait_for_service(timeout_sec=timeout_s):
+        return f'{observer}: no set_parameters service (table written, not loaded)'
+    value = ParameterValue(type=ParameterType.PARAMETER_STRING, string_value=path)
+    future = client.call_async(SetParameters.Request(
+        parameters=[Parameter(name='compensation_file', value=value)]))
+    rclpy.spin_until_future_complete(node, future, timeout_sec=timeout_s)
+    result = future.result()
+    if result is None or not result.results or not result.results[0].successful:
+        reason = '' if result is None or not result.results else result.results[0].reason
+        return f'{observer}: compensation_file rejected ({reason or "no answer"})'
+    return f'{observer}: compensation_file = {path} (loaded)'
+
+
+def calibrate(args: argparse.Namespace, node: Any) -> dict[str, Any]:
+    """Run the procedure with the parsed arguments on ``node``; return its figures."""
+    from pathlib import Path
+
+    from dobhsmic.core.calibration_procedure import (
+        CalibrationSettings,
+        converged_ik,
+        run_free_space_calibration,
+    )
+    from dobhsmic.core.friction import FrictionModel
+    from dobhsmic.core.identification.limits import MotionLimits, WorkspaceBox
+    from dobhsmic.core.ik import IKConfig, IKSolver
+    from dobhsmic.core.trajectory import LinearSegment
+    from dobhsmic.nodes.robot_description import load_node_model
+    from dobhsmic.tools.ros_joint_robot import RosJointRobot
+
+    model, source = load_node_model(node, parameter_text='', model_file=args.model_file,
+                                    arm=args.arm, topic_timeout_s=args.description_timeout)
+    node.get_logger().info(f'model {model.n} joints {list(model.joint_names)} from {source}')
+    robot = RosJointRobot(node, model.joint_names, period_s=args.period,
+                          command_topic=args.command_topic,
+                          command_joint_names=args.command_joints, timeout_s=args.timeout)
+    try:
+        dyn = model.dynamics()
+        q_start = robot.read().q_rad
+        start = dyn.frame_pose(q_start)
+        end = start.copy()
+        direction = np.asarray(args.direction, dtype=np.float64)
+        end[:3, 3] += args.length * direction / np.linalg.norm(direction)
+        path = LinearSegment(start, end, speed_m_s=args.speed, blend_s=args.blend)
+        friction = FrictionModel(
+            viscous_nm_s_rad=args.viscous if args.viscous else model.viscous_nm_s_rad,
+            coulomb_nm=args.coulomb if args.coulomb else model.coulomb_nm)
+        box = (WorkspaceBox(tuple(args.workspace[:3]), tuple(args.workspace[3:]),
+                            (model.tool_frame,)) if args.workspace else None)
+        settings = CalibrationSettings(lift_m=args.lift, gain_per_s=args.gain,
+                                       ripple_order=args.ripple_order,
+                                       force_limit_n=args.force_limit)
+        solve = converged_ik(IKSolver(model.dynamics(), IKConfig(max_iterations=20)))
+        result = run_free_space_calibration(robot, dyn, path, q_start, solve, friction,
+                                            settings, MotionLimits(workspace=box))
+    finally:
+        robot.close()
+    out = result.compensation.save(args.out)
+    info = dict(result.info, table=str(out))
+    node.get_logger().info(f'calibration table written to {out}: {info["samples"]} samples, '
+                           f'largest force estimate {info["max_force_estimate_n"]:.2f} N')
+    if args.observer:
+        info['observer'] = _set_observer_table(node, args.observer, str(Path(out).resolve()))
+        node.get_logger().info(info['observer'])
+    return info
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point: parse, run, exit 0 (done), 2 (refused or stopped by a check)."""
+    import rclpy
+    from rclpy.node import Node
+
+    args = build_parser().parse_args(argv)
+    rclpy.init()
+    node = Node('dobhsmic_calibrate')
+    try:
+        calibrate(args, node)
+        return 0
+    except DobhsmicError as exc:
+        node.get_logger().error(f'calibration not done: {exc}')
+        return 2
+    except KeyboardInterrupt:
+        return 130
+    finally:
+        node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+
+
+if __name__ == '__main__':
+    sys.exit(main())
