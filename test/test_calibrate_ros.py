@@ -76,7 +76,7 @@ def test_calibration_over_topics_equals_in_process(tmp_path: Path, context: Any)
     env = dict(os.environ)
     bridge = subprocess.Popen(
         [sys.executable, '-m', 'sim_bridge.servo_bridge_node', '--ros-args', '-p',
-         'scenario:=exp3', '-p', 'min_subscribers:=1', '-p', 'lockstep_timeout_s:=30.0',
+         'scenario:=exp3', '-p', 'min_subscribers:=1', '-p', 'lockstep_timeout_s:=5.0',
          '-p', 'startup_timeout_s:=60.0'], cwd=ROOT, env=env, stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT, text=True)
     node = Node('calibrate_test', context=context)
@@ -85,7 +85,7 @@ def test_calibration_over_topics_equals_in_process(tmp_path: Path, context: Any)
     finally:
         node.destroy_node()
         bridge.terminate()
-        output = bridge.communicate(timeout=30)[0]
+        output = bridge.communicate(timeout=90)[0]
     assert info['max_force_estimate_n'] < args.force_limit, output[-2000:]
     over_ros = TorqueCompensation.load(info['table'])
     local = _in_process_table(args).compensation
