@@ -13,6 +13,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 import random
+import re
 import signal
 import subprocess
 import sys
@@ -199,7 +200,10 @@ def test_sigint_finishes_a_readable_bag_and_loses_nothing(tmp_path: Path, seed: 
     # Nothing sent before the signal (after the subscription matched) is missing.
     lost = {t: sum(1 for s in traffic.sent[t][got[t][0]:] if s < t_signal)
             - sum(1 for n in got[t] if traffic.sent[t][n] < t_signal) for t in TOPICS}
-    print(f'\nSIGINT seed {seed}: stop {stop_s:.2f} s, lost {lost}, first {dict((t, v[0]) for t, v in got.items())}')  # noqa: E501
+    finished = re.search(r'finished ([\d.]+) s after the stop', err)
+    assert finished, err
+    print(f'\nSIGINT seed {seed}: bag finished {finished.group(1)} s after the stop, exit '
+          f'{stop_s:.2f} s after the signal, lost {lost}, first {dict((t, v[0]) for t, v in got.items())}')  # noqa: E501
     assert lost == {t: 0 for t in TOPICS}
     # The summary tells the truth: one "TOPIC: N messages" line per topic, and what each
     # publisher sent before the subscription matched (volatile DDS readers do not get the

@@ -86,6 +86,7 @@ class RecordSummary:
             two exist, messages of the topic may be written slightly out of order).
         write_errors: Messages that could not be written (bag already closed).
         chunks: Chunks written.
+        stop_s: Time from the stop request to the finished bag, s.
         size_bytes: File size.
     """
 
@@ -97,12 +98,14 @@ class RecordSummary:
     resubscribed: dict[str, int] = field(default_factory=dict)
     write_errors: int = 0
     chunks: int = 0
+    stop_s: float = 0.0
     size_bytes: int = 0
 
     def lines(self) -> list[str]:
         """The summary as printed by ``dobhsmic record`` (one ``TOPIC: N messages`` each)."""
         out = [f'recorded {self.duration_s:.3f} s into {self.bag_file} '
-               f'({self.size_bytes / 1e6:.2f} MB, {self.chunks} chunks)']
+               f'({self.size_bytes / 1e6:.2f} MB, {self.chunks} chunks; finished '
+               f'{self.stop_s:.2f} s after the stop)']
         out += [f'{topic}: {n} messages' for topic, n in self.counts.items()]
         for topic, n in self.missed_at_start.items():
             if n:
@@ -167,6 +170,7 @@ class Recorder:
         self._thread: threading.Thread | None = None
         self._stop = threading.Event()
         self._ready = threading.Event()
+        self._bag_closed = threading.Event()
         self._error: BaseException | None = None
         self._subs: dict[str, TopicSubscriber] = {}
         self._clock = SimClock() if use_sim_time else None
@@ -202,17 +206,22 @@ class Recorder:
         while len(self._subs) < len(self.topics) and time.monotonic() < deadline:
             time.sleep(0.02)
 
-    def stop(self, timeout_s: float = STOP_TIMEOUT_S) -> dict[str, int]:
+    def stop(self, timeout_s: float = STOP_TIMEOUT_S,
+             teardown_s: float = TEARDOWN_S) -> dict[str, int]:
         """Stop, finish the bag (within ``timeout_s``) and return the messages per topic.
 
-        When the ROS thread does not finish in time the bag is closed from here all the same
-        (messages arriving later are counted as write errors).
+        When the ROS thread does not finish the bag in time it is closed from here all the
+        same (messages arriving later are counted as write errors). Then the ROS teardown
+        (subscriptions, node, context) is waited for up to ``teardown_s``.
         """
+        t0 = time.monotonic()
         self._stop.set()
         if self._thread is not None:
-            self._thread.join(timeout_s)
+            self._bag_closed.wait(timeout_s)  # the ROS teardown may go on after it
         self.writer.close()
         self.summary = self._summarize()
+        self.summary.stop_s = time.monotonic() - t0
+        self.join(teardown_s)
         if self._error is not None:
             raise self._error
         return dict(self.summary.counts)
@@ -278,6 +287,7 @@ class Recorder:
         finally:
             self._ready.set()
             self.writer.close()  # the bag first: the ROS teardown can be slow on a loaded host
+            self._bag_closed.set()
             for sub in self._all_subs():
                 sub.destroy(node)
             if node is not None:
@@ -412,7 +422,7 @@ def main(argv: list[str] | None = None) -> int:
             stop.wait(0.1)
     finally:
         try:
-            rec.stop()
+            rec.stop(teardown_s=0.0)  # the summary first, the ROS teardown after it
         except Exception as exc:  # noqa: BLE001 - reported, the bag is closed regardless
             print(f'dobhsmic record: recording failed: {exc!r}', file=sys.stderr)
             code = 1
