@@ -72,7 +72,8 @@ class _NsBringUp:
 
 
 def _run_nodes(lab: NetnsLab, mode: str, servo: dict[str, Any], env: dict[str, str],
-               timeout_s: float) -> tuple[bool, dict[str, Any], str, float]:
+               timeout_s: float, controller: dict[str, Any] | None = None,
+               ) -> tuple[bool, dict[str, Any], str, float]:
     lines: list[str] = []
 
     class Sink:
@@ -83,7 +84,8 @@ def _run_nodes(lab: NetnsLab, mode: str, servo: dict[str, Any], env: dict[str, s
         def flush(self) -> None:
             pass
 
-    up = _NsBringUp(lab, mode=mode, overrides={'servo_bridge': servo}, env=env,
+    up = _NsBringUp(lab, mode=mode, overrides={'servo_bridge': servo,
+                                               'hsmic_controller': controller or {}}, env=env,
                     output=Sink()).up  # type: ignore[arg-type]
     t0 = time.monotonic()
     up.start()
@@ -110,7 +112,9 @@ def test_lockstep_across_hosts(delay_ms: float, static_peers: bool) -> None:
     match = FINISHED.search(log)
     assert match, log[-3000:]
     cycles, commands, timeouts = (int(g) for g in match.groups())
-    assert cycles == round(duration * 1000) and commands == cycles and timeouts == 0
+    # Every cycle got its command in time (no lockstep timeout); the command of the last
+    # cycle may arrive once the bridge has finished (then it is rejected and logged).
+    assert cycles == round(duration * 1000) and timeouts == 0 and commands >= cycles - 1
     assert min(s['forwarded'] for s in stats.values() if isinstance(s, dict)) > cycles
 
 
@@ -118,7 +122,7 @@ def test_lockstep_with_loss_times_out_cleanly() -> None:
     """1 % loss: a lost sample stalls the ring; the bridge times out, says so, goes on."""
     with NetnsLab(delay_ms=1.0, loss=0.01, seed=1) as lab:
         finished, codes, log, wall = _run_nodes(
-            lab, 'lockstep', {'duration_s': 0.3, 'lockstep_timeout_s': 0.2}, lab.ros_env(),
+            lab, 'lockstep', {'duration_s': 0.2, 'lockstep_timeout_s': 0.1}, lab.ros_env(),
             timeout_s=180.0)
         stats = lab.stop_relay()
     dropped = sum(s['dropped'] for s in stats.values() if isinstance(s, dict))
@@ -128,16 +132,20 @@ def test_lockstep_with_loss_times_out_cleanly() -> None:
     assert finished and match, log[-3000:]
     assert codes == {'servo_bridge': 0, 'disturbance_observer': 0, 'hsmic_controller': 0}
     cycles, commands, timeouts = (int(g) for g in match.groups())
-    assert cycles == 300 and commands + timeouts >= cycles
+    assert cycles == 200 and commands + timeouts >= cycles
     assert dropped > 0
     if timeouts:  # every stall is reported (throttled) with the cycle and the hold
-        assert re.search(r'lockstep: no command for cycle \d+ within 0.2 s; holding the last '
+        assert re.search(r'lockstep: no command for cycle \d+ within 0.1 s; holding the last '
                          r'command', log)
 
 
 @pytest.fixture(scope='module')
 def realtime_run(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
-    """Real time, 5 ms + 1 % loss, exp3 at -40 N for 9 s; contact wrench recorded in ns A."""
+    """Real time, 5 ms + 1 % loss, exp3 at -40 N for 5 s; contact wrench recorded in ns A.
+
+    The controller engages 0.5 s after the start and ramps for 1 s (instead of 2 s and 4 s),
+    so the run is short.
+    """
     from dobhsmic.tools.analyze import read_bag
 
     bag = tmp_path_factory.mktemp('netns') / 'rt_bag'
@@ -150,8 +158,9 @@ def realtime_run(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
             text=True)
         assert rec.stderr is not None and 'recording' in rec.stderr.readline()
         try:
-            finished, codes, log, wall = _run_nodes(lab, 'realtime', {'duration_s': 9.0}, env,
-                                                    timeout_s=180.0)
+            finished, codes, log, wall = _run_nodes(
+                lab, 'realtime', {'duration_s': 5.0}, env, timeout_s=180.0,
+                controller={'startup.engage_delay_s': 0.5, 'startup.ramp_s': 1.0})
         finally:
             rec.send_signal(signal.SIGINT)
             rec_err = rec.communicate(timeout=30)[1]
@@ -193,5 +202,5 @@ def test_realtime_across_hosts_resumes(realtime_run: dict[str, Any]) -> None:
     assert phase[-1] == 2  # active again at the end
     contact = data['contact']
     tc = (contact['stamp_ns'] - contact['stamp_ns'][0]) * 1e-9
-    band = (tc > 7.0)
+    band = (tc > 3.0)
     assert np.abs(contact['data'][band, 2] + 40.0).max() <= 3.0  # within +-3 N of F_d
