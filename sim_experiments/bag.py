@@ -22,7 +22,6 @@ TOPIC_FT_SENSOR = '/ft_sensor/wrench'
 TOPIC_CONTACT = '/servo_bridge/contact_wrench'
 TOPIC_COMMANDS = '/forward_position_controller/commands'
 TOPIC_STATE = '/hsmic_controller/state'
-PHASE_CODES = {'waiting': 0, 'ramp': 1, 'active': 2, 'backoff': 3, 'none': -1}
 STATE_LABELS = ('force_error_n', 's_0', 's_1', 's_2', 's_3', 's_4', 's_5',
                 'z_0', 'z_1', 'z_2', 'z_3', 'z_4', 'z_5', 'phase')
 

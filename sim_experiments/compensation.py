@@ -35,10 +35,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from dobhsmic.core.builder import build_dynamics
 from dobhsmic.core.errors import ConfigError, require
 from dobhsmic.core.observer import TorqueCompensation, compensation_increment
 from sim_experiments.calibration_run import free_space_calibration
-from sim_experiments.models import observer_dynamics
+from sim_experiments.models import observer_settings
 from sim_experiments.planned_path import record_planning_path
 from sim_experiments.runner import run_experiment
 
@@ -163,7 +164,7 @@ def run_compensation(scenario: Any, iterations: int, out_file: Path, *,
         table, _ = free_space_calibration(scenario, planned=planned,
                                           out_dir=work / 'calibration', progress=progress)
         kind = 'calibrated_iterative_ft'
-    dyn = observer_dynamics(scenario)
+    dyn = build_dynamics(observer_settings(scenario))
     for it in range(iterations + 1):
         run_dir = work / f'iter_{it}'
         run = run_experiment(

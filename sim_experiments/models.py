@@ -1,25 +1,32 @@
-"""What a scenario's observer and controller are built from.
+"""What a scenario's observer and controller are built from: their core settings.
 
-The nominal model (URDF) and eq. 2 friction of the observer, its K_I, the controller's
-:class:`dobhsmic.core.config.ControllerConfig`, the straight planned motion, the torque
-compensation file, and the labels that name the observer variant of a run in metrics.json.
-The in-process runner and the ROS run (:mod:`sim_experiments.ros_run`) both use these, so
-both build the same pipeline.
+:func:`observer_settings` and :func:`controller_settings` turn a scenario into the
+:class:`dobhsmic.core.builder.ObserverSettings` and
+:class:`dobhsmic.core.builder.ControllerSettings` the core builder takes: the nominal model
+(URDF) of the profile and arm and its eq. 2 friction, K_I, the controller, the start-up
+timing and the straight planned motion. The in-process runner builds from them; the ROS run
+(:mod:`sim_experiments.ros_run`) hands the same settings to the nodes as their parameters,
+so both build the same observer and pipeline. Also here: the model's dynamics of any arm,
+the torque compensation file and the labels that name the observer variant of a run in
+metrics.json.
 """
 
 from __future__ import annotations
 
-import dataclasses
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from dobhsmic.core.builder import ControllerSettings, ObserverSettings, TrajectorySettings
+from dobhsmic.core.config import CONTROL_DT_S, StartupConfig
 from dobhsmic.core.errors import ConfigError, require
+from dobhsmic.core.friction import FrictionModel
 from dobhsmic.core.paths import share_file
 from sim_bridge.scene import DEFAULT_ARM
-from sim_experiments.scenario import CONTROL_DT_S, Scenario
+from sim_experiments.scenario import Scenario
+from sim_experiments.world import scenario_profile
 
 Array = NDArray[np.float64]
 
@@ -93,25 +100,12 @@ def _arm_urdf(profile_name: str, model: str, arm: str) -> Path:
 def model_dynamics(scenario: Scenario) -> Any:
     """A fresh :class:`RobotDynamics` of the scenario's observer/controller model.
 
-    The RB03A1-like arm: :meth:`RobotDynamics.from_urdf` of :func:`nominal_urdf`; a URDF arm:
-    :func:`dobhsmic.core.robot_model.build_robot_model` of it with the arm YAML (joints,
-    frames, drive data; the URDF carries the tool already).
+    :func:`dobhsmic.core.builder.build_dynamics` of the settings' model (the nodes build the
+    same): the nominal URDF, with the arm YAML off the RB03A1-like arm.
     """
-    from dobhsmic.core.dynamics import RobotDynamics
+    from dobhsmic.core.builder import build_dynamics
 
-    urdf = nominal_urdf(scenario.profile, scenario.observer.model, scenario.arm)
-    if scenario.arm == DEFAULT_ARM:
-        return RobotDynamics.from_urdf(urdf)
-    return model_of_arm(scenario.arm, urdf).dynamics()
-
-
-def model_of_arm(arm: str, urdf: str | Path) -> Any:
-    """The :class:`RobotModel` of an arm's (nominal) URDF file."""
-    from dobhsmic.core.robot_model import build_robot_model
-    from sim_bridge.arm import load_sim_arm
-
-    config = dataclasses.replace(load_sim_arm(arm).config, tool_mount=None)
-    return build_robot_model(str(urdf), config)
+    return build_dynamics(ObserverSettings(**_model(scenario)))
 
 
 def nominal_friction(profile: Any, model: str = 'nominal') -> Any:
@@ -127,8 +121,6 @@ def nominal_friction(profile: Any, model: str = 'nominal') -> Any:
     Returns:
         A :class:`dobhsmic.core.friction.FrictionModel`.
     """
-    from dobhsmic.core.friction import FrictionModel
-
     nom = profile.nominal_model
     cs, vs = (1.0, 1.0) if model == 'true' else (nom.coulomb_scale, nom.viscous_scale)
     return FrictionModel(viscous_nm_s_rad=vs * np.asarray(profile.friction.viscous_nm_s_rad),
@@ -145,8 +137,6 @@ def observer_friction(scenario: Scenario, profile: Any) -> Any:
     Returns:
         A :class:`dobhsmic.core.friction.FrictionModel` (f1, f2 unchanged).
     """
-    from dobhsmic.core.friction import FrictionModel
-
     base = nominal_friction(profile, scenario.observer.model)
     scale = scenario.observer.sign_velocity_rad_s
     if scale is None:
@@ -175,8 +165,6 @@ def observer_variant(scenario: Scenario, compensation_kind: str,
         ``{label, gain_set, k_i_per_s, sign_velocity_rad_s, compensation}``; ``label`` reads
         e.g. ``'K_I paper, sgn scale 0.001 rad/s, free-space calibration'``.
     """
-    from dobhsmic.core.friction import FrictionModel
-
     gains = observer_gains(scenario)
     scale = (scenario.observer.sign_velocity_rad_s
              if scenario.observer.sign_velocity_rad_s is not None
@@ -193,38 +181,6 @@ def observer_variant(scenario: Scenario, compensation_kind: str,
     return {'label': f'K_I {gain_label}, sgn scale {scale:g} rad/s, {comp_text}',
             'gain_set': observer_gain_label(scenario), 'k_i_per_s': gains.tolist(),
             'sign_velocity_rad_s': float(scale), 'compensation': compensation_kind}
-
-
-def observer_dynamics(scenario: Scenario) -> Any:
-    """The observer's :class:`RobotDynamics` (nominal URDF of the scenario's profile)."""
-    return model_dynamics(scenario)
-
-
-def controller_config(scenario: Scenario, controller_type: str | None = None,
-                      desired_force_n: float | None = None,
-                      gain_set: str | None = None) -> Any:
-    """The :class:`ControllerConfig` of a scenario (the controller node builds the same).
-
-    Args:
-        scenario: The scenario.
-        controller_type: Override of ``controller.type`` (``'none'`` maps to ``'hsmic'``;
-            the runner then uses no controller at all).
-        desired_force_n: Override of ``controller.desired_force_n``.
-        gain_set: Override of ``controller.gain_set``.
-
-    Returns:
-        The validated configuration.
-    """
-    from dobhsmic.core.config import ControllerConfig, StartupConfig, load_gain_set
-
-    kind = scenario.controller.type if controller_type is None else controller_type
-    force = scenario.controller.desired_force_n if desired_force_n is None else desired_force_n
-    gains = load_gain_set(scenario.controller.gain_set if gain_set is None else gain_set)
-    return ControllerConfig(
-        type='hsmic' if kind == 'none' else kind, gain_set=gains,
-        desired_wrench_tool0=(0.0, 0.0, float(force), 0.0, 0.0, 0.0), dt_s=CONTROL_DT_S,
-        startup=StartupConfig(engage_delay_s=scenario.timing.engage_delay_s,
-                              ramp_s=scenario.timing.ramp_s))
 
 
 def observer_gains(scenario: Scenario) -> Array:
@@ -245,33 +201,62 @@ def observer_gains(scenario: Scenario) -> Array:
 
 def _gain_set_k_i(scenario: Scenario) -> Array:
     """The six K_I of the scenario's gain set (the RB03A1-like arm's joints)."""
-    from dobhsmic.core.config import load_gain_set
-
-    gains = load_gain_set(scenario.observer.gain_set or scenario.controller.gain_set)
-    if gains.observer_k_i is None:
-        gains = load_gain_set('paper')
-    require(gains.observer_k_i is not None, ConfigError,
-            f'observer gain set: expected observer.k_i in {gains.name!r}, got none')
-    return np.asarray(gains.observer_k_i, dtype=np.float64)
+    gain_set = scenario.observer.gain_set or scenario.controller.gain_set
+    return np.asarray(ObserverSettings(gain_set=gain_set).gains(), dtype=np.float64)
 
 
-def default_trajectory(scenario: Scenario, start_pose: Array) -> Any:
-    """The straight motion of ``motion`` from ``start_pose`` (no planning run).
+def _model(scenario: Scenario) -> dict[str, Any]:
+    """The settings naming the scenario's model: nominal URDF, arm YAML off the RB03A1 arm.
+
+    An arm YAML gives the joints, frames and drive data of its URDF.
+    """
+    urdf = str(nominal_urdf(scenario.profile, scenario.observer.model, scenario.arm).resolve())
+    return {'model_file': urdf, **({} if scenario.arm == DEFAULT_ARM else {'arm': scenario.arm})}
+
+
+def observer_settings(scenario: Scenario, profile: Any = None) -> ObserverSettings:
+    """The observer's core settings for ``scenario`` (what the observer node is given too).
 
     Args:
-        scenario: The scenario (``motion.length_m``, ``direction``, ``speed_m_s``,
-            ``blend_s``).
-        start_pose: ``base_T_tool0`` at the start (4, 4).
+        scenario: The scenario (``observer.*``, ``controller.gain_set``, ``arm``).
+        profile: Its loaded ``SimProfile`` (None: loaded here).
 
     Returns:
-        A :class:`dobhsmic.core.trajectory.LinearSegment`.
+        Nominal URDF and friction of the profile, K_I (:func:`observer_gains`), the control
+        period and the compensation file.
     """
-    from dobhsmic.core.trajectory import LinearSegment
+    profile = scenario_profile(scenario) if profile is None else profile
+    obs = scenario.observer
+    return ObserverSettings(
+        gain_set=obs.gain_set or scenario.controller.gain_set,
+        gains_per_s=tuple(float(v) for v in observer_gains(scenario)), dt_s=CONTROL_DT_S,
+        friction=observer_friction(scenario, profile),
+        compensation_file=obs.compensation_file or '', **_model(scenario))
 
-    end = start_pose.copy()
-    end[:3, 3] = start_pose[:3, 3] + scenario.motion.length_m * scenario.motion.unit_direction
-    return LinearSegment(start_pose, end, speed_m_s=scenario.motion.speed_m_s,
-                         blend_s=scenario.motion.blend_s)
+
+def controller_settings(scenario: Scenario, q_start: Any = ()) -> ControllerSettings:
+    """The controller's core settings for ``scenario`` (what the controller node is given).
+
+    Args:
+        scenario: The scenario (``controller.*``, ``timing``, ``motion``, ``arm``).
+        q_start: The start joints (rad) for a node, which takes them from its parameters;
+            the in-process runner passes them to the builder instead.
+
+    Returns:
+        Nominal URDF, controller type, gain set, desired force, start-up timing, force input
+        and the straight planned motion.
+    """
+    ctrl, motion = scenario.controller, scenario.motion
+    direction = (float(motion.direction[0]), float(motion.direction[1]),
+                 float(motion.direction[2]))
+    return ControllerSettings(
+        controller_type=ctrl.type, q_start=tuple(float(v) for v in q_start),
+        gain_set=ctrl.gain_set, desired_force_n=ctrl.desired_force_n, dt_s=CONTROL_DT_S,
+        trajectory=TrajectorySettings(direction=direction, length_m=motion.length_m,
+                                      speed_m_s=motion.speed_m_s, blend_s=motion.blend_s),
+        startup=StartupConfig(engage_delay_s=scenario.timing.engage_delay_s,
+                              ramp_s=scenario.timing.ramp_s),
+        wrench_source=ctrl.force_source, **_model(scenario))
 
 
 def load_compensation(scenario: Scenario) -> Any:

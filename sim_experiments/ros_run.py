@@ -25,15 +25,11 @@ from typing import Any
 import numpy as np
 import yaml
 
+from dobhsmic.core.builder import build_trajectory
 from dobhsmic.core.errors import ConfigError
-from sim_bridge.scene import DEFAULT_ARM
-from sim_experiments.models import (
-    default_trajectory,
-    nominal_friction,
-    nominal_urdf,
-    observer_gains,
-)
-from sim_experiments.scenario import CONTROL_DT_S, Scenario
+from dobhsmic.core.settings import flatten
+from sim_experiments.models import controller_settings, observer_settings
+from sim_experiments.scenario import Scenario
 from sim_experiments.world import build_world, scenario_profile
 
 RECORD_TOPICS = {
@@ -55,9 +51,11 @@ DRAIN_S = 2.0
 def scenario_node_parameters(scenario: Scenario) -> dict[str, dict[str, Any]]:
     """Parameters of the three nodes that reproduce ``run_experiment(scenario)`` over ROS.
 
-    Observer and controller get the same model, gains, friction, start-up timing, start pose
-    (``q_start`` = the scenario's initial joints) and straight-line trajectory as the
-    in-process runner builds (:mod:`sim_experiments.models`).
+    The observer and the controller get every field of the settings the in-process runner
+    builds from (:func:`sim_experiments.models.observer_settings`,
+    :func:`~sim_experiments.models.controller_settings`, flattened to parameter names), plus
+    the start joints (``q_start``, the scenario's initial pose): the nodes build the same
+    observer and pipeline through :mod:`dobhsmic.core.builder`.
 
     Args:
         scenario: The scenario.
@@ -66,36 +64,15 @@ def scenario_node_parameters(scenario: Scenario) -> dict[str, dict[str, Any]]:
         ``{node: {parameter: value}}`` (the bridge's ``scenario`` is set by the caller).
     """
     profile = scenario_profile(scenario)
-    urdf = str(nominal_urdf(scenario.profile, scenario.observer.model, scenario.arm).resolve())
-    arm = {} if scenario.arm == DEFAULT_ARM else {'arm': scenario.arm}
-    friction = nominal_friction(profile, scenario.observer.model)
     _, q0 = build_world(scenario, profile)
-    motion = scenario.motion
-    duration = float(default_trajectory(scenario, np.eye(4)).duration_s) if \
-        motion.length_m > 0 else 0.0
-    t_end = duration + float(getattr(motion, 'hold_after_s', 0.0))
-    comp = scenario.observer.compensation_file or ''
-    ctrl = scenario.controller
+    ctrl = controller_settings(scenario, q0)
+    t_end = (float(build_trajectory(ctrl.trajectory, np.eye(4)).duration_s)
+             + float(scenario.motion.hold_after_s))
     return {
         'servo_bridge': {'profile': scenario.profile, 'seed': int(scenario.seed),
                          'duration_s': t_end, 'on_finish': 'exit'},
-        'disturbance_observer': {
-            **arm, 'model_file': urdf, 'gains_per_s': [float(v) for v in observer_gains(scenario)],
-            'dt_s': CONTROL_DT_S,
-            'friction.viscous_nm_s_rad': [float(v) for v in friction.viscous_nm_s_rad],
-            'friction.coulomb_nm': [float(v) for v in friction.coulomb_nm],
-            'friction.sign_velocity_rad_s': float(friction.sign_velocity_rad_s),
-            'compensation_file': str(comp)},
-        'hsmic_controller': {
-            **arm, 'model_file': urdf, 'controller_type': ctrl.type, 'gain_set': ctrl.gain_set,
-            'desired_force_n': float(ctrl.desired_force_n), 'dt_s': CONTROL_DT_S,
-            'q_start': [float(v) for v in q0],
-            'trajectory.direction': [float(v) for v in motion.unit_direction],
-            'trajectory.length_m': float(motion.length_m),
-            'trajectory.speed_m_s': float(motion.speed_m_s),
-            'startup.engage_delay_s': float(scenario.timing.engage_delay_s),
-            'startup.ramp_s': float(scenario.timing.ramp_s),
-            'wrench_source': ctrl.force_source},
+        'disturbance_observer': flatten(observer_settings(scenario, profile)),
+        'hsmic_controller': flatten(ctrl),
     }
 
 

@@ -29,19 +29,24 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from dobhsmic.core.builder import (
+    ControllerSettings,
+    build_dynamics,
+    build_observer,
+    build_pipeline,
+    build_trajectory,
+)
+from dobhsmic.core.config import CONTROL_DT_S
 from dobhsmic.core.errors import ConfigError, require
+from dobhsmic.core.supervisor import PHASE_CODES
 from sim_bridge.scene import build_sim_world, start_configuration
-from sim_experiments.bag import PHASE_CODES
 from sim_experiments.models import (
     COMPENSATION_KINDS,
-    controller_config,
-    default_trajectory,
+    controller_settings,
     load_compensation,
-    model_dynamics,
-    nominal_urdf,
-    observer_friction,
     observer_gain_label,
     observer_gains,
+    observer_settings,
     observer_variant,
 )
 from sim_experiments.outputs import write_outputs
@@ -49,7 +54,7 @@ from sim_experiments.planned_path import PlannedPath, record_planning_path
 from sim_experiments.plots import AXIS_NAMES
 from sim_experiments.progress import Progress
 from sim_experiments.result import RunResult
-from sim_experiments.scenario import CONTROL_DT_S, Scenario
+from sim_experiments.scenario import Scenario
 from sim_experiments.world import scenario_profile
 
 Array = NDArray[np.float64]
@@ -93,9 +98,9 @@ def _start_simulator(scenario: Scenario, profile: Any, lift_m: float,
     return sim, q0
 
 
-def _reference_trajectory(scenario: Scenario, start_pose: Array, out: Path | None,
-                          progress: bool, planned: PlannedPath | None, trajectory: Any,
-                          lift_m: float) -> tuple[Any, PlannedPath | None]:
+def _reference_trajectory(scenario: Scenario, settings: ControllerSettings, start_pose: Array,
+                          out: Path | None, progress: bool, planned: PlannedPath | None,
+                          trajectory: Any, lift_m: float) -> tuple[Any, PlannedPath | None]:
     """The run's reference: explicit, the planned path (recorded first if asked) or a line."""
     if trajectory is not None:
         require(lift_m == 0.0, ConfigError, 'run_experiment: expected lift_m = 0 with an '
@@ -106,7 +111,7 @@ def _reference_trajectory(scenario: Scenario, start_pose: Array, out: Path | Non
     if planned is not None and lift_m != 0.0:
         planned = planned.lifted(lift_m)
     trajectory = (planned.trajectory(scenario.motion.blend_s) if planned is not None
-                  else default_trajectory(scenario, start_pose))
+                  else build_trajectory(settings.trajectory, start_pose))
     return trajectory, planned
 
 
@@ -173,30 +178,23 @@ def _record_controller(rec: dict[str, NDArray[Any]], k: int, output: Any,
     rec['flags'][k] = len(output.flags)
 
 
-def _run_cycles(scenario: Scenario, sim: Any, observer: Any, pipeline: Any, fk_model: Any,
-                n: int, bar: Progress, frames: tuple[str, str] = ('tool0', 'ft_sensor'),
+def _run_cycles(scenario: Scenario, settings: ControllerSettings, sim: Any, observer: Any,
+                pipeline: Any, n: int, bar: Progress, sensor_frame: str,
                 ) -> dict[str, NDArray[Any]]:
     """The closed loop, cycle by cycle (module docstring); every signal recorded."""
-    import pinocchio as pin
-
-    from dobhsmic.core.ft_sensor import FtSensorAdapter
-
-    adapter = FtSensorAdapter()
-    rec = _allocate_series(n, fk_model.nv)
-    fk_data = fk_model.createData()
-    tool_id = fk_model.getFrameId(frames[0])
-    sensor_id = fk_model.getFrameId(frames[1])
-    use_sensor = scenario.controller.force_source == 'sensor'
+    adapter = settings.ft_sensor
+    fk = observer.dynamics
+    rec = _allocate_series(n, fk.n)
+    frames = (None, sensor_frame)
+    use_sensor = settings.ft_adapter() is not None
     kind = scenario.controller.type
     signals = sim.signals()
     for k in range(n):
         t = k * CONTROL_DT_S
         q, dq, tau = signals.q_rad, signals.dq_rad_s, signals.tau_nm
         est = observer.update(q, dq, tau)
-        pin.framesForwardKinematics(fk_model, fk_data, q)
-        tool_pose = fk_data.oMf[tool_id]
-        sensor_tool0 = adapter.to_tool0(signals.ft_wrench_sensor,
-                                        fk_data.oMf[sensor_id].rotation)
+        tool_pose, sensor_pose = fk.frame_poses(q, frames)
+        sensor_tool0 = adapter.to_tool0(signals.ft_wrench_sensor, sensor_pose[:3, :3])
         output = pipeline.step(t, q, dq, sensor_tool0 if use_sensor else est.wrench_tool0)
         rec['t_s'][k] = t
         rec['q'][k] = q
@@ -213,8 +211,8 @@ def _run_cycles(scenario: Scenario, sim: Any, observer: Any, pipeline: Any, fk_m
         rec['sensor_tool0'][k] = sensor_tool0
         rec['contact_tool0'][k] = signals.contact_wrench_tool0
         rec['command'][k] = output.q_command
-        rec['tool_position_m'][k] = tool_pose.translation
-        rec['tool_rotation'][k] = tool_pose.rotation
+        rec['tool_position_m'][k] = tool_pose[:3, 3]
+        rec['tool_rotation'][k] = tool_pose[:3, :3]
         _record_controller(rec, k, output, kind)
         if k + 1 < n:
             signals = sim.step(output.q_command)
@@ -295,7 +293,7 @@ def run_experiment(scenario: Scenario, out_dir: str | Path | None, progress: boo
     ``q_true``, ``observer_wrench``, ``naive_wrench``, ``observer_r``, ``tau_compensation``,
     ``ft_raw`` (sensor frame), ``sensor_tool0`` (eq. 12, payload removed),
     ``sensor_filtered_tool0``, ``contact_tool0`` (exact), ``command``, ``force_error_n``,
-    ``s``, ``z``, ``phase`` (codes of :data:`sim_experiments.bag.PHASE_CODES`), ``flags``
+    ``s``, ``z``, ``phase`` (codes of :data:`dobhsmic.core.supervisor.PHASE_CODES`), ``flags``
     (count), ``tool_position_m``, ``tool_rotation``, ``reference_position_m``.
 
     Args:
@@ -323,38 +321,35 @@ def run_experiment(scenario: Scenario, out_dir: str | Path | None, progress: boo
         The :class:`RunResult`.
     """
     from dobhsmic.core.metrics import filtered_sensor
-    from dobhsmic.core.observer import MomentumObserver, ObserverConfig
-    from dobhsmic.core.pipeline import build_pipeline
 
     out = None if out_dir is None else Path(out_dir)
     wall0 = time.perf_counter()
     profile = scenario_profile(scenario)
     sim, q0 = _start_simulator(scenario, profile, lift_m, noise_seed)
-    urdf = nominal_urdf(scenario.profile, scenario.observer.model, scenario.arm)
-    obs_dyn = model_dynamics(scenario)
-    ctrl_dyn = model_dynamics(scenario)
-    cfg = controller_config(scenario)
-    trajectory, planned = _reference_trajectory(scenario, ctrl_dyn.frame_pose(q0), out,
-                                                progress, planned, trajectory, lift_m)
+    obs_settings = observer_settings(scenario, profile)
+    ctrl_settings = controller_settings(scenario)
+    obs_dyn = build_dynamics(obs_settings)
+    ctrl_dyn = build_dynamics(ctrl_settings)
+    trajectory, planned = _reference_trajectory(scenario, ctrl_settings,
+                                                ctrl_dyn.frame_pose(q0), out, progress,
+                                                planned, trajectory, lift_m)
     comp = _observer_compensation(scenario, out, progress, planned, compensation,
                                   compensation_kind, compensation_iterations, lift_m)
-    obs_config = ObserverConfig(gains_per_s=observer_gains(scenario), dt_s=CONTROL_DT_S,
-                                friction=observer_friction(scenario, profile))
-    observer = MomentumObserver(obs_dyn, obs_config, comp.table)
-    pipeline = build_pipeline(ctrl_dyn, cfg, trajectory, q0, scenario.controller.type)
+    observer = build_observer(obs_settings, obs_dyn, comp.table)
+    pipeline = build_pipeline(ctrl_settings, ctrl_dyn, q0, trajectory=trajectory)
 
     motion_end = float(trajectory.duration_s)
     t_end = motion_end + scenario.motion.hold_after_s
     n = int(round(t_end / CONTROL_DT_S)) + 1
     bar = Progress(label or f'{scenario.name} seed {scenario.seed}', motion_end,
                    enabled=progress)
-    frames = (obs_dyn.tool_frame, _ft_sensor_frame(scenario))
-    rec = _run_cycles(scenario, sim, observer, pipeline, obs_dyn.model, n, bar, frames)
+    rec = _run_cycles(scenario, ctrl_settings, sim, observer, pipeline, n, bar,
+                      _ft_sensor_frame(scenario))
     bar.close(t_end)
     rec['sensor_filtered_tool0'] = filtered_sensor(rec['t_s'], rec['sensor_tool0'])
     wall = time.perf_counter() - wall0
-    metrics = _run_metrics(scenario, profile, rec, motion_end, t_end, wall, comp, urdf,
-                           lift_m, noise_seed)
+    metrics = _run_metrics(scenario, profile, rec, motion_end, t_end, wall, comp,
+                           Path(obs_settings.model_file), lift_m, noise_seed)
     result = RunResult(scenario, metrics, rec, motion_end, out)
     if out is not None:
         write_outputs(result, plots=plots, bag=bag, joint_names=obs_dyn.joint_names)

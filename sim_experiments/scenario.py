@@ -18,6 +18,13 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from dobhsmic.core.builder import TrajectorySettings
+from dobhsmic.core.config import (
+    CONTROL_DT_S,
+    DEFAULT_DESIRED_FORCE_N,
+    DEFAULT_GAIN_SET,
+    StartupConfig,
+)
 from dobhsmic.core.errors import ConfigError, describe, require
 from sim_bridge.scene import DEFAULT_ARM, DEFAULT_PROFILE, DEFAULT_SEED, StartSpec, WorkpieceSpec
 
@@ -26,7 +33,6 @@ Array = NDArray[np.float64]
 CONTROLLER_TYPES = ('none', 'hsmic', 'impedance', 'proportional')
 FORCE_SOURCES = ('observer', 'sensor')
 OBSERVER_MODELS = ('nominal', 'true')
-CONTROL_DT_S = 0.001
 
 __all__ = ['CONTROL_DT_S', 'CONTROLLER_TYPES', 'FORCE_SOURCES', 'OBSERVER_MODELS',
            'CompensationSpec', 'ControllerSpec', 'MotionSpec', 'ObserverSpec', 'PlanningSpec',
@@ -47,15 +53,16 @@ class MotionSpec:
         blend_s: Duration of the planned trajectory's smooth start and stop (the trapezoid
             blends of :class:`dobhsmic.core.trajectory.TimeScaling`, speed
             ``v_c (3 tau^2 - 2 tau^3)``); the motion lasts ``length / speed + blend_s`` and the
-            metrics window runs to its end, deceleration included. 0.5 s unless a scenario
-            says otherwise.
+            metrics window runs to its end, deceleration included.
+
+    The defaults are those of :class:`dobhsmic.core.builder.TrajectorySettings`.
     """
 
-    direction: tuple[float, ...] = (1.0, 0.0, 0.0)
-    length_m: float = 0.15
-    speed_m_s: float = 0.01
+    direction: tuple[float, ...] = TrajectorySettings.direction
+    length_m: float = TrajectorySettings.length_m
+    speed_m_s: float = TrajectorySettings.speed_m_s
     hold_after_s: float = 0.0
-    blend_s: float = 0.5
+    blend_s: float = TrajectorySettings.blend_s
 
     def __post_init__(self) -> None:
         require(len(self.direction) == 3 and float(np.linalg.norm(self.direction)) > 0.0,
@@ -87,8 +94,8 @@ class TimingSpec:
         window_start_s: Start of the metrics window; it ends with the motion.
     """
 
-    engage_delay_s: float = 2.0
-    ramp_s: float = 4.0
+    engage_delay_s: float = StartupConfig.engage_delay_s
+    ramp_s: float = StartupConfig.ramp_s
     window_start_s: float = 6.0
 
     def __post_init__(self) -> None:
@@ -189,8 +196,8 @@ class ControllerSpec:
 
     type: str = 'none'
     force_source: str = 'observer'
-    desired_force_n: float = -30.0
-    gain_set: str = 'paper'
+    desired_force_n: float = DEFAULT_DESIRED_FORCE_N
+    gain_set: str = DEFAULT_GAIN_SET
 
     def __post_init__(self) -> None:
         require(self.type in CONTROLLER_TYPES, ConfigError,
@@ -222,7 +229,7 @@ class PlanningSpec:
     controller: str = 'proportional'
     force_source: str = 'sensor'
     desired_force_n: float = -15.0
-    gain_set: str = 'paper'
+    gain_set: str = DEFAULT_GAIN_SET
     smoothing_s: float = 0.2
 
     def __post_init__(self) -> None:

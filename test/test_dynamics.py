@@ -32,7 +32,10 @@ def test_armature_from_transmissions(dyn: RobotDynamics) -> None:
     ratio, motor = read_transmissions(URDF, dyn.joint_names)
     assert_allclose(ratio, [81.075, 80.9656, 72.4678, 51.0363, 40.5047, 39.7193], rtol=0)
     assert_allclose(dyn.armature_kg_m2, motor * ratio**2, rtol=1e-15)
-    assert_allclose(np.asarray(dyn.model.armature), dyn.armature_kg_m2, rtol=0)
+    bare = RobotDynamics(pin.buildModelFromUrdf(str(URDF)))        # no armature written
+    q = np.array([0.1, 0.4, -0.6, 0.2, 0.9, 0.1])
+    assert_allclose(dyn.mass_matrix(q) - bare.mass_matrix(q), np.diag(dyn.armature_kg_m2),
+                    atol=1e-12)
     mj = mujoco.MjModel.from_xml_path(str(MJCF))
     assert_allclose(dyn.armature_kg_m2, mj.dof_armature, rtol=1e-12)
     assert np.all(dyn.armature_kg_m2 > 1e-3)

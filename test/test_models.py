@@ -6,16 +6,17 @@ import numpy as np
 import numpy.testing as npt
 import pytest
 
+from dobhsmic.core.builder import build_trajectory
 from dobhsmic.core.errors import ConfigError
 from sim_experiments.loading import load_scenario
-from sim_experiments.models import default_trajectory
+from sim_experiments.models import controller_settings
 
 
 def test_motion_blend_sets_the_stop_of_the_planned_trajectory() -> None:
     start = np.eye(4)
     for blend in (0.5, 0.2):
         scn = load_scenario('exp2', [f'motion.blend_s={blend}'])
-        traj = default_trajectory(scn, start)
+        traj = build_trajectory(controller_settings(scn).trajectory, start)
         npt.assert_allclose(traj.duration_s, 15.0 + blend, atol=1e-9)
         # Full cruise speed until the stop blend, at rest at the end.
         npt.assert_allclose(traj.sample(traj.duration_s - blend - 0.01).twist_tool0[0], 0.01,

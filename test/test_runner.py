@@ -14,8 +14,9 @@ from typing import Any
 import numpy as np
 import pytest
 
+from dobhsmic.core.builder import build_dynamics
 from sim_experiments.loading import load_scenario
-from sim_experiments.models import observer_dynamics, observer_friction, observer_variant
+from sim_experiments.models import observer_friction, observer_settings, observer_variant
 from sim_experiments.result import RunResult
 from sim_experiments.runner import run_experiment
 
@@ -147,7 +148,7 @@ def test_exp1_naive_series_is_the_observers_contract_sign_estimate(exp1_run: Run
     from sim_bridge.profile import SimProfile
 
     scn = exp1_run.scenario
-    dyn = observer_dynamics(scn)
+    dyn = build_dynamics(observer_settings(scn))
     friction = observer_friction(scn, SimProfile.load(scn.profile))
     s = exp1_run.series
     for k in (10, 1000, 2500):

@@ -218,11 +218,6 @@ class RobotDynamics:
         return cls(model, tool_frame=tool_frame, joint_names=joint_names,
                    reduction_ratio=ratio, singular_value_threshold=singular_value_threshold)
 
-    @property
-    def model(self) -> pin.Model:
-        """The Pinocchio model (read it, never run algorithms on it with another data)."""
-        return self._model
-
     def _fid(self, frame: str | None) -> int:
         if frame is None:
             return self._tool_id

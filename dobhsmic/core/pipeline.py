@@ -42,7 +42,7 @@ from dobhsmic.core.hsmic import (
     apply_offset_tool0,
     with_desired_wrench,
 )
-from dobhsmic.core.ik import IKConfig, IKSolver, IKStatus
+from dobhsmic.core.ik import IKSolver, IKStatus
 from dobhsmic.core.trajectory import CartesianReference, Trajectory
 
 Array = NDArray[np.float64]
@@ -84,21 +84,17 @@ class NoController:
         return ControllerStep(zero, zero, zero, zero, 'waiting')
 
 
-def make_controller(config: ControllerConfig,
-                    controller_type: str | None = None) -> ForceController:
+def make_controller(config: ControllerConfig) -> ForceController:
     """Build the controller that ``config.type`` names.
 
     Args:
         config: Controller configuration.
-        controller_type: ``'none'`` gives :class:`NoController` whatever ``config.type``
-            says (the in-process runner's way until it builds through
-            :mod:`dobhsmic.core.builder`); None uses ``config.type``.
 
     Returns:
         :class:`HsmicController`, :class:`ImpedanceController`,
-        :class:`ProportionalForceController` or :class:`NoController`.
+        :class:`ProportionalForceController` or :class:`NoController` (type ``none``).
     """
-    if controller_type == 'none' or config.type == 'none':
+    if config.type == 'none':
         return NoController(config)
     if config.type == 'hsmic':
         return HsmicController(config)
@@ -292,31 +288,3 @@ class ForceControlPipeline:
         return PipelineOutput(q_out.copy(), pose_cmd, step, status,
                               frozenset(flags) if flags else _NO_FLAGS, offset.copy(),
                               reference)
-
-
-def build_pipeline(dynamics: RobotDynamics, config: ControllerConfig,
-                   trajectory: Trajectory, q_start: ArrayLike,
-                   controller_type: str | None = None) -> ForceControlPipeline:
-    """The pipeline both the controller node and the in-process runner use.
-
-    Controller from :func:`make_controller` (``controller_type='none'``: no controller),
-    :class:`IKSolver` with default settings on ``dynamics`` (a redundant arm's posture task
-    holds ``q_start``), then ``reset(q_start)``.
-
-    Args:
-        dynamics: Nominal :class:`RobotDynamics` of the controller.
-        config: Controller configuration.
-        trajectory: Reference trajectory (time since motion start).
-        q_start: Joint positions held until the first valid step (n,), rad.
-        controller_type: ``'none'`` for no force controller, else None (``config.type``).
-
-    Returns:
-        The reset pipeline.
-    """
-    ik = IKSolver(dynamics, IKConfig())
-    if dynamics.n > 6:
-        ik.set_posture(q_start)       # a redundant arm keeps its start posture (null space)
-    pipeline = ForceControlPipeline(dynamics, ik, make_controller(config, controller_type),
-                                    trajectory, config)
-    pipeline.reset(q_start)
-    return pipeline
