@@ -1,4 +1,4 @@
-"""Typed controller configuration and the paper gain set (issue #3 item 9)."""
+"""Typed controller configuration and the paper gain set."""
 
 from __future__ import annotations
 

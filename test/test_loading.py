@@ -14,7 +14,7 @@ from sim_experiments.loading import (
     parse_override,
     scenario_from_dict,
 )
-from sim_experiments.models import observer_k_i
+from sim_experiments.models import observer_gains
 
 SCENARIOS = ('exp1', 'exp2', 'exp3', 'exp4')
 
@@ -95,8 +95,8 @@ def test_missing_scenario_file_is_a_config_error(tmp_path: Path) -> None:
 def test_observer_overrides() -> None:
     scn = load_scenario('exp1', ['observer.k_i=[5, 10, 10, 5, 5, 5]',
                                  'observer.free_space_calibration=true'])
-    npt.assert_allclose(observer_k_i(scn), [5, 10, 10, 5, 5, 5], atol=1e-12)
-    npt.assert_allclose(observer_k_i(load_scenario('exp1')), [1, 10, 5, 0.5, 1, 0.01],
+    npt.assert_allclose(observer_gains(scn), [5, 10, 10, 5, 5, 5], atol=1e-12)
+    npt.assert_allclose(observer_gains(load_scenario('exp1')), [1, 10, 5, 0.5, 1, 0.01],
                         atol=1e-12)
     assert scn.observer.free_space_calibration
     with pytest.raises(ConfigError, match='expected free_space_calibration or '

@@ -237,3 +237,9 @@ def test_a_dumped_parameter_file_loads_back(tmp_path: Any) -> None:
         again.destroy_node()
     finally:
         ctx.try_shutdown()
+
+
+def test_an_out_of_range_integer_is_rejected_for_its_range(controller: Any) -> None:
+    res = _set(controller, 'desired_force_n', -500)            # an int, and out of range
+    assert not res.successful and 'out of range' in res.reason and '-200' in res.reason
+    assert controller.get_parameter('desired_force_n').type_ == Parameter.Type.DOUBLE

@@ -1,4 +1,4 @@
-"""ForceControlPipeline (issue #3 items 5 and 7): reference + controller + IK + safety."""
+"""ForceControlPipeline: reference + controller + IK + safety clamps, set_desired_wrench."""
 
 from __future__ import annotations
 

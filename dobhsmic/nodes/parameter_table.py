@@ -130,12 +130,11 @@ class ParameterTable(Generic[ConfigT]):
         for p in params:
             spec = self._specs.get(p.name)
             if spec is not None and p.type_ != ROS_TYPES[spec.type]:
-                try:
-                    value = spec.coerce(p.value)
+                try:  # only the type: the on-set callback applies the rules with a reason
+                    p = Parameter(p.name, ROS_TYPES[spec.type],
+                                  ros_value(spec, spec.convert(p.value)))
                 except ValueError:
-                    value = None  # left as is: the type check or the callback gives the reason
-                if value is not None:
-                    p = Parameter(p.name, ROS_TYPES[spec.type], ros_value(spec, value))
+                    pass  # no such form: rclpy's type check gives the reason
             out.append(p)
         return out
 

@@ -94,6 +94,16 @@ class ParameterSpec:
         Raises:
             ValueError: With an "expected X, got Y" reason.
         """
+        out = self.convert(value)
+        self._validate(out)
+        return out
+
+    def convert(self, value: Any) -> Any:
+        """Return ``value`` in this parameter's Python type (no validation rules applied).
+
+        Raises:
+            ValueError: When the value has no such form.
+        """
         if self.is_array:
             out: Any = self._coerce_array(value)
         elif self.type == 'double':
@@ -114,7 +124,6 @@ class ParameterSpec:
             raise ValueError(f'{self.name}: expected a string, got {describe(value)}')
         else:
             out = value
-        self._validate(out)
         return out
 
     def _coerce_array(self, value: Any) -> tuple[Any, ...]:
