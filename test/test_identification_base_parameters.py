@@ -32,9 +32,11 @@ def _motions(dyn, count, seed):
 def test_regressor_times_parameters_is_inverse_dynamics_with_armature(models):
     true, _, _ = models
     theta = full_parameters(true)
-    data = true.model.createData()
+    raw = pin.buildModelFromUrdf('description/rb03a1_like.urdf')   # independent reference
+    raw.armature[:] = true.armature_kg_m2
+    data = raw.createData()
     for q, dq, ddq in _motions(true, 20, 1):
-        tau = pin.rnea(true.model, data, q, dq, ddq)
+        tau = pin.rnea(raw, data, q, dq, ddq)
         np.testing.assert_allclose(torque_regressor(true, q, dq, ddq).dot(theta), tau,
                                    atol=1e-10)
         np.testing.assert_allclose(true.inverse_dynamics(q, dq, ddq), tau, atol=1e-10)

@@ -24,7 +24,7 @@ def _identified(true, nominal):
     beta = base.project(full_parameters(true))
     law = FrictionLaw(np.full(6, 1.0), np.full(6, 1.5), np.full(6, 0.01), np.full(6, 2.0))
     return IdentifiedModel(
-        str(nominal.model.name), tuple(nominal.joint_names), law, ('stribeck',) * 6,
+        nominal.model_name, tuple(nominal.joint_names), law, ('stribeck',) * 6,
         {'coulomb_nm': [0.01] * 6}, FrictionLaw.eq2(np.full(6, 2.0), np.full(6, 1.2)),
         RippleModel(6 * nominal.reduction_ratio, np.full(6, 0.1), np.zeros(6)), (6,) * 6,
         (0.001,) * 6, base.base_names(), beta, np.full(base.rank, 1e-3),
@@ -64,7 +64,7 @@ def test_round_trip_through_yaml(models, tmp_path):
 def test_mismatches_are_refused(models, tmp_path):
     true, nominal = models
     model = _identified(true, nominal)
-    other = RobotDynamics(nominal.model, joint_names=nominal.joint_names)
+    other = nominal.with_inertial_parameters(*nominal.inertial_parameters())   # a copy
     model.dynamics(other)
     with pytest.raises(ModelError, match='expected joints'):
         IdentifiedModel(**{**model.__dict__, 'joint_names': ('a',) * 6}).dynamics(nominal)

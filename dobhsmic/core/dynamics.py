@@ -218,6 +218,11 @@ class RobotDynamics:
         return cls(model, tool_frame=tool_frame, joint_names=joint_names,
                    reduction_ratio=ratio, singular_value_threshold=singular_value_threshold)
 
+    @property
+    def model_name(self) -> str:
+        """The model's name (the URDF robot name)."""
+        return str(self._model.name)
+
     def _fid(self, frame: str | None) -> int:
         if frame is None:
             return self._tool_id

@@ -262,7 +262,7 @@ def identify(dynamics: RobotDynamics, run: IdentificationRun,
             'physically_consistent_bodies': consistent,
             'recorded_s': float(sum(r.size for r in run.recordings)) * run.trajectories[0].dt_s,
             'run_wall_time_s': run.wall_time_s}
-    return IdentifiedModel(str(dynamics.model.name), tuple(dynamics.joint_names), law,
+    return IdentifiedModel(dynamics.model_name, tuple(dynamics.joint_names), law,
                            tuple(laws), std, eq2, ripple, tuple(order), tuple(amp_std),
                            base.base_names(), inertial.beta, inertial.std, theta, info)
 
