@@ -36,6 +36,7 @@ SCENARIOS = {
     'exp3_sim_tuned_ideal': ('exp3', ['controller.gain_set=sim_tuned', 'profile=ideal',
                                       'observer.gain_set=paper']),
     'exp4': ('exp4', []),
+    'exp3_ur5': ('exp3', ['arm=ur5', 'controller.type=hsmic']),
 }
 
 
