@@ -15,11 +15,16 @@ from dobhsmic.core.errors import ConfigError, InputError
 from dobhsmic.core.hsmic import CartesianState, apply_offset_tool0, pose_error_tool0
 from dobhsmic.core.ik import IKSolver
 from dobhsmic.core.pipeline import ForceControlPipeline, make_controller
+from dobhsmic.core.supervision import SupervisionConfig
 from dobhsmic.core.trajectory import LinearSegment, hold
 
 URDF = 'description/rb03a1_like_nominal_paper_like.urdf'
 Q0 = np.deg2rad([0.0, 30.0, -30.0, 0.0, 90.0, 0.0])
 WRENCH = np.array([0.5, 0.2, -30.0, 0.0, 0.0, 0.0])
+# Command bounds that never act (for tests of the joint clamps and the IK on their own; the
+# bounds relative to the measured pose have their own tests in test_pipeline_supervision.py).
+LOOSE = SupervisionConfig(max_press_lead_m=10.0, max_lateral_lead_m=10.0,
+                          max_lead_rot_rad=3.0, max_command_speed_m_s=1e3)
 
 
 @pytest.fixture(scope='module')
@@ -28,7 +33,8 @@ def dyn() -> RobotDynamics:
 
 
 def make(dyn: RobotDynamics, traj=None, safety: SafetyConfig | None = None,
-         startup: StartupConfig | None = None, ctrl: str = 'hsmic') -> ForceControlPipeline:
+         startup: StartupConfig | None = None, ctrl: str = 'hsmic',
+         supervision: SupervisionConfig | None = None) -> ForceControlPipeline:
     cfg = ControllerConfig(type=ctrl, startup=startup or StartupConfig(),
                            safety=safety or SafetyConfig())
     if traj is None:
@@ -36,7 +42,8 @@ def make(dyn: RobotDynamics, traj=None, safety: SafetyConfig | None = None,
         end = start.copy()
         end[0, 3] += 0.15
         traj = LinearSegment(start, end, speed_m_s=0.01)
-    pipe = ForceControlPipeline(dyn, IKSolver(dyn), make_controller(cfg), traj, cfg)
+    pipe = ForceControlPipeline(dyn, IKSolver(dyn), make_controller(cfg), traj, cfg,
+                                supervision)
     pipe.reset(Q0)
     return pipe
 
@@ -94,7 +101,7 @@ def test_joint_speed_clamp(dyn: RobotDynamics) -> None:
     target = dyn.frame_pose(Q0)
     target[0, 3] += 0.003                                   # 3 mm jump of the reference
     safety = SafetyConfig(joint_speed_scale=0.1)
-    pipe = make(dyn, traj=hold(target, 5.0), safety=safety)
+    pipe = make(dyn, traj=hold(target, 5.0), safety=safety, supervision=LOOSE)
     out = pipe.step(0.0, Q0, np.zeros(6), WRENCH)
     step_max = 0.1 * dyn.velocity_limit_rad_s * 1e-3
     assert 'speed_clamped' in out.flags
@@ -112,7 +119,7 @@ def test_joint_limit_clamp(dyn: RobotDynamics) -> None:
     # joint_5 at 90 deg; the margin puts its upper bound 0.02 rad below that.
     margin = dyn.upper_rad[4] - Q0[4] + 0.02
     safety = SafetyConfig(joint_limit_margin_rad=margin)
-    pipe = make(dyn, traj=hold(dyn.frame_pose(Q0), 1.0), safety=safety)
+    pipe = make(dyn, traj=hold(dyn.frame_pose(Q0), 1.0), safety=safety, supervision=LOOSE)
     q = Q0.copy()
     upper = dyn.upper_rad - margin
     for k in range(50):
@@ -126,9 +133,10 @@ def test_joint_limit_clamp(dyn: RobotDynamics) -> None:
 def test_ik_failure_holds_the_command(dyn: RobotDynamics) -> None:
     far = dyn.frame_pose(Q0)
     far[:3, 3] = [2.0, 0.0, 0.3]                             # out of reach
-    pipe = make(dyn, traj=hold(far, 1.0))
+    pipe = make(dyn, traj=hold(far, 1.0), supervision=LOOSE)
     out = pipe.step(0.0, Q0, np.zeros(6), WRENCH)
     assert 'ik_failed' in out.flags and out.ik_status != 'converged'
+    assert out.mode == 'ik_failed' and out.report is not None and 'IK ' in out.report.text
     npt.assert_array_equal(out.q_command, Q0)
     npt.assert_array_equal(out.offset_tool0, np.zeros(6))
 

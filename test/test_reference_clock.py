@@ -28,7 +28,7 @@ def test_no_holds_is_bit_identical_to_the_sample_time() -> None:
         assert (s.rate, s.rate_dot) == (1.0, 0.0)
 
 
-def test_hold_freezes_and_short_hold_continues_at_rate_one() -> None:
+def test_hold_freezes_and_short_hold_continues_with_a_short_rate_ramp() -> None:
     c = clock()
     c.hold(3.0)
     c.hold(3.01)  # idempotent
@@ -38,8 +38,11 @@ def test_hold_freezes_and_short_hold_continues_at_rate_one() -> None:
     kind, length = c.resume(3.03)
     assert kind is ResumeKind.CONTINUE and length == pytest.approx(0.03)
     assert c.sample(3.03).tau_s == pytest.approx(3.0, abs=1e-12)
-    assert c.sample(5.0).tau_s == pytest.approx(5.0 - 0.03, abs=1e-12)
-    assert c.sample(5.0).theta_s == pytest.approx(5.0 - 0.03, abs=1e-12)
+    assert c.sample(3.03).rate == 0.0  # no velocity step: the rate ramps over the hold length
+    assert c.sample(3.045).rate == pytest.approx(0.5)
+    assert c.sample(5.0).tau_s == pytest.approx(5.0 - 0.03 - 0.015, abs=1e-12)
+    assert c.sample(5.0).theta_s == c.sample(5.0).tau_s
+    assert c.sample(5.0).rate == 1.0
     assert c.resume(5.0) == (ResumeKind.NONE, 0.0)
 
 

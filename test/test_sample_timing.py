@@ -41,15 +41,46 @@ def test_duplicates_and_older_stamps_are_rejected_without_state_change() -> None
     assert tl.last_stamp_ns == 5 * MS and tl.accepted == 1
 
 
-def test_a_stamp_ahead_of_the_elapsed_wall_time_is_rejected() -> None:
+def test_a_stamp_in_the_future_is_held_back_then_reported() -> None:
     tl = SampleTimeline(SampleCheckConfig(max_future_s=0.1))
     feed(tl, 8000 * MS, 50.0)
-    future = tl.classify(9001 * MS, 50.001)  # 1 s ahead after 1 ms of wall time
-    assert (future.accepted, future.reason) == (False, 'future_stamp')
-    assert 'expected a stamp at most' in future.detail
-    tl.commit(future)  # not committed: the next real sample follows normally
-    nxt = feed(tl, 8002 * MS, 50.002)
-    assert nxt.accepted and nxt.missed == 1
+    suspect = feed(tl, 9001 * MS, 50.001)  # 1 s ahead after 1 ms of wall time
+    assert (suspect.accepted, suspect.reason) == (False, 'suspect')
+    nxt = feed(tl, 8002 * MS, 50.002)  # the stream goes on from before: it was the future
+    assert nxt.accepted and nxt.missed == 1 and nxt.future
+    assert 'expected a stamp at most 0.001 s + 0.1 s after the last one, got 1.001 s' in \
+        nxt.future_detail
+    assert tl.future_stamps == 1 and tl.last_stamp_ns == 8002 * MS
+
+
+def test_a_stream_that_moved_on_confirms_its_suspect() -> None:
+    tl = SampleTimeline(SampleCheckConfig(max_future_s=0.1))
+    feed(tl, 8000 * MS, 50.0)
+    assert feed(tl, 8500 * MS, 50.001).reason == 'suspect'  # a jump the next sample confirms
+    nxt = feed(tl, 8501 * MS, 50.002)
+    assert nxt.accepted and not nxt.future and nxt.gap and nxt.missed == 500
+    assert tl.future_stamps == 0
+
+
+def test_a_backlog_processed_late_is_not_taken_for_future_stamps() -> None:
+    # Samples are generated at wall 10.0 + stamp. The node stalls from 10.1 to 11.6 s; then
+    # it works off the 100 samples its queue kept (stamps 1.5-1.6 s, 0.1 ms apart: far more
+    # stamp time than wall time between them), and the newest after a hole of 50 lost ones.
+    tl = SampleTimeline(SampleCheckConfig(max_future_s=0.1))
+    for k in range(100):
+        assert feed(tl, k * MS, 10.0 + k * 0.001).accepted
+    arrival = 11.6
+    for k in list(range(1500, 1600)) + list(range(1650, 1660)):
+        arrival = max(arrival + 0.0001, 10.0 + k * 0.001 + 0.0002)
+        assert feed(tl, k * MS, arrival).accepted, k
+    assert tl.gaps == 2 and tl.missed == 1400 + 50  # the stall and the 51 ms hole
+
+
+def test_stamps_running_faster_than_the_wall_clock_are_accepted() -> None:
+    tl = SampleTimeline(SampleCheckConfig(max_future_s=0.1))
+    for k in range(20000):  # lockstep at 3x real time for 20 s of sim time
+        assert feed(tl, k * MS, 5.0 + k * 0.001 / 3.0).accepted
+    assert tl.classify(20000 * MS + 10**9, 5.0 + 20000 * 0.001 / 3.0).reason == 'suspect'
 
 
 def test_stream_that_restarted_its_clock_is_resynchronised() -> None:

@@ -101,9 +101,11 @@ class CommandGuard:
             upper[2], lower[2] = math.inf, -press
         self._upper = upper
         self._lower = lower
+        self._cos_rot = math.cos(b.max_lead_rot_rad)
 
     def limit(self, reference_pose: Array, offset_tool0: Array, measured_pose: Array,
-              previous_pose: Array | None, dt_s: float) -> GuardResult:
+              previous_pose: Array | None, dt_s: float,
+              pose_command: Array | None = None) -> GuardResult:
         """Limit ``offset_tool0`` (module docstring).
 
         Args:
@@ -112,9 +114,10 @@ class CommandGuard:
             measured_pose: ``T_m`` (4, 4), forward kinematics of the measured joints.
             previous_pose: The previous commanded pose (4, 4), or None (no rate bound).
             dt_s: Time since the previous command, s.
+            pose_command: ``T_d (+) offset_tool0`` if the caller has it (saves its cost).
 
         Returns:
-            The limited offset and what acted.
+            The limited offset and what acted (``offset_tool0`` itself when nothing did).
         """
         rot_d = reference_pose[:3, :3]
         rot_dt = rot_d.T
@@ -139,14 +142,17 @@ class CommandGuard:
         if lead_limited:
             pos = np.array(lead) - base
         rot = offset_tool0[3:]
-        rot_cmd = rot_d.dot(pin.exp3(rot))
-        lead_rot = pin.log3(measured_pose[:3, :3].T.dot(rot_cmd))
-        angle = math.sqrt(float(lead_rot.dot(lead_rot)))
-        if angle > self.bounds.max_lead_rot_rad:
-            limited = measured_pose[:3, :3].dot(
-                pin.exp3(lead_rot * (self.bounds.max_lead_rot_rad / angle)))
-            rot = pin.log3(rot_dt.dot(limited))
-            lead_limited = True
+        rot_cmd = (pose_command[:3, :3] if pose_command is not None
+                   else rot_d.dot(pin.exp3(rot)))
+        rot_m = measured_pose[:3, :3]
+        # cos(angle of R_m^T R_cmd) = (trace - 1) / 2: the cheap test; log3 only if it fails.
+        if (float(np.vdot(rot_m, rot_cmd)) - 1.0) * 0.5 < self._cos_rot:
+            lead_rot = pin.log3(rot_m.T.dot(rot_cmd))
+            angle = math.sqrt(float(lead_rot.dot(lead_rot)))
+            if angle > self.bounds.max_lead_rot_rad:
+                limited = rot_m.dot(pin.exp3(lead_rot * (self.bounds.max_lead_rot_rad / angle)))
+                rot = pin.log3(rot_dt.dot(limited))
+                lead_limited = True
         if not lead_limited and not rate_limited:
             return GuardResult(offset_tool0, False, False, base + pos)
         return GuardResult(np.concatenate((pos, rot)), lead_limited, rate_limited, base + pos)

@@ -411,7 +411,16 @@ class MomentumObserver:
         self._p_prev = np.zeros(n)
         self._beta_prev = np.zeros(n)
         self._beta_valid = False
+        self._warm = False
         self.samples = 0
+
+    def _coefficients(self, dt_s: float) -> tuple[Array, Array, Array]:
+        """``(a, (1 - a) / dt, (1 - a) / 2)`` of the module docstring for a period ``dt_s``."""
+        if not (dt_s > 0.0 and math.isfinite(dt_s)):
+            raise InputError(f'dt_s: expected a finite number > 0, got {dt_s!r}')
+        a = np.exp(-self._gains * dt_s)
+        one_minus_a = 1.0 - a
+        return a, one_minus_a / dt_s, 0.5 * one_minus_a
 
     # ---------------------------------------------------------------- state access
     @property
@@ -456,16 +465,28 @@ class MomentumObserver:
             self.compensation.reset_search()
         self._r = np.zeros(n)
         self._initialized = True
+        self._warm = False
         self.samples = 0
 
+    def restart_warm(self) -> None:
+        """Bridge a gap in the samples: the next update keeps ``r`` and re-seeds ``p_hat``.
+
+        Over a gap the torques are unknown, so integrating across it would be wrong; setting
+        ``p_hat = p - r / K_I`` at the next sample holds the residual at its last value (the
+        best estimate of a slowly varying contact) instead of restarting it from 0.
+        """
+        self._warm = True
+
     def update(self, q: ArrayLike, dq: ArrayLike, tau_measured_nm: ArrayLike,
-               ) -> ObserverEstimate:
+               dt_s: float | None = None) -> ObserverEstimate:
         """Advance one sample period and return the estimate.
 
         Args:
             q: Joint positions (6,), rad (encoder).
             dq: Joint velocities (6,), rad/s (velocity signal).
             tau_measured_nm: Joint torques from the motor currents (6,), N m.
+            dt_s: Time since the previous sample (from the stamps), s; None: ``config.dt_s``.
+                The discretisation of the module docstring is exact for any ``dt_s``.
 
         Returns:
             :class:`ObserverEstimate`. The first call after construction resets the observer
@@ -476,14 +497,16 @@ class MomentumObserver:
         """
         q, dq, tau = self._check_inputs(q, dq, tau_measured_nm)
         return self.update_from_terms(
-            self.dynamics.terms(q, dq, kinematics=False, validate=False), tau)
+            self.dynamics.terms(q, dq, kinematics=False, validate=False), tau, dt_s)
 
-    def update_from_terms(self, terms: JointTerms, tau_measured_nm: Array) -> ObserverEstimate:
+    def update_from_terms(self, terms: JointTerms, tau_measured_nm: Array,
+                          dt_s: float | None = None) -> ObserverEstimate:
         """:meth:`update` on the terms of a pass of ``dynamics.terms`` at the sample's q, dq.
 
         Args:
             terms: Joint-space terms at the sample (``dynamics.terms(q, dq)``).
             tau_measured_nm: Joint torques from the motor currents (n,), N m (validated).
+            dt_s: Time since the previous sample, s (None: ``config.dt_s``).
 
         Returns:
             :class:`ObserverEstimate`.
@@ -493,10 +516,16 @@ class MomentumObserver:
         if not self._initialized:
             self._initialized = True
             self._r = np.zeros(self.dynamics.n)
+        elif self._warm:
+            self._warm = False  # r kept: p_hat = p - r / K_I (restart_warm)
         else:
             beta_prev = self._beta_prev if self._beta_valid else beta
-            self._r = (self._a * self._r + self._b_over_dt * (p - self._p_prev)
-                       - self._half_b * (beta + beta_prev))
+            if dt_s is None or dt_s == self.config.dt_s:
+                a, b_over_dt, half_b = self._a, self._b_over_dt, self._half_b
+            else:
+                a, b_over_dt, half_b = self._coefficients(dt_s)
+            self._r = (a * self._r + b_over_dt * (p - self._p_prev)
+                       - half_b * (beta + beta_prev))
         self._p_prev = p
         self._beta_prev = beta
         self._beta_valid = True

@@ -8,7 +8,8 @@ start, from the joint-state stamps) by :class:`ReferenceClock`:
 - Without holds ``tau = t`` and ``theta = t`` exactly (bit for bit).
 - While holding, ``tau`` and ``theta`` do not advance (:meth:`ReferenceClock.hold`).
 - :meth:`ReferenceClock.resume` after a hold shorter than ``reengage_after_s`` continues:
-  ``tau`` and ``theta`` go on from where they stopped, at rate 1 (a short hiccup).
+  ``tau`` and ``theta`` go on from where they stopped, the rate of ``tau`` ramped from 0 to 1
+  over the hold's own length (a short hiccup: no velocity step, little time lost).
 - After a longer hold (or when asked, e.g. after a reset or a restarted wrench source) it
   *re-engages*: the reference time resumes with its rate ramped linearly from 0 to 1 over
   ``resume_ramp_s`` (``tau = tau_h + (t - t_r)^2 / (2 R)``, then ``tau_h + t - t_r - R / 2``;
@@ -29,6 +30,9 @@ from typing import NamedTuple
 
 from dobhsmic.core.errors import as_float
 from dobhsmic.core.trajectory import CartesianReference
+
+_STAMP_EPS_S = 1e-9
+"""Stamp arithmetic tolerance (stamps are integer ns; 50 cycles of 1 ms are 0.05 s)."""
 
 
 class ResumeKind(StrEnum):
@@ -81,12 +85,15 @@ class ReferenceClock:
         self._tau0 = 0.0        # tau = tau0 + f(t - t0)
         self._t0 = 0.0
         self._ramped = False    # f is the rate ramp (else f(x) = x)
+        self._ramp_s = self.resume_ramp_s
         self._theta_follows = True
         self._theta_t0 = 0.0    # theta schedule start (when not following tau)
         self.holding = False
         self.hold_start_s = 0.0
         self._held = ClockSample(0.0, 0.0, 0.0, 0.0)
         self.reengages = 0
+        self.plain = True
+        """True until the first hold: ``tau = theta = t`` (callers may skip :meth:`sample`)."""
 
     # ------------------------------------------------------------------ evaluation
 
@@ -94,7 +101,7 @@ class ReferenceClock:
         x = t_s - self._t0
         if not self._ramped:
             return self._tau0 + x, 1.0, 0.0
-        ramp = self.resume_ramp_s
+        ramp = self._ramp_s
         if x < ramp:
             x = max(x, 0.0)
             return self._tau0 + 0.5 * x * x / ramp, x / ramp, 1.0 / ramp
@@ -125,6 +132,7 @@ class ReferenceClock:
         current = self.sample(t_s)
         self._held = ClockSample(current.tau_s, 0.0, 0.0, current.theta_s)
         self.holding = True
+        self.plain = False
         self.hold_start_s = t_s
 
     def resume(self, t_s: float, *, reengage: bool = False) -> tuple[ResumeKind, float]:
@@ -142,12 +150,17 @@ class ReferenceClock:
         length = max(t_s - self.hold_start_s, 0.0)
         self.holding = False
         held = self._held
-        if length < self.reengage_after_s and not reengage:
-            self._t0 += length                     # f(t - t0) continues where it stopped
+        if length < self.reengage_after_s - _STAMP_EPS_S and not reengage:
             if not self._theta_follows:
-                self._theta_t0 += length
+                self._theta_t0 += length           # theta goes on where it stopped
+            ramp = min(length, self.resume_ramp_s)
+            if ramp > _STAMP_EPS_S:                # tau from where it stopped, rate ramped
+                self._tau0, self._t0, self._ramped, self._ramp_s = held.tau_s, t_s, True, ramp
+            else:
+                self._t0 += length
             return ResumeKind.CONTINUE, length
         self._tau0, self._t0, self._ramped = held.tau_s, t_s, True
+        self._ramp_s = self.resume_ramp_s
         if held.theta_s >= self.engage_delay_s:     # the controller had engaged
             self._theta_follows = False
             self._theta_t0 = t_s

@@ -2,17 +2,22 @@
 
 A driver publishes joint states stamped with its clock; the observer and the controller never
 assume that samples are exactly ``dt`` apart. :class:`SampleTimeline` classifies each sample
-(without changing its state; :meth:`SampleTimeline.commit` records an accepted one):
+(:meth:`SampleTimeline.commit` records an accepted one):
 
 - ``dt_s`` is the stamp difference to the previous accepted sample; ``missed`` the number of
   nominal periods missing in between (``round(dt / nominal_dt) - 1``), counted;
 - ``gap`` is true when ``dt_s > gap_s``: the caller documents what a gap does (the observer
   restarts warm, the controller holds and re-engages);
 - a stamp equal to the last accepted one is a ``duplicate``, an older one ``out_of_order``;
-- a stamp further ahead than the wall time elapsed since the previous accepted sample
-  justifies (by more than ``max_future_s``) is a ``future_stamp``. This needs no clock shared
-  with the driver (sim time, system time or a robot's own clock all work), and it accepts a
-  driver that stalled and resumed (its stamps and the wall clock both advanced);
+- a stamp further ahead of the last accepted one than the wall time elapsed since then, by
+  more than ``max_future_s``, is *suspect* (``reason 'suspect'``, not used, not yet
+  reported). The next sample decides: if it goes on from the suspect's stamp, the stream
+  really moved on (a driver that stalled, or a backlog a stalled node works off: its
+  samples are processed later than they arrived) and the suspect counts as a missed sample;
+  if it goes on from before, the suspect was a stamp in the future, reported then
+  (``SampleVerdict.future`` of that next sample). This needs no clock shared with the driver
+  (sim time, system time or a robot's own clock all work) and holds for stamps that run
+  faster or slower than the wall clock (lockstep);
 - a stream that keeps arriving older than the last accepted stamp (``resync_samples``
   consecutive ``out_of_order`` samples, increasing among themselves: a driver restarted its
   clock, or an accepted first sample was itself in the future) is re-synchronised: the
@@ -75,7 +80,7 @@ class SampleVerdict(NamedTuple):
 
     Attributes:
         accepted: The sample may be used.
-        reason: ``''`` (accepted), ``'duplicate'``, ``'out_of_order'`` or ``'future_stamp'``.
+        reason: ``''`` (accepted), ``'duplicate'``, ``'out_of_order'`` or ``'suspect'``.
         stamp_ns: The sample's stamp, ns.
         arrival_s: Its arrival (wall) time, s.
         dt_s: Stamp difference to the previous accepted sample (``nominal_dt_s`` for the first
@@ -84,6 +89,9 @@ class SampleVerdict(NamedTuple):
         gap: ``dt_s > gap_s``.
         resync: The stream was re-synchronised at this sample.
         detail: Figures for a log line ("expected ..., got ...").
+        future: The previous (suspect) sample proved to be stamped in the future; its figures
+            are in ``future_detail``.
+        future_detail: "expected ..., got ..." of that sample.
     """
 
     accepted: bool
@@ -95,6 +103,8 @@ class SampleVerdict(NamedTuple):
     gap: bool
     resync: bool
     detail: str
+    future: bool = False
+    future_detail: str = ''
 
 
 class SampleTimeline:
@@ -108,6 +118,7 @@ class SampleTimeline:
         missed: Nominal periods missing between committed samples.
         gaps: Committed samples that followed a gap.
         resyncs: Re-synchronisations.
+        future_stamps: Samples that proved to be stamped in the future.
         last_dt_s: ``dt_s`` of the last committed sample.
     """
 
@@ -116,8 +127,10 @@ class SampleTimeline:
         self._nominal_ns = self.config.nominal_dt_s * 1e9
         self.last_stamp_ns: int | None = None
         self.last_arrival_s = 0.0
+        self._suspect: tuple[int, str] | None = None
         self._behind_run = 0
         self._behind_last_ns: int | None = None
+        self.future_stamps = 0
         self.accepted = 0
         self.missed = 0
         self.gaps = 0
@@ -127,18 +140,19 @@ class SampleTimeline:
     def reset(self) -> None:
         """Forget the stream (the next sample is accepted as a first one)."""
         self.last_stamp_ns = None
+        self._suspect = None
         self._behind_run = 0
         self._behind_last_ns = None
 
     def classify(self, stamp_ns: int, arrival_s: float) -> SampleVerdict:
-        """Judge a sample (the timeline changes only in :meth:`commit`).
+        """Judge a sample (the accepted state changes only in :meth:`commit`).
 
-        Only the count of consecutive out-of-order samples, which leads to a
-        re-synchronisation, is updated here.
+        What is updated here: the pending suspect (module docstring) and the count of
+        consecutive out-of-order samples that leads to a re-synchronisation.
 
         Args:
             stamp_ns: Header stamp, ns.
-            arrival_s: Wall time of its arrival (any monotonic clock), s.
+            arrival_s: Wall time of its arrival or processing (any monotonic clock), s.
 
         Returns:
             The verdict.
@@ -148,21 +162,28 @@ class SampleTimeline:
         if last is None:
             return SampleVerdict(True, '', stamp_ns, arrival_s, cfg.nominal_dt_s, 0, False,
                                  False, '')
+        suspect, self._suspect = self._suspect, None
+        future = suspect is not None and stamp_ns < suspect[0]
+        future_detail = suspect[1] if future and suspect is not None else ''
+        if future:
+            self.future_stamps += 1
         delta_ns = stamp_ns - last
         if delta_ns <= 0:
-            return self._behind(stamp_ns, arrival_s, delta_ns)
+            verdict = self._behind(stamp_ns, arrival_s, delta_ns)
+            return verdict._replace(future=future, future_detail=future_detail)
         self._behind_run = 0
         self._behind_last_ns = None
-        elapsed_s = max(arrival_s - self.last_arrival_s, 0.0)
         dt_s = delta_ns * 1e-9
-        if dt_s > elapsed_s + cfg.max_future_s:
-            return SampleVerdict(False, 'future_stamp', stamp_ns, arrival_s, dt_s, 0, False,
-                                 False, f'expected a stamp at most {elapsed_s:.3f} s + '
-                                 f'{cfg.max_future_s} s after the last one, got {dt_s:.3f} s')
+        elapsed_s = max(arrival_s - self.last_arrival_s, 0.0)
+        if suspect is None and dt_s > elapsed_s + cfg.max_future_s:
+            self._suspect = (stamp_ns, f'expected a stamp at most {elapsed_s:.3f} s + '
+                             f'{cfg.max_future_s} s after the last one, got {dt_s:.3f} s')
+            return SampleVerdict(False, 'suspect', stamp_ns, arrival_s, dt_s, 0, False,
+                                 False, self._suspect[1], future, future_detail)
         missed = max(int(round(delta_ns / self._nominal_ns)) - 1, 0)
         return SampleVerdict(True, '', stamp_ns, arrival_s, dt_s, missed, dt_s > cfg.gap_s,
                              False, f'{dt_s * 1e3:.1f} ms since the last sample' if missed
-                             else '')
+                             else '', future, future_detail)
 
     def _behind(self, stamp_ns: int, arrival_s: float, delta_ns: int) -> SampleVerdict:
         cfg = self.config

@@ -5,7 +5,10 @@ Every cycle the pipeline tells :class:`Supervisor` the mode it ran in and why (a
 
 - a **transition** (the mode or the reason changed), reported once, with the reason and the
   figures the pipeline gave (how old the inputs were, the estimate that tripped the limit,
-  the IK status, how long a hold lasted and how the loop resumed);
+  the IK status, how long a hold lasted and how the loop resumed). A transition into a
+  mode and reason already entered less than ``throttle_s`` ago (a loop flapping between
+  short holds and running, as a late loop does) is counted instead, and the counts are
+  reported once per ``throttle_s`` (``repeated in the last 1.0 s: hold (wrench_stale) x37``);
 - while a non-running mode persists (holding, backing off, IK failed, disabled), a
   **reminder** every ``throttle_s`` with its duration.
 
@@ -81,11 +84,15 @@ class Supervisor:
         self.throttle_s = as_float('throttle_s', throttle_s, positive=True)
         self.mode: Mode | None = None
         self.reason = ''
+        self.reason_before = ''
         self.since_s = 0.0
         self._last_t = 0.0
         self._reminded_s = 0.0
         self.entries: dict[str, int] = {m.value: 0 for m in Mode}
         self.time_in_s: dict[str, float] = {m.value: 0.0 for m in Mode}
+        self._entered: dict[tuple[str, str], float] = {}
+        self._repeats: dict[tuple[str, str], int] = {}
+        self._summary_s: float | None = None
 
     @property
     def phase_code(self) -> int:
@@ -108,22 +115,59 @@ class Supervisor:
             detail: Figures for the log line of a transition or reminder.
         """
         previous = self.mode
+        if mode is previous and reason == self.reason and mode in RUNNING and \
+                not self._repeats:  # the common case: running on, nothing to report
+            self.time_in_s[mode.value] += t_s - self._last_t
+            self._last_t = t_s
+            return None
         if previous is not None:
             self.time_in_s[previous.value] += max(t_s - self._last_t, 0.0)
         self._last_t = t_s
+        if self._summary_s is None:
+            self._summary_s = t_s
         if mode != previous or reason != self.reason:
+            self.reason_before = self.reason
             self.mode, self.reason = mode, reason
             self.since_s = self._reminded_s = t_s
             self.entries[mode.value] += 1
             was = previous.value if previous is not None else 'start'
-            why = f' ({reason})' if reason else ''
-            text = f'{was} -> {mode.value}{why}' + (f': {detail}' if detail else '')
+            key = (_label_str(was, self.reason_before), _label(mode, reason))
+            entered = self._entered.get(key)
+            self._entered[key] = t_s
+            if entered is not None and t_s - entered < self.throttle_s:
+                self._repeats[key] = self._repeats.get(key, 0) + 1
+                return self._summary(t_s)
+            text = f'{key[0]} -> {key[1]}' + (f': {detail}' if detail else '')
             return Report(t_s, mode, reason, f'{text} [t = {t_s:.3f} s]',
                           _SEVERITY.get(mode, 'info'), True)
         if mode in RUNNING or t_s - self._reminded_s < self.throttle_s:
-            return None
+            return self._summary(t_s)
         self._reminded_s = t_s
-        why = f' ({reason})' if reason else ''
-        text = f'still {mode.value}{why} for {t_s - self.since_s:.1f} s'
+        text = f'still {_label(mode, reason)} for {t_s - self.since_s:.1f} s'
         return Report(t_s, mode, reason, text + (f': {detail}' if detail else '') +
                       f' [t = {t_s:.3f} s]', _SEVERITY.get(mode, 'info'), False)
+
+    def _summary(self, t_s: float) -> Report | None:
+        start = t_s if self._summary_s is None else self._summary_s
+        if not self._repeats or t_s - start < self.throttle_s:
+            return None
+        self._summary_s = t_s
+        counts = ', '.join(f'{a} -> {b} x{n}' for (a, b), n in sorted(
+            self._repeats.items(), key=lambda item: -item[1]))
+        severity = 'warning' if any(_is_hold(b) for _, b in self._repeats) else 'info'
+        self._repeats = {}
+        return Report(t_s, self.mode or Mode.HOLD, self.reason,
+                      f'repeated in the last {t_s - start:.1f} s: {counts} '
+                      f'[t = {t_s:.3f} s]', severity, False)
+
+
+def _is_hold(label: str) -> bool:
+    return label.split(' ', 1)[0] not in {m.value for m in RUNNING}
+
+
+def _label(mode: Mode, reason: str) -> str:
+    return _label_str(mode.value, reason)
+
+
+def _label_str(mode: str, reason: str) -> str:
+    return f'{mode} ({reason})' if reason else mode
