@@ -27,7 +27,13 @@ Modes:
     delivers it to each of them, late as it may be under load; nothing is ever re-sent, so
     the data topics (and a recording of them) carry exactly one message per cycle.
     ``realtime``: wall-clock paced at 1 kHz with the latest command; a cycle that starts
-    more than one period late is counted as late (``late_cycles``).
+    more than one period late is counted as late (``late_cycles``). A dead or late
+    controller is noticed: ``command_timeout_cycles`` cycles without a new command log a
+    warning (once, then reminders; its end too), counted in the final summary
+    (:class:`sim_bridge.command_watchdog.CommandWatchdog`). The newest command is taken,
+    best effort (a lost command is a cycle without one, never a retransmission stall).
+    ``/diagnostics`` (1 Hz): cycles, late cycles, commands, cycles without a new command,
+    gaps, timeouts.
 
 Timing report (the final log lines, parsed by ``benchmarks/ros_loop.py``): lockstep: the
 wall time of the cycles after the start-up handshake, sim time over wall time, and the
@@ -67,12 +73,16 @@ from dobhsmic.nodes.common import (
     seconds_to_ns,
     wrench_to_msg,
 )
+from dobhsmic.nodes.diagnostics import NodeDiagnostics
 from dobhsmic.nodes.parameter_table import ParameterTable
 from dobhsmic.nodes.parameters import load_schema
 from dobhsmic.nodes.process import run_node
+from sim_bridge.command_watchdog import CommandWatchdog, WatchdogEvent, bridge_status
 
 NODE_NAME = 'servo_bridge'
 QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+LATEST_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
+
 SCHEMA = load_schema(Path(__file__).with_name(f'{NODE_NAME}_parameters.yaml'))
 STARTUP_REPORT_S = 5.0
 """Lockstep start-up: log the wait for the first command this often, s."""
@@ -126,7 +136,8 @@ class ServoBridgeNode(Node):
         self.pub_ft = self.create_publisher(WrenchStamped, '/ft_sensor/wrench', QOS)
         self.pub_contact = self.create_publisher(WrenchStamped, '~/contact_wrench', QOS)
         self.sub_cmd = self.create_subscription(
-            Float64MultiArray, '/forward_position_controller/commands', self._on_command, QOS)
+            Float64MultiArray, '/forward_position_controller/commands', self._on_command,
+            QOS if self.mode == 'lockstep' else LATEST_QOS)
         self.cycle = 0
         self.commands_received = 0
         self.commands_rejected = 0
@@ -153,6 +164,8 @@ class ServoBridgeNode(Node):
         self._contact = WrenchStamped()
         self._contact.header.frame_id = 'tool0'
         self._clock_msg = Clock()  # (Node._clock is the node clock: do not shadow it)
+        self.watchdog = CommandWatchdog(cfg['command_timeout_cycles'], self.dt_s, THROTTLE_S)
+        self.diagnostics = NodeDiagnostics(self, 'simulated drive', lambda: bridge_status(self))
         self.get_logger().info(
             f'{self.mode} mode, scenario {cfg["scenario"]!r}, profile {profile.name!r}, '
             f'seed {seed}, dt {self.dt_s * 1e3:.3f} ms, duration '
@@ -260,7 +273,8 @@ class ServoBridgeNode(Node):
         self.get_logger().info(
             f'finished at t = {self.signals.t_s:.3f} s after {self.cycle} cycles: '
             f'{self.commands_received} commands, {self.commands_rejected} rejected, '
-            f'{self.timeouts} lockstep timeouts, {self.late_cycles} late cycles')
+            f'{self.timeouts} lockstep timeouts, {self.late_cycles} late cycles'
+            + (f', {self.watchdog.summary()}' if self.mode == 'realtime' else ''))
         if self.mode == 'lockstep' and self.loop_cycles:
             self.get_logger().info(self.timing_report())
         if self.params.config['on_finish'] == 'exit':
@@ -409,10 +423,21 @@ class ServoBridgeNode(Node):
             if late > 0.1:  # far behind (e.g. suspended): resynchronise
                 next_t = time.monotonic()
             next_t += period
+            event = self.watchdog.step(self._fresh_command)
+            self._fresh_command = False
+            if event is not None:
+                self._log_watchdog(event)
             self.step_once()
             self.publish_signals()
         if ok():
             self._finish()
+
+
+    def _log_watchdog(self, event: WatchdogEvent) -> None:
+        if event.severity == 'warning':  # one call site per severity (rclpy requires it)
+            self.get_logger().warning(event.text)
+        else:
+            self.get_logger().info(event.text)
 
 
 def main(args: list[str] | None = None) -> int:

@@ -109,3 +109,10 @@ servo_bridge:
     description: "realtime: a cycle starting later than this after its deadline counts as
       late"
     validation: {bounds<>: [0.0, 1.0]}
+  command_timeout_cycles:
+    type: int
+    default_value: 20
+    description: "realtime: this many cycles without a new command are reported as a late or
+      dead controller (log once, reminders, summary, /diagnostics)"
+    read_only: true
+    validation: {bounds<>: [1, 1000000]}

@@ -44,6 +44,8 @@ from dobhsmic.core.ik import IKConfig, IKSolver
 from dobhsmic.core.observer import MomentumObserver, ObserverConfig, TorqueCompensation
 from dobhsmic.core.paths import share_file
 from dobhsmic.core.pipeline import ForceControlPipeline, make_controller
+from dobhsmic.core.sample_timing import InputChecks
+from dobhsmic.core.supervision import SupervisionConfig
 from dobhsmic.core.trajectory import (
     DEFAULT_BLEND_S,
     DEFAULT_PROFILE,
@@ -178,6 +180,7 @@ class ObserverSettings:
         friction: Nominal eq. 2 friction.
         jacobian_damping: Maximum ``lambda^2`` of the damped ``J^-T``.
         compensation_file: Torque compensation table (.npz / .yaml), '' for none.
+        inputs: Joint-state checks (stamps, gaps, effort limits).
     """
 
     joint_names: tuple[str, ...] = JOINT_NAMES
@@ -191,6 +194,7 @@ class ObserverSettings:
     friction: FrictionModel = NOMINAL_FRICTION
     jacobian_damping: float = DEFAULT_JACOBIAN_DAMPING
     compensation_file: str = ''
+    inputs: InputChecks = field(default_factory=InputChecks)
 
     def __post_init__(self) -> None:
         _distinct(self.joint_names)
@@ -261,6 +265,8 @@ class ControllerSettings:
         ik: Inverse kinematics.
         wrench_source: ``'observer'`` (tool0 estimate) or ``'sensor'`` (raw F/T, eq. 12).
         ft_sensor: Raw F/T reading -> tool0 (used with ``wrench_source: sensor``).
+        supervision: Holds, resumes, estimate checks and command bounds.
+        inputs: Joint-state checks (stamps, effort limits).
     """
 
     joint_names: tuple[str, ...] = JOINT_NAMES
@@ -281,6 +287,8 @@ class ControllerSettings:
     ik: IKConfig = field(default_factory=IKConfig)
     wrench_source: str = 'observer'
     ft_sensor: FtSensorAdapter = field(default_factory=FtSensorAdapter)
+    supervision: SupervisionConfig = field(default_factory=SupervisionConfig)
+    inputs: InputChecks = field(default_factory=InputChecks)
 
     def __post_init__(self) -> None:
         _distinct(self.joint_names)
@@ -407,6 +415,7 @@ def build_pipeline(settings: ControllerSettings, dynamics: RobotDynamics,
     ik = IKSolver(dynamics, settings.ik)
     if dynamics.n > 6:
         ik.set_posture(q0)            # a redundant arm keeps its start posture (null space)
-    pipeline = ForceControlPipeline(dynamics, ik, make_controller(cfg), traj, cfg)
+    pipeline = ForceControlPipeline(dynamics, ik, make_controller(cfg), traj, cfg,
+                                    settings.supervision)
     pipeline.reset(q0)
     return pipeline

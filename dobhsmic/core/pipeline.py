@@ -248,6 +248,7 @@ class ForceControlPipeline:
         """
         self.controller.set_desired_wrench(wrench_tool0)
         self.config = self.controller.config
+        self.guard.set_desired_fz(float(self.config.desired_wrench_tool0[2]))
 
     # ------------------------------------------------------------------ requests
 
@@ -261,10 +262,6 @@ class ForceControlPipeline:
         """The wrench source restarted (its stream had a gap): settle, then re-engage."""
         self.monitor.source_restarted(t_s)
         self._reengage_reason = 'wrench_restart'
-
-    def set_desired_fz(self, fz_n: float) -> None:
-        """Update the pressing direction of the command bounds after a change of F_d."""
-        self.guard.set_desired_fz(fz_n)
 
     # ------------------------------------------------------------------ the cycle
 

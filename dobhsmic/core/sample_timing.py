@@ -75,6 +75,40 @@ class SampleCheckConfig:
                 f'effort_limit_factor: expected a number >= 1, got {factor}')
 
 
+@dataclass(frozen=True)
+class InputChecks:
+    """The user-facing joint-state checks of a node (its ``inputs.*`` parameters).
+
+    Attributes:
+        max_future_s: Tolerance of a stamp ahead of the elapsed wall time (> 0), s.
+        effort_limit_factor: Efforts beyond this times the URDF effort limit are dropped
+            (>= 1; 5 % above the limit covers the noise of a current-based torque signal).
+        gap_s: A stamp interval longer than this is a gap (> the sample period), s: the
+            observer restarts warm.
+    """
+
+    max_future_s: float = 0.1
+    effort_limit_factor: float = 1.05
+    gap_s: float = 0.05
+
+    def __post_init__(self) -> None:
+        SampleCheckConfig(max_future_s=self.max_future_s, gap_s=self.gap_s,
+                          effort_limit_factor=self.effort_limit_factor)  # validates
+
+    def check_config(self, nominal_dt_s: float, gap_s: float | None = None) -> SampleCheckConfig:
+        """The :class:`SampleCheckConfig` for a stream of period ``nominal_dt_s``.
+
+        Args:
+            nominal_dt_s: Nominal sample period, s.
+            gap_s: The gap threshold of this stream (None: ``self.gap_s``), s.
+        """
+        gap = self.gap_s if gap_s is None else gap_s
+        return SampleCheckConfig(nominal_dt_s=nominal_dt_s,
+                                 gap_s=max(gap, 2.0 * nominal_dt_s),
+                                 max_future_s=self.max_future_s,
+                                 effort_limit_factor=self.effort_limit_factor)
+
+
 class SampleVerdict(NamedTuple):
     """How :meth:`SampleTimeline.classify` judged one sample.
 

@@ -32,15 +32,29 @@ be changed at run time (validated; the observer restarts with the new values). A
 ``compensation_file`` alone is hot-loaded into the running observer (its state is kept), as
 ``python -m dobhsmic.tools.calibrate --observer`` does after a calibration.
 
-Invalid joint states (wrong names or count, NaN/Inf, an older stamp, or the stamp of the last
-one processed) are dropped and counted with a throttled error: each accepted joint state
+Invalid joint states (wrong names or count, NaN/Inf, an older stamp, a stamp further ahead
+than the elapsed wall time justifies (``inputs.max_future_s``), an effort beyond the URDF
+effort limit times ``inputs.effort_limit_factor``) are dropped and counted with a throttled
+error (:class:`dobhsmic.nodes.joint_state_filter.JointStateFilter`). Each accepted joint state
 gives exactly one estimate, published once.
+
+Timing from the stamps: each update integrates over the stamp interval to the previous
+accepted sample (the discretisation is exact for any interval), so a missed sample costs
+nothing; the missed samples are counted. After a gap longer than ``inputs.gap_s`` (the
+driver or this node stalled), or when the stream restarts its clock, the observer restarts
+*warm*: the residual keeps its last value (:meth:`MomentumObserver.restart_warm`), logged
+with the gap. ``input_sync: exact`` takes every joint state in order (lockstep); ``latest``
+only the newest, best effort (real time: a late cycle leaves no backlog).
+
+``/diagnostics`` (diagnostic_msgs/DiagnosticArray, 1 Hz): sample rate, last input age,
+dropped samples per reason, missed samples, gaps, restarts.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 import sys
+import time
 from typing import Any
 
 from geometry_msgs.msg import WrenchStamped
@@ -54,17 +68,22 @@ from dobhsmic.core.builder import ObserverSettings, build_dynamics, build_observ
 from dobhsmic.core.observer import MomentumObserver, TorqueCompensation
 from dobhsmic.core.settings import defaults, parse
 from dobhsmic.nodes.common import (
+    THROTTLE_S,
     JointSample,
     JointStateFilter,
     ns_to_stamp,
     wrench_to_msg,
 )
+from dobhsmic.nodes.diagnostics import OK, WARN, NodeDiagnostics, RateMeter
 from dobhsmic.nodes.parameter_table import ParameterTable
 from dobhsmic.nodes.parameters import load_schema, settings_values
 from dobhsmic.nodes.process import run_node
 
 NODE_NAME = 'disturbance_observer'
 SENSOR_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+# Real time: the newest sample only, best effort (a lost sample is a missed sample, judged by
+# its stamps; a reliable reader would stall ~100 ms for the retransmission of a lost one).
+LATEST_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
 SETTINGS_DEFAULTS = defaults(ObserverSettings)
 SCHEMA = load_schema(f'{NODE_NAME}_parameters.yaml', SETTINGS_DEFAULTS)
 
@@ -75,10 +94,12 @@ class ObserverNodeConfig:
     Attributes:
         settings: The core observer settings.
         publish_naive: Publish ``~/naive_wrench``.
+        input_sync: ``exact`` (every sample) or ``latest`` (the newest only).
     """
 
     settings: ObserverSettings
     publish_naive: bool
+    input_sync: str = 'exact'
 
 
 def build_config(values: dict[str, Any], n_joints: int | None = None) -> ObserverNodeConfig:
@@ -93,7 +114,7 @@ def build_config(values: dict[str, Any], n_joints: int | None = None) -> Observe
     path = settings.compensation_path()
     if path is not None:
         TorqueCompensation.load(path)  # validate now, reason reported to the caller
-    return ObserverNodeConfig(settings, values['publish_naive'])
+    return ObserverNodeConfig(settings, values['publish_naive'], values['input_sync'])
 
 
 class DisturbanceObserverNode(Node):
@@ -111,12 +132,17 @@ class DisturbanceObserverNode(Node):
         build_config(dict(self.params.values), self._n_joints)   # sizes against the model
         self.observer = self._make_observer(cfg)
         joints = self.dynamics.joint_names
-        self.filter = JointStateFilter(joints, self.get_logger())
+        self.filter = JointStateFilter(joints, self.get_logger(),
+                                       checks=settings.inputs.check_config(settings.dt_s),
+                                       effort_limit_nm=self.dynamics.effort_limit_nm)
+        self.warm_restarts = 0
+        self.samples = RateMeter()
+        self.diagnostics = NodeDiagnostics(self, 'momentum observer', self._diagnostics)
         self.pub_wrench = self.create_publisher(WrenchStamped, '~/wrench', SENSOR_QOS)
         self.pub_naive = self.create_publisher(WrenchStamped, '~/naive_wrench', SENSOR_QOS)
         self.pub_joint = self.create_publisher(JointState, '~/joint_disturbance', SENSOR_QOS)
         self.create_subscription(JointState, '/joint_states', self._on_joint_state,
-                                 SENSOR_QOS)
+                                 SENSOR_QOS if cfg.input_sync == 'exact' else LATEST_QOS)
         self.create_service(Trigger, '~/reset', self._on_reset)
         # Messages are reused every cycle (publish() serialises synchronously).
         self._wrench_msg = WrenchStamped()
@@ -179,9 +205,37 @@ class DisturbanceObserverNode(Node):
 
     def process(self, sample: JointSample) -> Any:
         """Run one observer update on an accepted sample and publish the results."""
-        est = self.observer.update(sample.q_rad, sample.dq_rad_s, sample.tau_nm)
+        timing = sample.timing
+        dt = None
+        if timing is not None and (timing.gap or timing.resync) and self.observer.initialized:
+            self.observer.restart_warm()
+            self.warm_restarts += 1
+            why = 'the stream restarted its clock' if timing.resync else (
+                f'{timing.dt_s:.3f} s without a joint state')
+            self.get_logger().warning(f'{why}: observer restarted warm (residual kept); '
+                                      f'{self.warm_restarts} restarts so far',
+                                      throttle_duration_sec=THROTTLE_S)
+        elif timing is not None and timing.missed:
+            dt = timing.dt_s  # missed samples: integrate over the stamp interval
+        self.samples.tick()
+        est = self.observer.update(sample.q_rad, sample.dq_rad_s, sample.tau_nm, dt_s=dt)
         self._publish(sample.stamp_ns, est)
         return est
+
+    def _diagnostics(self) -> tuple[bytes, str, dict[str, Any]]:
+        rate = self.samples.rate()
+        last = self.filter.timeline.last_arrival_s
+        age_ms = (time.monotonic() - last) * 1e3 if self.filter.accepted else float('nan')
+        values: dict[str, Any] = {
+            'joint_state_rate_hz': rate, 'last_sample_age_ms': age_ms,
+            'samples': self.filter.accepted, 'missed_samples': self.filter.timeline.missed,
+            'sample_gaps': self.filter.timeline.gaps, 'warm_restarts': self.warm_restarts,
+            'stream_resyncs': self.filter.timeline.resyncs}
+        for reason, n in self.filter.rejected.counts.items():
+            values[f'joint_states_dropped_{reason}'] = n
+        if rate > 0.0:
+            return OK, f'estimating at {rate:.0f} Hz', values
+        return WARN, 'no joint states in the last period', values
 
     def _publish(self, stamp_ns: int, est: Any) -> None:
         """Publish ``~/wrench`` first (the controller waits for it), then the diagnostics.

@@ -74,3 +74,28 @@ disturbance_observer:
     type: bool
     default_value: true
     description: also publish ~/naive_wrench (direct J^-T estimate, no observer)
+  input_sync:
+    type: string
+    default_value: exact
+    description: "exact: every joint state in order (lockstep); latest: only the newest, best
+      effort (real time: no backlog; the update integrates over the stamp interval)"
+    read_only: true
+    validation: {one_of<>: [exact, latest]}
+  inputs:
+    gap_s:
+      type: double
+      unit: s
+      description: a longer stamp interval is a gap - the observer restarts warm (residual
+        kept)
+      validation: {gt<>: 0.0}
+    max_future_s:
+      type: double
+      unit: s
+      description: a joint state stamped further ahead than the elapsed wall time plus this
+        is dropped (once the next sample shows it was not the stream moving on)
+      validation: {gt<>: 0.0}
+    effort_limit_factor:
+      type: double
+      description: joint states with an effort beyond this times the URDF effort limit are
+        dropped
+      validation: {gt_eq<>: 1.0}

@@ -14,20 +14,32 @@ Subscriptions:
 Publications:
     ``/forward_position_controller/commands`` (std_msgs/Float64MultiArray, 6 positions in
     ``joint_names`` order, layout dim ``joints``);
-    ``~/state`` (std_msgs/Float64MultiArray, 14 values, labels in ``layout.dim[0].label``):
-    ``[force_error_n, s_0..s_5, z_0..z_5, phase]`` with phase codes ``waiting 0, ramp 1,
-    active 2, backoff 3, none -1, hold 4, disabled 5`` (``hold``: inputs stale or invalid,
-    the last command is re-sent). ``force_error_n`` = desired minus estimated tool0 fz.
+    ``~/state`` (std_msgs/Float64MultiArray, 17 values, labels in ``layout.dim[0].label``):
+    ``[force_error_n, s_0..s_5, z_0..z_5, phase, reason, tau_s, t_s]``, phase codes
+    :data:`dobhsmic.core.supervisor.PHASE_CODES` (``none -1, waiting 0, ramp 1, active 2,
+    backoff 3, hold 4, disabled 5, ik_failed 6``), reason codes
+    :data:`dobhsmic.core.supervisor.REASON_CODES` (why it holds, or what it re-engaged
+    from), ``tau_s`` the reference time (it stops while holding), ``t_s`` the time of the
+    joint state the cycle processed (since ``motion_start_s``; the message has no header).
+    ``force_error_n`` = desired minus estimated tool0 fz.
+    ``/diagnostics`` (diagnostic_msgs/DiagnosticArray, 1 Hz): mode, input rates and ages,
+    dropped and missed samples, holds, re-engages, latch state.
 
-Services: ``~/enable`` (std_srvs/SetBool; disabled = the last command is held),
-``~/reset`` (std_srvs/Trigger; clears the back-off latch, the controller state and the
-trajectory start, which is re-taken from the next joint state).
+Services: ``~/enable`` (std_srvs/SetBool; disabled = the last command is held, the reference
+stops; enabling again resumes from the measured pose), ``~/reset`` (std_srvs/Trigger;
+clears the back-off latch and the controller state and re-engages from where the tool is;
+the planned path goes on from where it stopped).
 
 Timing: ``input_sync: exact`` (lockstep): the command for joint state ``k`` is computed once
 the wrench with the same stamp ``k`` has arrived (never an older one).
 ``input_sync: latest`` (real time): each joint state is processed with the latest wrench.
 In both, when the joint state or the wrench is older than ``max_input_age_s`` in the node
 clock (sim time under ``use_sim_time``), the last command is held (never extrapolated).
+Holds, resumes, the estimate checks and the command bounds are the pipeline's
+(:mod:`dobhsmic.core.pipeline`, settings ``supervision.*``); the joint-state checks (stamp
+timing, effort limits) are :class:`dobhsmic.nodes.joint_state_filter.JointStateFilter`'s.
+A wrench stream interrupted for more than ``supervision.wrench_gap_s`` (a restarted or
+stalled observer) lets the loop resume only after ``supervision.wrench_settle_s``.
 
 The planned trajectory: a straight line from the tool0 pose at the first accepted joint state
 (nominal FK), along ``trajectory.direction`` (base frame) for ``trajectory.length_m`` at
@@ -43,6 +55,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 import math
 import sys
+import time
 from typing import Any
 
 from geometry_msgs.msg import WrenchStamped
@@ -58,8 +71,9 @@ from dobhsmic.core.builder import ControllerSettings, build_dynamics, build_pipe
 from dobhsmic.core.config import ControllerConfig
 from dobhsmic.core.ft_sensor import FtSensorAdapter
 from dobhsmic.core.pipeline import ForceControlPipeline, PipelineOutput
+from dobhsmic.core.sample_timing import SampleTimeline
 from dobhsmic.core.settings import defaults, parse
-from dobhsmic.core.supervisor import PHASE_CODES
+from dobhsmic.core.supervisor import PHASE_CODES, REASON_CODES, STATE_LABELS, Report
 from dobhsmic.nodes.common import (
     THROTTLE_S,
     JointSample,
@@ -67,6 +81,7 @@ from dobhsmic.nodes.common import (
     stamp_to_ns,
     wrench_from_msg,
 )
+from dobhsmic.nodes.controller_diagnostics import ControllerDiagnostics
 from dobhsmic.nodes.parameter_table import ParameterTable
 from dobhsmic.nodes.parameters import load_schema, settings_values
 from dobhsmic.nodes.process import run_node
@@ -76,10 +91,10 @@ NODE_NAME = 'hsmic_controller'
 SETTINGS_DEFAULTS = defaults(ControllerSettings)
 SCHEMA = load_schema(f'{NODE_NAME}_parameters.yaml', SETTINGS_DEFAULTS)
 SENSOR_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
-LATEST_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
+# Real time: the newest sample only, best effort (a lost sample is a missed sample, judged by
+# its stamps; a reliable reader would stall ~100 ms for the retransmission of a lost one).
+LATEST_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
 WRENCH_TOPICS = {'observer': '/disturbance_observer/wrench', 'sensor': '/ft_sensor/wrench'}
-STATE_LABELS = ('force_error_n', 's_0', 's_1', 's_2', 's_3', 's_4', 's_5',
-                'z_0', 'z_1', 'z_2', 'z_3', 'z_4', 'z_5', 'phase')
 RUNTIME_PARAMS = {'desired_force_n', 'max_input_age_s'}
 
 @dataclass(frozen=True)
@@ -114,7 +129,14 @@ class HsmicControllerNode(Node):
         cfg = self.params.config
         v = cfg.values
         self.dynamics = build_dynamics(cfg.settings, self._description(cfg.settings))
-        self.filter = JointStateFilter(self.dynamics.joint_names, self.get_logger())
+        settings = cfg.settings
+        self.filter = JointStateFilter(
+            self.dynamics.joint_names, self.get_logger(),
+            checks=settings.inputs.check_config(settings.dt_s,
+                                                settings.supervision.reengage_after_s),
+            effort_limit_nm=self.dynamics.effort_limit_nm)
+        self.wrench_timeline = SampleTimeline(settings.inputs.check_config(
+            settings.dt_s, settings.supervision.wrench_gap_s))
         self.pipeline: ForceControlPipeline | None = None
         self.enabled = bool(v['enabled'])
         self.exact = v['input_sync'] == 'exact'
@@ -125,6 +147,8 @@ class HsmicControllerNode(Node):
         self.wrench: Array | None = None
         self.wrench_stamp_ns: int | None = None
         self.wrench_rejected = 0
+        self.wrench_restarts = 0
+        self._wrench_restart_pending = False
         self.holds = 0
         self.commands_sent = 0
         topic = v['wrench_topic'] or WRENCH_TOPICS[v['wrench_source']]
@@ -132,7 +156,8 @@ class HsmicControllerNode(Node):
             Float64MultiArray, '/forward_position_controller/commands', SENSOR_QOS)
         self.pub_state = self.create_publisher(Float64MultiArray, '~/state', SENSOR_QOS)
         # Lockstep: every sample (deep reliable queue). Real time: only the newest sample
-        # (depth 1), so a slow cycle never builds a backlog of old inputs.
+        # (depth 1, best effort), so a slow cycle never builds a backlog of old inputs and a
+        # lost sample never stalls the stream.
         in_qos = SENSOR_QOS if self.exact else LATEST_QOS
         self.create_subscription(JointState, '/joint_states', self._on_joint_state, in_qos)
         self.create_subscription(WrenchStamped, topic, self._on_wrench, in_qos)
@@ -145,6 +170,7 @@ class HsmicControllerNode(Node):
         self._state.layout.dim = [MultiArrayDimension(label=','.join(STATE_LABELS),
                                                       size=len(STATE_LABELS),
                                                       stride=len(STATE_LABELS))]
+        self.diagnostics = ControllerDiagnostics(self)
         self.get_logger().info(
             f'{cfg.controller.type} with gain set {cfg.controller.gain_set.name!r}, '
             f'desired fz {cfg.controller.desired_force_n} N, wrench from {topic} '
@@ -185,15 +211,21 @@ class HsmicControllerNode(Node):
                    ) -> SetBool.Response:
         self.enabled = bool(request.data)
         response.success = True
-        response.message = 'enabled' if self.enabled else 'disabled: holding the last command'
+        response.message = ('enabled: resuming from the measured pose' if self.enabled
+                            else 'disabled: holding the last command, the reference stops')
         self.get_logger().info(response.message)
         return response
 
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response,
                   ) -> Trigger.Response:
-        self.pipeline = None  # re-created (trajectory start, latch cleared) at the next sample
+        latched = self.pipeline is not None and self.pipeline.backoff
+        if self.pipeline is not None:
+            self.pipeline.request_reset()
         response.success = True
-        response.message = 'controller reset: back-off latch cleared, trajectory restarts'
+        response.message = ('reset: ' + ('back-off latch cleared, ' if latched else '')
+                            + 'controller state cleared; re-engaging from the measured pose, '
+                            'the path goes on from where it stopped')
+        self.get_logger().info(response.message)
         return response
 
     # ------------------------------------------------------------------ inputs
@@ -206,9 +238,18 @@ class HsmicControllerNode(Node):
         if not math.isfinite(sum(values)) and not all(map(math.isfinite, values)):
             self._reject_wrench('expected finite values, got NaN or Inf')
             return
-        if self.wrench_stamp_ns is not None and stamp < self.wrench_stamp_ns:
-            self._reject_wrench(f'expected a stamp >= {self.wrench_stamp_ns} ns, got {stamp}')
+        verdict = self.wrench_timeline.classify(stamp, time.monotonic())
+        if verdict.future:
+            self._reject_wrench(f'stamped in the future: {verdict.future_detail}')
+        if not verdict.accepted and verdict.reason not in ('duplicate', 'suspect'):
+            self._reject_wrench(verdict.detail)
             return
+        if verdict.reason == 'suspect':
+            return  # the next wrench decides (SampleTimeline)
+        self.wrench_timeline.commit(verdict)
+        if verdict.gap or verdict.resync:  # the source was away: it restarted or stalled
+            self.wrench_restarts += 1
+            self._wrench_restart_pending = True
         self.wrench = w  # raw sensor readings are converted in _process with that cycle's q
         self.wrench_stamp_ns = stamp
         if self.exact:
@@ -225,6 +266,7 @@ class HsmicControllerNode(Node):
             self.filter.reject(msg, reason)  # count + throttled error
             return
         self.filter.commit(sample)
+        self.diagnostics.samples.tick()
         if self.exact:
             self.pending = sample
             self._try_exact()
@@ -238,18 +280,38 @@ class HsmicControllerNode(Node):
         if self.wrench_stamp_ns == s.stamp_ns:
             self.pending = None
             self._process(s)
-        elif self.wrench_stamp_ns is not None and self._too_old(self.wrench_stamp_ns,
-                                                                s.stamp_ns):
+        elif self.wrench_stamp_ns is not None and self._age_s(self.wrench_stamp_ns,
+                                                              s.stamp_ns) > self._max_age:
             self.pending = None
             self._process(s)  # holds: the wrench is stale
 
-    def _too_old(self, stamp_ns: int | None, reference_ns: int | None = None) -> bool:
-        if stamp_ns is None:
-            return True
+    @property
+    def _max_age(self) -> float:
+        return float(self.params.config.values['max_input_age_s'])
+
+    def _age_s(self, stamp_ns: int, reference_ns: int | None = None) -> float:
+        """Age of ``stamp_ns`` in the node clock (at least ``reference_ns``), s."""
         now = self.get_clock().now().nanoseconds
         if reference_ns is not None:
             now = max(now, reference_ns)
-        return (now - stamp_ns) * 1e-9 > self.params.config.values['max_input_age_s']
+        return (now - stamp_ns) * 1e-9
+
+    def _hold_reason(self, s: JointSample) -> tuple[str, str]:
+        """Why this cycle must hold (``''`` if it need not) and the figures."""
+        if not self.enabled:
+            return 'disabled', 'disabled through ~/enable'
+        limit = self._max_age
+        age = self._age_s(s.stamp_ns)
+        if age > limit:
+            return 'joint_state_stale', (f'joint state {age * 1e3:.1f} ms old > '
+                                         f'max_input_age_s {limit * 1e3:.0f} ms')
+        if self.wrench_stamp_ns is None or self.wrench is None:
+            return 'no_wrench', 'no wrench received yet'
+        w_age = self._age_s(self.wrench_stamp_ns, s.stamp_ns)
+        if w_age > limit:
+            return 'wrench_stale', (f'wrench {w_age * 1e3:.1f} ms old > max_input_age_s '
+                                    f'{limit * 1e3:.0f} ms')
+        return '', ''
 
     # ------------------------------------------------------------------ control
 
@@ -263,29 +325,37 @@ class HsmicControllerNode(Node):
             self.pipeline = self._build_pipeline(cfg, q0)
             if self.last_command is None:
                 self.last_command = q0.copy()
-        stale = self._too_old(s.stamp_ns) or self._too_old(self.wrench_stamp_ns, s.stamp_ns)
-        if not self.enabled or stale or self.wrench is None:
-            self.holds += 1
-            if stale and self.enabled:
-                self.get_logger().warning(
-                    'inputs older than max_input_age_s: holding the last command '
-                    f'({self.holds} holds)', throttle_duration_sec=THROTTLE_S)
-            if self.last_command is not None:
-                self._publish_command(self.last_command)
-            self._publish_state(None, 'disabled' if not self.enabled else 'hold')
-            return
         t_s = self.time_since_start(s.stamp_ns)
-        wrench = self.wrench
-        if cfg.ft is not None:  # experiment 2: raw F/T reading -> tool0 (eq. 12)
+        reason, detail = self._hold_reason(s)
+        if self._wrench_restart_pending and reason != 'no_wrench':
+            self._wrench_restart_pending = False
+            self.pipeline.source_restarted(t_s)
+        wrench = self.wrench if self.wrench is not None else np.zeros(6)
+        if cfg.ft is not None and self.wrench is not None:  # exp. 2: raw F/T -> tool0 (eq. 12)
             rot = self.dynamics.frame_pose(s.q_rad, 'ft_sensor')[:3, :3]
             wrench = cfg.ft.to_tool0(wrench, rot)
-        out = self.pipeline.step(t_s, s.q_rad, s.dq_rad_s, wrench)
+        timing = s.timing
+        dt = None if timing is None or timing.missed == 0 else timing.dt_s
+        out = self.pipeline.step(t_s, s.q_rad, s.dq_rad_s, wrench, hold_reason=reason,
+                                 hold_detail=detail, dt_s=dt)
+        if out.controller_step is None and out.mode in ('hold', 'disabled'):
+            self.holds += 1
+        self.diagnostics.count(out)
         self.last_output = out
         self.last_command = out.q_command
         self._publish_command(out.q_command)
-        phase = 'backoff' if 'backoff' in out.flags else (
-            out.controller_step.phase if out.controller_step is not None else 'hold')
-        self._publish_state(out, phase)
+        if out.report is not None:
+            self._log(out.report)
+        self._publish_state(out, t_s)
+
+    def _log(self, report: Report) -> None:
+        log = self.get_logger()  # one call site per severity (rclpy requires it)
+        if report.severity == 'error':
+            log.error(report.text)
+        elif report.severity == 'warning':
+            log.warning(report.text)
+        else:
+            log.info(report.text)
 
     def time_since_start(self, stamp_ns: int) -> float:
         """Seconds since ``motion_start_s``; snapped to ``k * dt_s`` within 1 us of the grid.
@@ -306,18 +376,21 @@ class HsmicControllerNode(Node):
         self.pub_cmd.publish(self._cmd)
         self.commands_sent += 1
 
-    def _publish_state(self, out: PipelineOutput | None, phase: str) -> None:
+    def _publish_state(self, out: PipelineOutput, t_s: float) -> None:
         """Publish ``~/state`` (built only when someone subscribes: volatile QoS)."""
         if not self.pub_state.get_subscription_count():
             return
         values = np.zeros(len(STATE_LABELS))
-        if out is not None and out.controller_step is not None:
+        if out.controller_step is not None:
             step = out.controller_step
             values[0] = float(np.asarray(step.force_error_n).reshape(-1)[2 if np.size(
                 step.force_error_n) == 6 else 0])
             values[1:7] = step.s
             values[7:13] = step.z
-        values[13] = PHASE_CODES.get(phase, -1)
+        values[13] = PHASE_CODES.get(out.mode, -1)
+        values[14] = REASON_CODES.get(out.reason, 0)
+        values[15] = out.tau_s
+        values[16] = t_s
         self._state.data = values.tolist()
         self.pub_state.publish(self._state)
 

@@ -283,3 +283,85 @@ hsmic_controller:
     default_value: true
     description: start enabled (see ~/enable)
     read_only: true
+  supervision:
+    reengage_after_s:
+      type: double
+      unit: s
+      description: a hold at least this long re-anchors the command at the measured pose and
+        re-engages on resume (shorter ones continue in place)
+      validation: {gt<>: 0.0}
+    resume_ramp_s:
+      type: double
+      unit: s
+      description: rate ramp of the path and replayed controller ramp after a re-engage
+      validation: {gt<>: 0.0}
+    max_estimate_step_n:
+      type: double
+      unit: N
+      description: largest plausible change of the estimated fz per 1 ms sample (a larger
+        one holds until the estimate is quiet again)
+      validation: {gt<>: 0.0}
+    jump_settle_s:
+      type: double
+      unit: s
+      description: quiet time required after an implausible jump of the estimate
+      validation: {gt_eq<>: 0.0}
+    wrench_settle_s:
+      type: double
+      unit: s
+      description: time a restarted wrench source gets before the loop resumes
+      validation: {gt_eq<>: 0.0}
+    wrench_gap_s:
+      type: double
+      unit: s
+      description: a wrench stream interrupted longer than this counts as restarted
+      validation: {gt<>: 0.0}
+    max_press_lead_m:
+      type: double
+      unit: m
+      description: lead of the command over the MEASURED pose along the pressing direction
+        (bounds the force a stale loop can add - 1 mm is 20 N on a 20 kN/m workpiece)
+      validation: {gt<>: 0.0}
+    max_lateral_lead_m:
+      type: double
+      unit: m
+      description: lead of the command over the measured pose along the other translations
+      validation: {gt<>: 0.0}
+    max_lead_rot_rad:
+      type: double
+      unit: rad
+      description: rotational lead of the command over the measured pose
+      validation: {gt<>: 0.0}
+    max_command_speed_m_s:
+      type: double
+      unit: m/s
+      description: speed of the commanded tool position (path plus adjustment)
+      validation: {gt<>: 0.0}
+    backoff_distance_m:
+      type: double
+      unit: m
+      description: the back-off retracts this far along the pressing direction, then holds
+        until ~/reset
+      validation: {gt<>: 0.0}
+    report_throttle_s:
+      type: double
+      unit: s
+      description: period of the log reminders of a steady hold (and of repeated transitions)
+      validation: {gt<>: 0.0}
+  inputs:
+    gap_s:
+      type: double
+      unit: s
+      description: a longer joint-state stamp interval is counted as a gap
+      validation: {gt<>: 0.0}
+    max_future_s:
+      type: double
+      unit: s
+      description: a joint state or wrench stamped further ahead than the elapsed wall time
+        plus this is dropped (once the next sample shows it was not the stream moving on)
+      validation: {gt<>: 0.0}
+    effort_limit_factor:
+      type: double
+      description: joint states with an effort beyond this times the URDF effort limit are
+        dropped
+      validation: {gt_eq<>: 1.0}

@@ -212,7 +212,7 @@ class BringUp:
         params: dict[str, Any] = {'use_sim_time': node in SIM_TIME_NODES}
         if node == 'servo_bridge':
             params['mode'] = self.mode
-        if node == 'hsmic_controller':
+        if node in ('hsmic_controller', 'disturbance_observer'):
             params['input_sync'] = 'exact' if self.mode == 'lockstep' else 'latest'
         params.update(self.overrides.get(node, {}))
         return {k: _yaml_value(v) for k, v in params.items()}
