@@ -37,6 +37,8 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split('\n', 1)[0])
     parser.add_argument('--hogs', type=int, default=0)
     parser.add_argument('--isolated', action='store_true')
+    parser.add_argument('--rt', type=int, default=0, metavar='PRIORITY',
+                        help='run the nodes under SCHED_FIFO at this priority (root)')
     parser.add_argument('--faults', default='', help='comma-separated case names')
     parser.add_argument('--set', dest='sets', action='append', default=[],
                         metavar='NODE.PARAM:=VALUE')
@@ -51,7 +53,8 @@ def main(argv: list[str] | None = None) -> int:
     if unknown:
         parser.error(f'--faults: expected names among {list(by_name)}, got {unknown}')
     faults = [by_name[n] for n in names] if names else list(FAULTS)
-    settings = CampaignSettings(cpu_hogs=args.hogs, overrides=_overrides(args.sets))
+    settings = CampaignSettings(cpu_hogs=args.hogs, rt_priority=args.rt,
+                                overrides=_overrides(args.sets))
     result = run_campaign(settings, faults, isolated=args.isolated,
                           output=sys.stderr if args.verbose else None)
     print(markdown_table(result))

@@ -8,13 +8,17 @@ timing) plus two things a fault-injection run needs and a real driver never has:
   :data:`FUTURE_STAMP_S` ahead of the simulation time; the real sample is not published),
   ``huge_effort`` (``effort[1]`` replaced by :data:`HUGE_EFFORT_NM`), ``drop`` (not published
   at all: a missed sample). Anything else is rejected with a log line.
+- ``~/inject/wrench_fz`` (std_msgs/Float64): for the next :data:`SPOOF_CYCLES` cycles a
+  ``WrenchStamped`` with that fz and the cycle's stamp is published on
+  ``/disturbance_observer/wrench``, as a rogue second publisher on the estimate's topic
+  would (stamped like the real estimate, so the controller takes it).
 - ``~/probe`` (std_msgs/Float64MultiArray, every :data:`PROBE_DIVISOR` cycles): the bridge's
   view of the run, so an observer of the experiment needs no 1 kHz subscription of its own
-  (which would load the machine it measures): :data:`PROBE_LABELS` (sim time, cycles, late
-  cycles, commands received, cycles stepped without a new command, injected faults, the held
-  joint command) followed by ``(t_s, contact fz)`` pairs of every cycle since the previous
-  probe: the simulator's EXACT contact force along tool0 Z, the quantity ``~/contact_wrench``
-  carries.
+  (which would load the machine it measures): :data:`PROBE_LABELS` (sim time, the bridge's
+  ``time.monotonic()``, cycles, late cycles, commands received, cycles stepped without a
+  new command, injected faults, the held joint command) followed by ``(t_s, contact fz)``
+  pairs of every cycle since the previous probe: the simulator's EXACT contact force along
+  tool0 Z, the quantity ``~/contact_wrench`` carries.
 
 Run as ``python -m sim_bridge.fault_bridge --ros-args ...`` (the campaign's bring-up does).
 """
@@ -22,10 +26,13 @@ Run as ``python -m sim_bridge.fault_bridge --ros-args ...`` (the campaign's brin
 from __future__ import annotations
 
 import sys
+import time
 from typing import Any
 
-from std_msgs.msg import Float64MultiArray, MultiArrayDimension, String
+from geometry_msgs.msg import WrenchStamped
+from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension, String
 
+from dobhsmic.nodes.common import ns_to_stamp, seconds_to_ns
 from sim_bridge.servo_bridge_node import NODE_NAME, ServoBridgeNode
 
 FUTURE_STAMP_S = 1.0
@@ -33,10 +40,11 @@ FUTURE_STAMP_S = 1.0
 HUGE_EFFORT_NM = 1e4
 """``huge_effort``: the effort written into joint 2 of the faulty sample, N m."""
 JOINT_STATE_FAULTS = ('future_stamp', 'huge_effort', 'drop')
+SPOOF_CYCLES = 10
 PROBE_DIVISOR = 10
-PROBE_LABELS = ('t_s', 'cycle', 'late_cycles', 'commands_received', 'stale_command_cycles',
-                'injected_faults', 'q_cmd_0', 'q_cmd_1', 'q_cmd_2', 'q_cmd_3', 'q_cmd_4',
-                'q_cmd_5')
+PROBE_LABELS = ('t_s', 'wall_s', 'cycle', 'late_cycles', 'commands_received',
+                'stale_command_cycles', 'injected_faults', 'q_cmd_0', 'q_cmd_1', 'q_cmd_2',
+                'q_cmd_3', 'q_cmd_4', 'q_cmd_5')
 """Leading values of ``~/probe``; ``(t_s, fz_n)`` pairs follow."""
 
 
@@ -52,6 +60,11 @@ class FaultInjectingBridge(ServoBridgeNode):
         self._contact: list[float] = []
         self.pub_probe = self.create_publisher(Float64MultiArray, '~/probe', 100)
         self.create_subscription(String, '~/inject/joint_state_fault', self._on_fault, 10)
+        self.create_subscription(Float64, '~/inject/wrench_fz', self._on_spoof, 10)
+        self.pub_spoof = self.create_publisher(WrenchStamped, '/disturbance_observer/wrench', 100)
+        self._spoof_left = 0
+        self._spoof = WrenchStamped()
+        self._spoof.header.frame_id = 'tool0'
         self._probe = Float64MultiArray()
         self._probe.layout.dim = [MultiArrayDimension(label=','.join(PROBE_LABELS),
                                                       size=len(PROBE_LABELS), stride=2)]
@@ -63,6 +76,13 @@ class FaultInjectingBridge(ServoBridgeNode):
             return
         self.pending_fault = msg.data
         self.get_logger().warning(f'inject: the next /joint_states sample is {msg.data}')
+
+    def _on_spoof(self, msg: Float64) -> None:
+        self._spoof.wrench.force.z = float(msg.data)
+        self._spoof_left = SPOOF_CYCLES
+        self.injected += 1
+        self.get_logger().warning(f'inject: fz {msg.data} N on /disturbance_observer/wrench '
+                                  f'for {SPOOF_CYCLES} cycles')
 
     def step_once(self) -> None:
         """Count a cycle stepped without a new command, then step."""
@@ -79,6 +99,10 @@ class FaultInjectingBridge(ServoBridgeNode):
         else:
             self._publish_faulty(fault)
         sig = self.signals
+        if self._spoof_left > 0:
+            self._spoof_left -= 1
+            ns_to_stamp(seconds_to_ns(sig.t_s), self._spoof.header.stamp)
+            self.pub_spoof.publish(self._spoof)
         self._contact += (float(sig.t_s), float(sig.contact_wrench_tool0[2]))
         if self.cycle % PROBE_DIVISOR == 0:
             self._publish_probe()
@@ -98,7 +122,8 @@ class FaultInjectingBridge(ServoBridgeNode):
             self.pub_js = pub
 
     def _publish_probe(self) -> None:
-        head = [float(self.signals.t_s), float(self.cycle), float(self.late_cycles),
+        head = [float(self.signals.t_s), time.monotonic(), float(self.cycle),
+                float(self.late_cycles),
                 float(self.commands_received), float(self.stale_command_cycles),
                 float(self.injected), *(float(v) for v in self.command)]
         self._probe.data = head + self._contact

@@ -65,6 +65,8 @@ class CampaignSettings:
         speed_m_s: Planned cruise speed, m/s.
         force_limit_n: The controller's force limit, N.
         cpu_hogs: CPU-bound processes beside the nodes.
+        rt_priority: Run the three nodes under ``SCHED_FIFO`` at this priority (0: the
+            normal scheduler), as a real-time controller would be deployed.
         overrides: Further ``{node: {parameter: value}}``.
     """
 
@@ -79,6 +81,7 @@ class CampaignSettings:
     speed_m_s: float = 0.004
     force_limit_n: float = 150.0
     cpu_hogs: int = 0
+    rt_priority: int = 0
     overrides: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
 
     def node_overrides(self) -> dict[str, dict[str, Any]]:
@@ -154,10 +157,12 @@ def back_in_band(t: np.ndarray, dev: np.ndarray, t_from: float, t_to: float,
     return float(first_in - t_from)
 
 
-def judge(name: str, rec: Recording, t0: float, t_end: float, settings: CampaignSettings,
-          window_end: float | None = None) -> CaseResult:
-    """Figures of the window ``[t0, t_end + recover_s]`` of a recording (module docstring)."""
-    data = rec.arrays()
+def judge(name: str, rec: Recording, data: dict[str, np.ndarray], t0: float, t_end: float,
+          settings: CampaignSettings, window_end: float | None = None) -> CaseResult:
+    """Figures of the window ``[t0, t_end + recover_s]`` of a recording (module docstring).
+
+    ``data`` is ``rec.arrays()`` (decoded once per recording).
+    """
     t1 = t_end + settings.recover_s if window_end is None else window_end
     t, fz = data['t'], data['fz']
     sel = _window(t, t0, t1)
@@ -188,8 +193,9 @@ def judge(name: str, rec: Recording, t0: float, t_end: float, settings: Campaign
 
 
 def _wall_of(rec: Recording, t_sim: float) -> float:
-    w = np.array([p[0] for p in rec.probes])
-    t = np.array([p[1] for p in rec.probes])
+    probes = list(rec.probes)
+    w = np.array([p[0] for p in probes])
+    t = np.array([p[1] for p in probes])
     return float(np.interp(t_sim, t, w)) if len(t) else math.nan
 
 
@@ -216,8 +222,10 @@ class CampaignResult:
 def markdown_table(result: CampaignResult) -> str:
     """The campaign as a markdown table (one row per no-fault window and fault)."""
     s = result.settings
+    sched = f'SCHED_FIFO {s.rt_priority}' if s.rt_priority else 'normal scheduling'
+    load = ', '.join(f'{v:.1f}' for v in result.load_average)
     lines = [f'F_d {s.desired_force_n} N, gain set {s.gain_set}, band +-{s.band_n} N, '
-             f'{s.cpu_hogs} CPU hogs, load average {result.load_average} (start, end)',
+             f'{s.cpu_hogs} CPU hogs, {sched}, load average {load} (start, end)',
              '', '| case | max \\|Fz - F_d\\| N | max \\|Fz\\| N | back in band | commands '
              'moving | late cycles | cycles w/o new command | state |',
              '|---|---|---|---|---|---|---|---|']
@@ -233,7 +241,7 @@ def run_campaign(settings: CampaignSettings, faults: Sequence[Fault] = FAULTS, *
     load = [os.getloadavg()[0]]
     for group in sessions:
         session = FaultSession(settings.node_overrides(), cpu_hogs=settings.cpu_hogs,
-                               output=output)
+                               rt_priority=settings.rt_priority, output=output)
         injections: list[Injection] = []
         try:
             session.start()
@@ -249,11 +257,12 @@ def run_campaign(settings: CampaignSettings, faults: Sequence[Fault] = FAULTS, *
             codes.append(session.stop())
         rec = session.recording
         recordings.append(rec)
+        data = rec.arrays()
         first = injections[0].sim_start if injections else session.sim_now
         baseline.append(judge(f'no fault ({group[0].name} run)' if isolated else 'no fault',
-                              rec, settings.baseline_start_s, settings.baseline_start_s,
+                              rec, data, settings.baseline_start_s, settings.baseline_start_s,
                               settings, window_end=first))
-        cases += [judge(i.fault.name, rec, i.sim_start, i.sim_end, settings)
+        cases += [judge(i.fault.name, rec, data, i.sim_start, i.sim_end, settings)
                   for i in injections]
     load.append(os.getloadavg()[0])
     return CampaignResult(settings, baseline, cases, codes, recordings, load)

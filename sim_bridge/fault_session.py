@@ -24,6 +24,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 import os
 from pathlib import Path
+import re
 import signal
 import subprocess
 import sys
@@ -38,7 +39,6 @@ from dobhsmic.tools.bringup import BringUp
 FAULT_BRIDGE_MODULE = 'sim_bridge.fault_bridge'
 CONTROLLER = 'hsmic_controller'
 OBSERVER = 'disturbance_observer'
-SPOOF_LEAD_S = 0.1
 HOG_CODE = 'while True:\n    pass\n'
 
 
@@ -92,49 +92,87 @@ class Recording:
 
     Attributes:
         contact: ``(t_s, fz_n)`` of every cycle the probes carried.
-        probes: ``(wall, t_s, cycle, late_cycles, commands, stale_cycles, injected, q(6))``.
-        states: ``(wall, phase_code, force_error_n)`` of ``~/state``.
+        probes: ``(wall, t_s, cycle, late_cycles, commands, stale_cycles, injected, q(6))``;
+            ``wall`` is the bridge's ``time.monotonic()`` when it published the probe (the
+            same clock in every process), so the mapping to simulation time does not depend
+            on how late this process handled the probe.
+        raw_states: ``(wall, serialized ~/state)``; :attr:`states` decodes them.
         logs: ``(wall, node, line)``.
     """
 
     contact: list[tuple[float, float]] = field(default_factory=list)
     probes: list[tuple[float, ...]] = field(default_factory=list)
-    states: list[tuple[float, float, float]] = field(default_factory=list)
+    raw_states: list[tuple[float, bytes]] = field(default_factory=list)
     logs: list[tuple[float, str, str]] = field(default_factory=list)
+
+    @property
+    def states(self) -> list[tuple[float, float, float, float, float]]:
+        """``(wall, phase_code, force_error_n, reason_code, t_s)`` of ``~/state``, decoded.
+
+        ``t_s`` is the sample time the controller reports (NaN from releases without it).
+        """
+        from rclpy.serialization import deserialize_message
+        from std_msgs.msg import Float64MultiArray
+
+        out = []
+        for wall, raw in list(self.raw_states):
+            data = deserialize_message(raw, Float64MultiArray).data
+            out.append((wall, float(data[13]), float(data[0]),
+                        float(data[14]) if len(data) > 14 else 0.0,
+                        float(data[16]) if len(data) > 16 else float('nan')))
+        return out
 
     def sim_time(self, wall: float) -> float:
         """Simulation time at wall time ``wall`` (interpolated over the probes), s."""
-        if not self.probes:
+        probes = list(self.probes)  # a snapshot: the ROS thread appends meanwhile
+        if not probes:
             return float('nan')
-        w = np.array([p[0] for p in self.probes])
-        t = np.array([p[1] for p in self.probes])
+        w = np.array([p[0] for p in probes])
+        t = np.array([p[1] for p in probes])
         return float(np.interp(wall, w, t))
 
     def arrays(self) -> dict[str, np.ndarray]:
         """The recording as arrays sorted by time (``t``/``fz``, ``probe``, ``state``)."""
-        contact = np.array(sorted(set(self.contact)), dtype=float).reshape(-1, 2)
-        probes = np.array(self.probes, dtype=float).reshape(-1, 13)
-        states = np.array(self.states, dtype=float).reshape(-1, 3)
-        state_t = np.array([self.sim_time(w) for w in states[:, 0]]) if len(states) else \
-            np.zeros(0)
+        contact = np.array(sorted(set(list(self.contact))), dtype=float).reshape(-1, 2)
+        probes = np.array(list(self.probes), dtype=float).reshape(-1, 13)
+        states = np.array(self.states, dtype=float).reshape(-1, 5)
+        state_t = states[:, 4].copy()
+        unknown = np.isnan(state_t)  # older controllers: map the receive time
+        if unknown.any() and len(probes):
+            state_t[unknown] = np.interp(states[unknown, 0], probes[:, 0], probes[:, 1])
         return {'t': contact[:, 0], 'fz': contact[:, 1], 'probe': probes,
                 'state_t': state_t, 'state_phase': states[:, 1],
-                'state_force_error': states[:, 2]}
+                'state_force_error': states[:, 2], 'state_reason': states[:, 3]}
+
+
+_LOG_STAMP = re.compile(r'^\[\w+\] \[(\d+\.\d+)\]')
+
+
+def _log_wall(line: str) -> float:
+    """``time.monotonic()`` at which a node logged ``line`` (its ``[sec.nsec]`` stamp)."""
+    match = _LOG_STAMP.match(line)
+    now = time.monotonic()
+    if match is None:
+        return now
+    return now - (time.time() - float(match.group(1)))
 
 
 class _FaultBringUp(BringUp):
     """:class:`BringUp` with the fault bridge, per-line receive times and node restarts."""
 
-    def __init__(self, recording: Recording, **kwargs: Any) -> None:
+    def __init__(self, recording: Recording, rt_priority: int = 0, **kwargs: Any) -> None:
         super().__init__(**kwargs)
         self.recording = recording
+        self.rt_priority = rt_priority
 
     def command(self, node: str, overrides_file: Path) -> list[str]:
         argv = super().command(node, overrides_file)
-        if node != 'servo_bridge':
-            return argv
-        ros = argv.index('--ros-args')
-        return [sys.executable, '-m', FAULT_BRIDGE_MODULE, *argv[ros:]]
+        if node == 'servo_bridge':
+            ros = argv.index('--ros-args')
+            argv = [sys.executable, '-m', FAULT_BRIDGE_MODULE, *argv[ros:]]
+        if self.rt_priority:
+            argv = ['chrt', '-f', str(self.rt_priority), *argv]
+        return argv
 
     def _forward(self, node: str, proc: subprocess.Popen[str]) -> None:
         assert proc.stdout is not None  # noqa: S101 - set by Popen(stdout=PIPE)
@@ -142,7 +180,7 @@ class _FaultBringUp(BringUp):
             line = line.rstrip('\n')
             with self._lock:
                 self.lines[node].append(line)
-                self.recording.logs.append((time.monotonic(), node, line))
+                self.recording.logs.append((_log_wall(line), node, line))
                 if self.output is not None and (self.log_filter is None
                                                 or self.log_filter(node, line)):
                     print(f'[{node}] {line}', file=self.output, flush=True)
@@ -170,17 +208,18 @@ class FaultSession:
     Args:
         overrides: ``{node: {parameter: value}}`` for the three nodes.
         cpu_hogs: CPU-bound processes started beside the nodes.
+        rt_priority: ``SCHED_FIFO`` priority of the node processes (0: normal scheduling).
         output: Where node logs are forwarded (None: kept in the recording only).
     """
 
     def __init__(self, overrides: Mapping[str, Mapping[str, Any]], *, cpu_hogs: int = 0,
-                 output: TextIO | None = None) -> None:
+                 rt_priority: int = 0, output: TextIO | None = None) -> None:
         self.recording = Recording()
         params = {k: dict(v) for k, v in overrides.items()}
         # The bridge waits for the observer, the controller and this recorder's probe.
         params.setdefault('servo_bridge', {}).setdefault('min_subscribers', 2)
-        self.up = _FaultBringUp(self.recording, mode='realtime', overrides=params,
-                                output=output)
+        self.up = _FaultBringUp(self.recording, rt_priority, mode='realtime',
+                                overrides=params, output=output)
         self.cpu_hogs = cpu_hogs
         self.hogs: list[subprocess.Popen[bytes]] = []
         self._ctx: Any = None
@@ -198,16 +237,20 @@ class FaultSession:
         Raises:
             RuntimeError: When no probe arrives within ``timeout_s`` (a node failed).
         """
-        for _ in range(self.cpu_hogs):
-            self.hogs.append(subprocess.Popen([sys.executable, '-S', '-c', HOG_CODE]))
-        self._start_ros()
-        self.up.start()
-        deadline = time.monotonic() + timeout_s
-        while not self.recording.probes:
-            if time.monotonic() > deadline or self.up.crashed():
-                raise RuntimeError(f'fault session: expected probes from the bridge within '
-                                   f'{timeout_s} s, got none (exit codes {self.up.poll()})')
-            time.sleep(0.05)
+        try:
+            for _ in range(self.cpu_hogs):
+                self.hogs.append(subprocess.Popen([sys.executable, '-S', '-c', HOG_CODE]))
+            self._start_ros()
+            self.up.start()
+            deadline = time.monotonic() + timeout_s
+            while not self.recording.probes:
+                if time.monotonic() > deadline or self.up.crashed():
+                    raise RuntimeError(f'fault session: expected probes from the bridge within '
+                                       f'{timeout_s} s, got none (exit codes {self.up.poll()})')
+                time.sleep(0.05)
+        except BaseException:
+            self.stop()
+            raise
 
     def _start_ros(self) -> None:
         import rclpy
@@ -221,8 +264,10 @@ class FaultSession:
         qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
         self._node.create_subscription(Float64MultiArray, '/servo_bridge/probe',
                                        self._on_probe, qos)
+        # Serialized (raw) messages: the callback only stores them, so recording the 1 kHz
+        # state costs the machine it measures as little as possible; decoded in arrays().
         self._node.create_subscription(Float64MultiArray, f'/{CONTROLLER}/state',
-                                       self._on_state, qos)
+                                       self._on_state, qos, raw=True)
         self._executor = SingleThreadedExecutor(context=self._ctx)
         self._executor.add_node(self._node)
         self._running = True
@@ -262,14 +307,12 @@ class FaultSession:
 
     def _on_probe(self, msg: Any) -> None:
         data = msg.data
-        wall = time.monotonic()
-        self.recording.probes.append((wall, *data[:12]))
-        pairs = data[12:]
+        self.recording.probes.append((data[1], data[0], *data[2:13]))
+        pairs = data[13:]
         self.recording.contact.extend(zip(pairs[0::2], pairs[1::2]))
 
-    def _on_state(self, msg: Any) -> None:
-        data = msg.data
-        self.recording.states.append((time.monotonic(), float(data[13]), float(data[0])))
+    def _on_state(self, raw: bytes) -> None:
+        self.recording.raw_states.append((time.monotonic(), raw))
 
     @property
     def sim_now(self) -> float:
@@ -332,42 +375,33 @@ class FaultSession:
         return start
 
     def _inject_spoof_wrench(self, fault: Fault) -> float:
-        from geometry_msgs.msg import WrenchStamped
+        from std_msgs.msg import Float64
         from std_srvs.srv import Trigger
 
         self._client(Trigger, f'/{CONTROLLER}/reset')
-        pub = self._node.create_publisher(WrenchStamped, f'/{OBSERVER}/wrench', 100)
+        start = self._publish_once(Float64, '/servo_bridge/inject/wrench_fz',
+                                   Float64(data=float(fault.value)))
+        time.sleep(fault.duration_s)
+        self.call_reset()
+        return start
+
+    def _publish_once(self, msg_type: Any, topic: str, msg: Any) -> float:
+        """Publish ``msg`` once a subscriber is matched; return the wall time it went out."""
+        pub = self._node.create_publisher(msg_type, topic, 10)
         deadline = time.monotonic() + 5.0
         while pub.get_subscription_count() < 1 and time.monotonic() < deadline:
             time.sleep(0.01)
-        msg = WrenchStamped()
-        msg.header.frame_id = 'tool0'
-        msg.wrench.force.z = float(fault.value)
         start = time.monotonic()
-        # Stamped ahead of the latest probe (which lags the bridge by up to a few 10 ms), so
-        # the controller does not drop it as older than the observer's latest wrench.
-        for i in range(10):
-            t_ns = int(round((self.sim_now + SPOOF_LEAD_S + 0.001 * i) * 1e9))
-            msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(t_ns, 1_000_000_000)
-            pub.publish(msg)
-            time.sleep(0.001)
-        time.sleep(fault.duration_s)
-        self.call_reset()
+        pub.publish(msg)
+        time.sleep(0.05)
         self._node.destroy_publisher(pub)
         return start
 
     def _inject_joint_state(self, fault: Fault) -> float:
         from std_msgs.msg import String
 
-        pub = self._node.create_publisher(String, '/servo_bridge/inject/joint_state_fault', 10)
-        deadline = time.monotonic() + 5.0
-        while pub.get_subscription_count() < 1 and time.monotonic() < deadline:
-            time.sleep(0.01)
-        start = time.monotonic()
-        pub.publish(String(data=fault.arg))
-        time.sleep(0.05)
-        self._node.destroy_publisher(pub)
-        return start
+        return self._publish_once(String, '/servo_bridge/inject/joint_state_fault',
+                                  String(data=fault.arg))
 
     def _client(self, srv_type: Any, name: str, timeout_s: float = 10.0) -> Any:
         client = self._clients.get(name)
