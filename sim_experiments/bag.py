@@ -14,6 +14,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from dobhsmic.core.supervisor import STATE_LABELS
+
 Array = NDArray[np.float64]
 
 TOPIC_JOINT_STATES = '/joint_states'
@@ -22,8 +24,6 @@ TOPIC_FT_SENSOR = '/ft_sensor/wrench'
 TOPIC_CONTACT = '/servo_bridge/contact_wrench'
 TOPIC_COMMANDS = '/forward_position_controller/commands'
 TOPIC_STATE = '/hsmic_controller/state'
-STATE_LABELS = ('force_error_n', 's_0', 's_1', 's_2', 's_3', 's_4', 's_5',
-                'z_0', 'z_1', 'z_2', 'z_3', 'z_4', 'z_5', 'phase')
 
 
 def _stamp(typestore: Any, t_s: float) -> Any:
@@ -59,7 +59,8 @@ def write_bag(path: Path, series: Mapping[str, Array], joint_names: Sequence[str
     the bag timestamp): ``/joint_states`` (encoder position, velocity signal, effort),
     ``/disturbance_observer/wrench`` (tool0), ``/ft_sensor/wrench`` (raw, ft_sensor frame),
     ``/servo_bridge/contact_wrench`` (exact, tool0), ``/forward_position_controller/commands``
-    and ``/hsmic_controller/state`` (Float64MultiArray ``[force_error_n, s(6), z(6), phase]``,
+    and ``/hsmic_controller/state`` (Float64MultiArray, the node's layout
+    :data:`dobhsmic.core.supervisor.STATE_LABELS`: force error, s, z, phase, reason, tau, t,
     labels in the layout).
 
     Args:
@@ -98,7 +99,8 @@ def write_bag(path: Path, series: Mapping[str, Array], joint_names: Sequence[str
         joint_state = types_['sensor_msgs/msg/JointState']
         header_cls = types_['std_msgs/msg/Header']
         state = np.column_stack([series['force_error_n'], series['s'], series['z'],
-                                 series['phase']]).astype(np.float64)
+                                 series['phase'], series['reason'], series['tau_s'],
+                                 t_s]).astype(np.float64)
         for k in range(len(t_s)):
             t = float(t_s[k])
             ns = int(round(t * 1e9))

@@ -38,7 +38,7 @@ from dobhsmic.core.builder import (
 )
 from dobhsmic.core.config import CONTROL_DT_S
 from dobhsmic.core.errors import ConfigError, require
-from dobhsmic.core.supervisor import PHASE_CODES
+from dobhsmic.core.supervisor import PHASE_CODES, REASON_CODES
 from sim_bridge.scene import build_sim_world, start_configuration
 from sim_experiments.models import (
     COMPENSATION_KINDS,
@@ -155,6 +155,8 @@ def _allocate_series(n: int, n_joints: int) -> dict[str, NDArray[Any]]:
     rec['t_s'] = np.zeros(n)
     rec['force_error_n'] = np.zeros(n)
     rec['phase'] = np.zeros(n)
+    rec['reason'] = np.zeros(n)
+    rec['tau_s'] = np.zeros(n)
     rec['flags'] = np.zeros(n)
     rec['tool_position_m'] = np.zeros((n, 3))
     rec['reference_position_m'] = np.zeros((n, 3))
@@ -172,9 +174,9 @@ def _record_controller(rec: dict[str, NDArray[Any]], k: int, output: Any,
         rec['force_error_n'][k] = step.force_error_n[2]
         rec['s'][k] = step.s
         rec['z'][k] = step.z
-        rec['phase'][k] = PHASE_CODES.get(step.phase, -1)
-    else:
-        rec['phase'][k] = PHASE_CODES['backoff' if 'backoff' in output.flags else 'none']
+    rec['phase'][k] = PHASE_CODES.get(output.mode, -1)
+    rec['reason'][k] = REASON_CODES.get(output.reason, 0)
+    rec['tau_s'][k] = output.tau_s
     rec['flags'][k] = len(output.flags)
 
 
@@ -293,7 +295,8 @@ def run_experiment(scenario: Scenario, out_dir: str | Path | None, progress: boo
     ``q_true``, ``observer_wrench``, ``naive_wrench``, ``observer_r``, ``tau_compensation``,
     ``ft_raw`` (sensor frame), ``sensor_tool0`` (eq. 12, payload removed),
     ``sensor_filtered_tool0``, ``contact_tool0`` (exact), ``command``, ``force_error_n``,
-    ``s``, ``z``, ``phase`` (codes of :data:`dobhsmic.core.supervisor.PHASE_CODES`), ``flags``
+    ``s``, ``z``, ``phase`` (codes of :data:`dobhsmic.core.supervisor.PHASE_CODES`),
+    ``reason`` (:data:`dobhsmic.core.supervisor.REASON_CODES`), ``tau_s``, ``flags``
     (count), ``tool_position_m``, ``tool_rotation``, ``reference_position_m``.
 
     Args:

@@ -48,6 +48,11 @@ REASONS: tuple[str, ...] = (
 REASON_CODES: dict[str, int] = {name: i for i, name in enumerate(REASONS)}
 """``~/state`` reason codes (index in :data:`REASONS`)."""
 
+STATE_LABELS: tuple[str, ...] = (
+    'force_error_n', 's_0', 's_1', 's_2', 's_3', 's_4', 's_5', 'z_0', 'z_1', 'z_2', 'z_3',
+    'z_4', 'z_5', 'phase', 'reason', 'tau_s', 't_s')
+"""Layout of the controller's ``~/state`` vector (the node and the experiment bags)."""
+
 RUNNING = frozenset({Mode.NONE, Mode.WAITING, Mode.RAMP, Mode.ACTIVE})
 _SEVERITY = {Mode.BACKOFF: 'error', Mode.HOLD: 'warning', Mode.IK_FAILED: 'error'}
 
