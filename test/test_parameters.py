@@ -24,7 +24,8 @@ SCHEMAS = {
 }
 NODE_ONLY = {'hsmic_controller': {'motion_start_s', 'wrench_topic', 'input_sync',
                                   'max_input_age_s', 'enabled', 'robot_description_timeout_s'},
-             'disturbance_observer': {'publish_naive', 'robot_description_timeout_s'}}
+             'disturbance_observer': {'publish_naive', 'robot_description_timeout_s',
+                                      'input_sync'}}
 
 
 def _schema(node: str) -> Any:

@@ -83,8 +83,8 @@ class InputChecks:
         max_future_s: Tolerance of a stamp ahead of the elapsed wall time (> 0), s.
         effort_limit_factor: Efforts beyond this times the URDF effort limit are dropped
             (>= 1; 5 % above the limit covers the noise of a current-based torque signal).
-        gap_s: A stamp interval longer than this is a gap (> the sample period), s: the
-            observer restarts warm.
+        gap_s: A stamp interval longer than this is a gap (> 0; at least two sample
+            periods are used), s: the observer restarts warm.
     """
 
     max_future_s: float = 0.1
@@ -92,8 +92,12 @@ class InputChecks:
     gap_s: float = 0.05
 
     def __post_init__(self) -> None:
-        SampleCheckConfig(max_future_s=self.max_future_s, gap_s=self.gap_s,
-                          effort_limit_factor=self.effort_limit_factor)  # validates
+        as_float('inputs.max_future_s', self.max_future_s, positive=True)
+        as_float('inputs.gap_s', self.gap_s, positive=True)
+        factor = as_float('inputs.effort_limit_factor', self.effort_limit_factor,
+                          positive=True)
+        require(factor >= 1.0, ConfigError,
+                f'inputs.effort_limit_factor: expected a number >= 1, got {factor}')
 
     def check_config(self, nominal_dt_s: float, gap_s: float | None = None) -> SampleCheckConfig:
         """The :class:`SampleCheckConfig` for a stream of period ``nominal_dt_s``.
