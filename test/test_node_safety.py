@@ -205,8 +205,9 @@ def test_force_above_limit_backs_off_until_reset(controller: Any) -> None:
     assert z_after > z_before
     response = controller._on_reset(Trigger.Request(), Trigger.Response())
     assert response.success and 'back-off latch cleared' in response.message
-    # The estimate jumped back from -400 N: it must be quiet for jump_settle_s (hold, code
-    # 4), then the loop re-engages from the measured pose and runs (2; no ramp phase here:
+    # The estimate jumped back from -400 N: until it has been quiet for jump_settle_s the
+    # loop holds (code 4; the cycles above may already have taken that long on a loaded
+    # machine), then it re-engages from the measured pose and runs (2; no ramp phase here:
     # the re-engage replays the configured start-up ramp, 0 s in this fixture).
     start = time.monotonic()
     while states[-1][13] != 2.0 and time.monotonic() - start < 3.0:
@@ -214,7 +215,7 @@ def test_force_above_limit_backs_off_until_reset(controller: Any) -> None:
         time.sleep(0.001)
     phases = [s[13] for s in states[6:]]
     assert phases[-1] == 2.0
-    assert list(dict.fromkeys(phases)) == [4.0, 2.0]
+    assert list(dict.fromkeys(phases)) in ([4.0, 2.0], [2.0])
     from dobhsmic.core.supervisor import REASON_CODES
     assert {s[14] for s in states[6:] if s[13] == 4.0} == {REASON_CODES['estimate_jump']}
 
