@@ -144,59 +144,76 @@ def test_nonfinite_wrench_is_dropped(controller: Any) -> None:
     assert all(np.all(np.isfinite(c)) for c in sent)
 
 
-def test_stale_wrench_holds_within_25_ms(controller: Any) -> None:
-    """Joint states keep coming every 1 ms, the wrench stream stops: hold <= 25 ms later."""
-    sent: list[tuple[float, list[float]]] = []
-    phases: list[tuple[float, float]] = []
-    controller.pub_cmd.publish = lambda m: sent.append((time.monotonic(), list(m.data)))
-    controller.pub_state.publish = lambda m: phases.append((time.monotonic(), m.data[13]))
-    # ~/state is built only for a matched subscriber: pretend one.
-    controller.pub_state.get_subscription_count = lambda: 1
-    clock = controller.get_clock()
-    t_stop = None
-    start = time.monotonic()
-    k = 0
-    while time.monotonic() - start < 0.25:
-        stamp = clock.now().nanoseconds
-        if time.monotonic() - start < 0.1:
-            controller._on_wrench(wrench(stamp, -30.0 - 0.01 * k))
-        elif t_stop is None:
-            t_stop = time.monotonic()
-        controller._on_joint_state(joint_state(stamp))
-        k += 1
-        time.sleep(0.001)
-    assert t_stop is not None
-    hold_code = 4.0
-    first_hold = next(t for t, p in phases if p == hold_code)
-    assert first_hold >= t_stop - 0.002  # no hold while the wrench was fresh
-    assert first_hold - t_stop <= 0.025
-    held = [c for t, c in sent if t >= first_hold]
-    assert len(held) > 10
-    for cmd in held:  # the last command, unchanged (never extrapolated)
-        np.testing.assert_array_equal(cmd, held[0])
-    assert all(p == hold_code for t, p in phases if t >= first_hold + 1e-4)
+class VirtualClock:
+    """Replaces the node clock (and the filter's arrival clock): time advances by hand."""
+
+    def __init__(self, node: Any, start_ns: int = 10**9) -> None:
+        self.ns = start_ns
+        node.get_clock = lambda: self
+        node.filter._clock = lambda: self.ns * 1e-9
+        node.arrival_clock = lambda: self.ns * 1e-9
+
+    def now(self) -> Any:
+        return self
+
+    @property
+    def nanoseconds(self) -> int:
+        return self.ns
+
+    def tick(self, ms: float = 1.0) -> int:
+        self.ns += int(ms * 1e6)
+        return self.ns
 
 
-def test_force_above_limit_backs_off_until_reset(controller: Any) -> None:
+def record(controller: Any) -> tuple[list[list[float]], list[np.ndarray]]:
     states: list[list[float]] = []
     sent: list[np.ndarray] = []
     controller.pub_state.publish = lambda m: states.append(list(m.data))
     # ~/state is built only for a matched subscriber: pretend one.
     controller.pub_state.get_subscription_count = lambda: 1
     controller.pub_cmd.publish = lambda m: sent.append(np.array(m.data))
-    clock = controller.get_clock()
+    return states, sent
 
-    def cycle(k: int, fz: float) -> None:  # fresh stamps (k only labels the cycle)
-        stamp = clock.now().nanoseconds
+
+def test_stale_wrench_holds_after_max_input_age(controller: Any) -> None:
+    """The wrench stream stops while joint states keep coming: hold after max_input_age_s.
+
+    Once the last wrench is older than 20 ms the last command is re-sent unchanged.
+    """
+    states, sent = record(controller)
+    clock = VirtualClock(controller)
+    for k in range(250):
+        stamp = clock.tick()
+        if k < 100:
+            controller._on_wrench(wrench(stamp, -30.0 - 0.01 * k))
+        controller._on_joint_state(joint_state(stamp))
+    hold_code = 4.0
+    phases = [s[13] for s in states]
+    first_hold = phases.index(hold_code)
+    assert first_hold == 100 + 20  # the wrench of cycle 99 is 21 ms old at cycle 120
+    assert set(phases[first_hold:]) == {hold_code}
+    from dobhsmic.core.supervisor import REASON_CODES
+    assert {s[14] for s in states[first_hold:]} == {REASON_CODES['wrench_stale']}
+    for cmd in sent[first_hold:]:  # the last command, unchanged (never extrapolated)
+        np.testing.assert_array_equal(cmd, sent[first_hold])
+    assert {s[15] for s in states[first_hold:]} == {states[first_hold][15]}  # tau stops
+
+
+def test_force_above_limit_backs_off_until_reset(controller: Any) -> None:
+    states, sent = record(controller)
+    clock = VirtualClock(controller)
+
+    def cycle(fz: float) -> None:
+        stamp = clock.tick()
         controller._on_wrench(wrench(stamp, fz))
         controller._on_joint_state(joint_state(stamp))
 
-    cycle(0, -30.0)
+    cycle(-30.0)
     assert states[-1][13] == 2.0  # active
-    cycle(1, -400.0)  # above safety.force_limit_n = 150 N
+    cycle(-400.0)  # above safety.force_limit_n = 150 N
     assert states[-1][13] == 3.0  # backoff
-    for k in range(2, 6):
-        cycle(k, -30.0)  # back to normal: still latched
+    for _ in range(2, 6):
+        cycle(-30.0)  # back to normal: still latched
         assert states[-1][13] == 3.0
     # Backing off moves the tool away along -Z of tool0 (up, away from the workpiece).
     dyn = controller.dynamics
@@ -205,17 +222,14 @@ def test_force_above_limit_backs_off_until_reset(controller: Any) -> None:
     assert z_after > z_before
     response = controller._on_reset(Trigger.Request(), Trigger.Response())
     assert response.success and 'back-off latch cleared' in response.message
-    # The estimate jumped back from -400 N: until it has been quiet for jump_settle_s the
-    # loop holds (code 4; the cycles above may already have taken that long on a loaded
-    # machine), then it re-engages from the measured pose and runs (2; no ramp phase here:
-    # the re-engage replays the configured start-up ramp, 0 s in this fixture).
-    start = time.monotonic()
-    while states[-1][13] != 2.0 and time.monotonic() - start < 3.0:
-        cycle(7, -30.0)
-        time.sleep(0.001)
+    # The estimate jumped back from -400 N 4 ms ago: the loop holds until it has been quiet
+    # for jump_settle_s = 0.2 s (code 4), then it re-engages from the measured pose and runs
+    # (2; no ramp phase: the re-engage replays the configured start-up ramp, 0 s here).
+    for _ in range(300):
+        cycle(-30.0)
     phases = [s[13] for s in states[6:]]
-    assert phases[-1] == 2.0
-    assert list(dict.fromkeys(phases)) in ([4.0, 2.0], [2.0])
+    assert list(dict.fromkeys(phases)) == [4.0, 2.0]
+    assert phases.index(2.0) == 200 - 4  # 0.2 s after the jump back (cycle 2 = states[6] - 4)
     from dobhsmic.core.supervisor import REASON_CODES
     assert {s[14] for s in states[6:] if s[13] == 4.0} == {REASON_CODES['estimate_jump']}
 

@@ -135,6 +135,7 @@ class HsmicControllerNode(Node):
             checks=settings.inputs.check_config(settings.dt_s,
                                                 settings.supervision.reengage_after_s),
             effort_limit_nm=self.dynamics.effort_limit_nm)
+        self.arrival_clock = time.monotonic  # wall clock of the input arrivals
         self.wrench_timeline = SampleTimeline(settings.inputs.check_config(
             settings.dt_s, settings.supervision.wrench_gap_s))
         self.pipeline: ForceControlPipeline | None = None
@@ -238,7 +239,7 @@ class HsmicControllerNode(Node):
         if not math.isfinite(sum(values)) and not all(map(math.isfinite, values)):
             self._reject_wrench('expected finite values, got NaN or Inf')
             return
-        verdict = self.wrench_timeline.classify(stamp, time.monotonic())
+        verdict = self.wrench_timeline.classify(stamp, self.arrival_clock())
         if verdict.future:
             self._reject_wrench(f'stamped in the future: {verdict.future_detail}')
         if not verdict.accepted and verdict.reason not in ('duplicate', 'suspect'):
