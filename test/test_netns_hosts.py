@@ -185,7 +185,7 @@ def test_realtime_across_hosts_stays_within_the_force_limit(
     assert len(fz) > 1000
     assert np.abs(fz).max() <= FORCE_LIMIT_N  # never past the force limit
     # The force loop engaged across the link (ramp or active: holds stop the start-up clock,
-    # so on a loaded machine the 4 s ramp may not be over within the 9 s run).
+    # so on a loaded machine the ramp may not be over within the 5 s run).
     assert ((phase == 1) | (phase == 2)).any()
     # Holds are told, in the log and in ~/state (phase 4), never one without the other.
     assert bool(holds) == bool((phase == 4).any())
