@@ -165,7 +165,8 @@ def test_controller_settings_from_flat_dotted_parameters() -> None:
 @pytest.mark.parametrize(('params', 'message'), [
     ({'controller_type': 'pid'}, "controller_type: expected one of \\['none', 'hsmic'"),
     ({'dt_s': 0.0}, 'dt_s: expected a number > 0'),
-    ({'desired_force_n': -500.0}, 'desired_force_n: expected -200 <= value <= 200'),
+    ({'desired_force_n': -500.0}, 'desired_force_n: expected -200 <= value <= 0 N'),
+    ({'desired_force_n': 20.0}, 'desired_force_n: expected -200 <= value <= 0 N'),
     ({'startup.ramp': 1.0}, 'startup.ramp: expected one of engage_delay_s, ramp_s'),
     ({'gain': 'paper'}, 'gain: expected one of joint_names'),
     ({'gain_set': 3}, 'gain_set: expected a string'),

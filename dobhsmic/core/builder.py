@@ -301,9 +301,9 @@ class ControllerSettings:
         require(len(self.q_start) in (0, len(self.joint_names)) or bool(self.arm), ConfigError,
                 f'q_start: expected {len(self.joint_names)} values or none, got '
                 f'{len(self.q_start)}')
-        require(abs(self.desired_force_n) <= DESIRED_FORCE_LIMIT_N, ConfigError,
-                f'desired_force_n: expected -{DESIRED_FORCE_LIMIT_N:g} <= value <= '
-                f'{DESIRED_FORCE_LIMIT_N:g} N, got {self.desired_force_n}')
+        require(-DESIRED_FORCE_LIMIT_N <= self.desired_force_n <= 0.0, ConfigError,
+                f'desired_force_n: expected -{DESIRED_FORCE_LIMIT_N:g} <= value <= 0 N '
+                f'(pressing; a contact cannot pull), got {self.desired_force_n}')
 
     def gain_set_with_overrides(self) -> GainSet:
         """The named gain set (loaded once per file version) with ``gains`` applied."""

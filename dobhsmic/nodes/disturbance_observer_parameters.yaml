@@ -45,7 +45,8 @@ disturbance_observer:
   dt_s:
     type: double
     unit: s
-    description: sample period of the joint states
+    description: sample period of the joint states (set at start-up)
+    read_only: true
     validation: {gt<>: 0.0}
   friction:
     viscous_nm_s_rad:

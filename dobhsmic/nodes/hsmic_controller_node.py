@@ -196,8 +196,8 @@ class HsmicControllerNode(Node):
         if changed <= RUNTIME_PARAMS:
             if self.pipeline is not None and 'desired_force_n' in changed:
                 self.pipeline.set_desired_wrench(cfg.controller.desired_wrench_tool0)
-            self.get_logger().info(f'parameters {sorted(changed)} changed: desired fz '
-                                   f'{cfg.controller.desired_force_n} N')
+            values = ', '.join(f'{n} = {cfg.values[n]}' for n in sorted(changed))
+            self.get_logger().info(f'parameters changed: {values}')
             return
         # Gains, limits or trajectory: rebuild the pipeline from the current command.
         if self.pipeline is not None:

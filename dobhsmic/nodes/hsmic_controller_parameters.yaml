@@ -104,12 +104,14 @@ hsmic_controller:
   desired_force_n:
     type: double
     unit: N
-    description: desired tool0 fz on the robot (pressing < 0); settable at run time
-    validation: {bounds<>: [-200.0, 200.0]}
+    description: desired tool0 fz on the robot (pressing < 0; a pulling force > 0 is rejected,
+      a contact with a workpiece cannot pull); settable at run time
+    validation: {bounds<>: [-200.0, 0.0]}
   dt_s:
     type: double
     unit: s
-    description: control cycle
+    description: control cycle (set at start-up)
+    read_only: true
     validation: {gt<>: 0.0}
   force_dims_feedforward:
     type: bool
