@@ -4,6 +4,7 @@ Usage on a Jazzy install (``colcon build`` then ``source install/setup.bash``)::
 
     ros2 launch dobhsmic sim.launch.py
     ros2 launch dobhsmic sim.launch.py mode:=realtime scenario:=exp3 wrench_source:=sensor
+    ros2 launch dobhsmic sim.launch.py managed:=true
 
 Each node loads ``config/<node>.yaml`` from the package share directory, as ``dobhsmic run``
 does. The controller runs on the bridge's ``/clock`` (``use_sim_time``: its input-age checks
@@ -12,6 +13,12 @@ joint state's stamp, so neither needs ``/clock`` (as ``dobhsmic run``). In locks
 controller matches the observer wrench to the joint state of the same stamp. With
 ``wrench_source:=sensor`` the controller subscribes ``/ft_sensor/wrench`` and transforms it to
 ``tool0`` by eq. 12 (experiment 2); its ``wrench_topic`` parameter overrides the topic.
+
+With ``managed:=true`` the observer and the controller start as lifecycle nodes
+(``--managed``, :mod:`dobhsmic.nodes.lifecycle`); launch configures each and activates it once
+it is inactive (``ros2 lifecycle get /hsmic_controller`` shows the state; ``ros2 lifecycle set
+/hsmic_controller deactivate`` holds the arm, ``activate`` resumes). On Ctrl-C each runs its
+shutdown transition.
 
 Each node gets ``DOBHSMIC_PARENT_PID`` (this launch process): it stops with SIGTERM from the
 kernel when ``ros2 launch`` dies. (``ros2 launch`` answers SIGTERM by exiting at once and
@@ -38,7 +45,6 @@ def generate_launch_description() -> Any:
     """Return the LaunchDescription of the three nodes."""
     from ament_index_python.packages import get_package_share_directory
     from launch.actions import DeclareLaunchArgument
-    from launch.conditions import IfCondition
     from launch.substitutions import LaunchConfiguration, PythonExpression
     from launch_ros.actions import Node
 
@@ -63,16 +69,53 @@ def generate_launch_description() -> Any:
                               description='controller force input: observer or sensor'),
         DeclareLaunchArgument('start_observer', default_value='true',
                               description='start the disturbance_observer node'),
+        DeclareLaunchArgument('managed', default_value='false',
+                              description='observer and controller as lifecycle nodes, '
+                              'configured and activated by launch'),
         Node(package=PACKAGE, executable='servo_bridge', name='servo_bridge',
              output='screen', emulate_tty=True, additional_env=env,
              parameters=[config['servo_bridge'],
                          {'mode': mode, 'scenario': LaunchConfiguration('scenario')}]),
-        Node(package=PACKAGE, executable='disturbance_observer', name='disturbance_observer',
-             output='screen', emulate_tty=True, additional_env=env,
-             condition=IfCondition(LaunchConfiguration('start_observer')),
-             parameters=[config['disturbance_observer']]),
-        Node(package=PACKAGE, executable='hsmic_controller', name='hsmic_controller',
-             output='screen', emulate_tty=True, additional_env=env,
-             parameters=[config['hsmic_controller'], sim_time,
-                         {'input_sync': input_sync, 'wrench_source': wrench_source}]),
+        *_managed_or_not(executable='disturbance_observer', env=env,
+                         condition=LaunchConfiguration('start_observer'),
+                         parameters=[config['disturbance_observer']]),
+        *_managed_or_not(executable='hsmic_controller', env=env, condition=None,
+                         parameters=[config['hsmic_controller'], sim_time,
+                                     {'input_sync': input_sync,
+                                      'wrench_source': wrench_source}]),
     ])
+
+
+def _managed_or_not(*, executable: str, env: dict[str, str], condition: Any,
+                    parameters: list[Any]) -> list[Any]:
+    """The node twice: plain unless ``managed``, lifecycle (driven to active) if it is."""
+    from launch.actions import EmitEvent, RegisterEventHandler
+    from launch.conditions import IfCondition
+    from launch.events import matches_action
+    from launch.substitutions import LaunchConfiguration, PythonExpression
+    from launch_ros.actions import LifecycleNode, Node
+    from launch_ros.event_handlers import OnStateTransition
+    from launch_ros.events.lifecycle import ChangeState
+    from lifecycle_msgs.msg import Transition
+
+    managed = LaunchConfiguration('managed')
+    start = 'true' if condition is None else condition
+    yes = ".lower() in ('true', '1')"
+    plain_if = PythonExpression(["'", start, "'", yes, " and not '", managed, "'", yes])
+    managed_if = PythonExpression(["'", start, "'", yes, " and '", managed, "'", yes])
+    common = {'package': PACKAGE, 'executable': executable, 'name': executable,
+              'output': 'screen', 'emulate_tty': True, 'additional_env': env,
+              'parameters': parameters}
+    plain = Node(condition=IfCondition(plain_if), **common)
+    node = LifecycleNode(namespace='', arguments=['--managed'],
+                         condition=IfCondition(managed_if), **common)
+
+    def change(transition: int) -> Any:
+        return EmitEvent(event=ChangeState(lifecycle_node_matcher=matches_action(node),
+                                           transition_id=transition),
+                         condition=IfCondition(managed_if))
+
+    activate = RegisterEventHandler(OnStateTransition(
+        target_lifecycle_node=node, start_state='configuring', goal_state='inactive',
+        entities=[change(Transition.TRANSITION_ACTIVATE)]), condition=IfCondition(managed_if))
+    return [plain, node, activate, change(Transition.TRANSITION_CONFIGURE)]

@@ -348,7 +348,8 @@ class ForceControlPipeline:
     def _hold(self, t: float, reason: str, detail: str,
               flags: set[str] | None = None) -> PipelineOutput:
         self.clock.hold(t)
-        mode = Mode.DISABLED if reason == 'disabled' else Mode.HOLD
+        # ~/enable false, or a managed node deactivated: the operator's choice, not a fault.
+        mode = Mode.DISABLED if reason in ('disabled', 'inactive') else Mode.HOLD
         return self._held(t, mode, reason, detail, flags or set(), None, 'skipped')
 
     def _held(self, t: float, mode: Mode, reason: str, detail: str, flags: set[str],

@@ -33,7 +33,7 @@ class Mode(StrEnum):
     ACTIVE = 'active'
     BACKOFF = 'backoff'      # force limit latched: retracting, then holding
     HOLD = 'hold'            # last command held (reason says why)
-    DISABLED = 'disabled'    # ~/enable false: last command held
+    DISABLED = 'disabled'    # ~/enable false or lifecycle inactive: last command held
     IK_FAILED = 'ik_failed'  # IK did not converge: last command held
 
 
@@ -44,7 +44,7 @@ PHASE_CODES: dict[str, int] = {'none': -1, 'waiting': 0, 'ramp': 1, 'active': 2,
 REASONS: tuple[str, ...] = (
     '', 'disabled', 'joint_state_stale', 'wrench_stale', 'no_wrench', 'wrench_restart',
     'estimate_jump', 'sample_gap', 'nonfinite_input', 'force_limit', 'ik_failed',
-    'reengage', 'continue', 'reset', 'startup')
+    'reengage', 'continue', 'reset', 'startup', 'inactive')
 REASON_CODES: dict[str, int] = {name: i for i, name in enumerate(REASONS)}
 """``~/state`` reason codes (index in :data:`REASONS`)."""
 

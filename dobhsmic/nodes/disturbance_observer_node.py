@@ -48,6 +48,9 @@ only the newest, best effort (real time: a late cycle leaves no backlog).
 
 ``/diagnostics`` (diagnostic_msgs/DiagnosticArray, 1 Hz): sample rate, last input age,
 dropped samples per reason, missed samples, gaps, restarts.
+
+Managed (``--managed``): a ROS 2 lifecycle node (:mod:`dobhsmic.nodes.lifecycle`); it
+estimates only while active.
 """
 
 from __future__ import annotations
@@ -77,7 +80,6 @@ from dobhsmic.nodes.common import (
 from dobhsmic.nodes.diagnostics import OK, WARN, NodeDiagnostics, RateMeter
 from dobhsmic.nodes.parameter_table import ParameterTable
 from dobhsmic.nodes.parameters import load_schema, settings_values
-from dobhsmic.nodes.process import run_node
 
 NODE_NAME = 'disturbance_observer'
 SENSOR_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
@@ -120,11 +122,24 @@ def build_config(values: dict[str, Any], n_joints: int | None = None) -> Observe
 class DisturbanceObserverNode(Node):
     """rclpy adapter around :class:`dobhsmic.core.observer.MomentumObserver`."""
 
-    def __init__(self, **kwargs: Any) -> None:
+    def __init__(self, *, managed: bool = False, **kwargs: Any) -> None:
+        """Declare the parameters; unless ``managed``, configure and start estimating.
+
+        A managed node (:mod:`dobhsmic.nodes.lifecycle`) waits for its configure and
+        activate transitions.
+        """
         super().__init__(NODE_NAME, **kwargs)
         self._n_joints: int | None = None
-        self.params = ParameterTable(self, SCHEMA, self._build_config, self._on_config)
-        cfg = self.params.config
+        self.active = not managed
+        self.params = ParameterTable(self, SCHEMA, self._build_config, self._on_config,
+                                     deferred=managed)
+        if not managed:
+            self.configure()
+
+    def configure(self) -> None:
+        """Check the parameters, load the model and create the topics and services."""
+        self._n_joints = None
+        cfg = self.params.check()
         settings = cfg.settings
         description, source = self._description(settings)
         self.dynamics = build_dynamics(settings, description)
@@ -197,6 +212,8 @@ class DisturbanceObserverNode(Node):
         return response
 
     def _on_joint_state(self, msg: JointState) -> None:
+        if not self.active:
+            return  # inactive (lifecycle): no estimate; the gap restarts the observer warm
         sample, reason = self.filter.classify(msg)
         if sample is None:
             self.filter.reject(msg, reason)  # counts and logs the drop
@@ -260,8 +277,9 @@ class DisturbanceObserverNode(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    """Entry point of the ``disturbance_observer`` executable."""
-    return run_node(DisturbanceObserverNode, args, logger_name=NODE_NAME)
+    """Entry point of the ``disturbance_observer`` executable (``--managed``: a lifecycle node)."""
+    from dobhsmic.nodes import lifecycle
+    return lifecycle.main(DisturbanceObserverNode, NODE_NAME, args)
 
 
 if __name__ == '__main__':

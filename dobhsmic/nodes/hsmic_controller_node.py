@@ -48,6 +48,9 @@ The planned trajectory: a straight line from the tool0 pose at the first accepte
 Parameters: ``dobhsmic/nodes/hsmic_controller_parameters.yaml`` (names, types, defaults,
 units, constraints; the README's table is generated from it); the pipeline is built by
 :func:`dobhsmic.core.builder.build_pipeline` from them.
+
+Managed (``--managed``): a ROS 2 lifecycle node (:mod:`dobhsmic.nodes.lifecycle`); it
+commands only while active and holds while inactive (``~/state`` reason ``inactive``).
 """
 
 from __future__ import annotations
@@ -84,7 +87,6 @@ from dobhsmic.nodes.common import (
 from dobhsmic.nodes.controller_diagnostics import ControllerDiagnostics
 from dobhsmic.nodes.parameter_table import ParameterTable
 from dobhsmic.nodes.parameters import load_schema, settings_values
-from dobhsmic.nodes.process import run_node
 
 Array = NDArray[np.float64]
 NODE_NAME = 'hsmic_controller'
@@ -123,10 +125,21 @@ def _build(values: dict[str, Any]) -> ControllerNodeConfig:
 class HsmicControllerNode(Node):
     """rclpy adapter around :class:`ForceControlPipeline`."""
 
-    def __init__(self, **kwargs: Any) -> None:
+    def __init__(self, *, managed: bool = False, **kwargs: Any) -> None:
+        """Declare the parameters; unless ``managed``, configure and start commanding.
+
+        A managed node (:mod:`dobhsmic.nodes.lifecycle`) waits for its configure and
+        activate transitions; while inactive it holds (``~/state`` reason ``inactive``).
+        """
         super().__init__(NODE_NAME, **kwargs)
-        self.params = ParameterTable(self, SCHEMA, _build, self._on_config)
-        cfg = self.params.config
+        self.active = not managed
+        self.params = ParameterTable(self, SCHEMA, _build, self._on_config, deferred=managed)
+        if not managed:
+            self.configure()
+
+    def configure(self) -> None:
+        """Check the parameters, load the model and create the topics and services."""
+        cfg = self.params.check()
         v = cfg.values
         self.dynamics = build_dynamics(cfg.settings, self._description(cfg.settings))
         settings = cfg.settings
@@ -262,6 +275,8 @@ class HsmicControllerNode(Node):
                                 throttle_duration_sec=THROTTLE_S)
 
     def _on_joint_state(self, msg: JointState) -> None:
+        if not self.active and self.pipeline is None:
+            return  # managed, never active yet: no command to hold (the drive holds)
         sample, reason = self.filter.classify(msg)
         if sample is None:
             self.filter.reject(msg, reason)  # count + throttled error
@@ -299,6 +314,8 @@ class HsmicControllerNode(Node):
 
     def _hold_reason(self, s: JointSample) -> tuple[str, str]:
         """Why this cycle must hold (``''`` if it need not) and the figures."""
+        if not self.active:
+            return 'inactive', 'lifecycle state inactive'
         if not self.enabled:
             return 'disabled', 'disabled through ~/enable'
         limit = self._max_age
@@ -397,8 +414,9 @@ class HsmicControllerNode(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    """Entry point of the ``hsmic_controller`` executable."""
-    return run_node(HsmicControllerNode, args, logger_name=NODE_NAME)
+    """Entry point of the ``hsmic_controller`` executable (``--managed``: a lifecycle node)."""
+    from dobhsmic.nodes import lifecycle
+    return lifecycle.main(HsmicControllerNode, NODE_NAME, args)
 
 
 if __name__ == '__main__':

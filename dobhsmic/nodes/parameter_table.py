@@ -15,6 +15,12 @@ each parameter is declared with dynamic typing, so such a value passes declarati
 given its static type with the value converted (``set_descriptor``); at run time a pre-set
 callback converts the same cases before rclpy's type check. ``ros2 param get`` therefore
 always shows the declared type.
+
+A managed (lifecycle) node declares its parameters at construction with ``deferred=True``:
+each value is still checked by the schema when it is set, the cross-field configuration is
+built by :meth:`ParameterTable.check` at the configure transition (and dropped again by
+:meth:`ParameterTable.defer` at cleanup), so a node can be given a whole new set of values
+while it is unconfigured.
 """
 
 from __future__ import annotations
@@ -32,7 +38,7 @@ from rcl_interfaces.msg import (
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from dobhsmic.core.errors import DobhsmicError
+from dobhsmic.core.errors import ConfigError, DobhsmicError
 from dobhsmic.nodes.parameters import ParameterSchema, ParameterSpec
 
 ConfigT = TypeVar('ConfigT')
@@ -91,11 +97,13 @@ class ParameterTable(Generic[ConfigT]):
         schema: Its parameter schema.
         build: Builds the typed configuration from all coerced values.
         on_change: Called with the new config and the names that changed at run time.
+        deferred: Build the configuration at :meth:`check`, not now (a managed node).
     """
 
     def __init__(self, node: Node, schema: ParameterSchema,
                  build: Callable[[dict[str, Any]], ConfigT],
-                 on_change: Callable[[ConfigT, set[str]], None] | None = None) -> None:
+                 on_change: Callable[[ConfigT, set[str]], None] | None = None, *,
+                 deferred: bool = False) -> None:
         self._node = node
         self.schema = schema
         self._specs = {s.name: s for s in schema}
@@ -117,7 +125,37 @@ class ParameterTable(Generic[ConfigT]):
             node.set_descriptor(spec.name, descriptor(spec),
                                 canonical.get_parameter_value())
         self._declaring = False
-        self.config: ConfigT = self._build(dict(self._values))
+        self.deferred = deferred
+        self._config: ConfigT | None = None if deferred else self._build(dict(self._values))
+
+    @property
+    def config(self) -> ConfigT:
+        """The typed configuration (raises ``ConfigError`` while deferred)."""
+        if self._config is None:
+            raise ConfigError('parameters: expected a configured node, got an unconfigured '
+                              'one (configure it first)')
+        return self._config
+
+    @config.setter
+    def config(self, value: ConfigT) -> None:
+        self._config = value
+
+    def check(self) -> ConfigT:
+        """Build the configuration from the current values; end the deferral.
+
+        Raises:
+            DobhsmicError, ValueError: When the values do not make a configuration (the
+                node stays unconfigured).
+        """
+        if self._config is None or self.deferred:
+            self._config = self._build(dict(self._values))
+            self.deferred = False
+        return self._config
+
+    def defer(self) -> None:
+        """Drop the configuration: later sets are checked by the schema only (cleanup)."""
+        self.deferred = True
+        self._config = None
 
     @property
     def values(self) -> dict[str, Any]:
@@ -150,7 +188,7 @@ class ParameterTable(Generic[ConfigT]):
             except ValueError as exc:
                 return SetParametersResult(successful=False, reason=str(exc))
             changed.add(p.name)
-        if not self._declaring and changed:
+        if not self._declaring and not self.deferred and changed:
             try:
                 config = self._build(dict(new_values))
             except (DobhsmicError, ValueError) as exc:

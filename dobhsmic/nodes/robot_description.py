@@ -37,21 +37,24 @@ LATCHED_QOS = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
 def wait_for_topic_description(node: Node, timeout_s: float, topic: str = TOPIC) -> str | None:
     """Wait up to ``timeout_s`` for the latched URDF on ``topic``; ``None`` if none came.
 
-    Spins ``node`` itself (call it before the node's executor runs).
+    A helper node in ``node``'s context is spun, never ``node`` itself: this works before
+    ``node`` has an executor and inside one of its callbacks (a lifecycle configure).
     """
     received: list[str] = []
-    sub = node.create_subscription(String, topic, lambda msg: received.append(msg.data),
-                                   LATCHED_QOS)
+    helper = Node(f'{node.get_name()}_description_wait', context=node.context,
+                  namespace=node.get_namespace(), start_parameter_services=False,
+                  enable_rosout=False)
+    helper.create_subscription(String, topic, lambda msg: received.append(msg.data),
+                               LATCHED_QOS)
     executor = SingleThreadedExecutor(context=node.context)
-    executor.add_node(node)
+    executor.add_node(helper)
     deadline = time.monotonic() + timeout_s
     try:
         while not received and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=min(0.05, max(deadline - time.monotonic(), 0.0)))
     finally:
-        executor.remove_node(node)
         executor.shutdown()
-        node.destroy_subscription(sub)
+        helper.destroy_node()
     return received[-1] if received else None
 
 

@@ -26,6 +26,12 @@ CPU affinity (``cpus`` / ``--cpus``): the lockstep ring is a serial chain (bridg
 on a shared machine it keeps the Python interpreters' caches warm and their wake-ups cheap
 (see ``benchmarks/ros_loop.py``). Default: no pinning.
 
+Managed nodes (``managed`` / ``--managed``): the observer and the controller start as
+lifecycle nodes (:mod:`dobhsmic.nodes.lifecycle`) and a thread of this process configures
+both, then activates the observer and the controller
+(:func:`dobhsmic.tools.lifecycle_manager.bring_up`); a refused transition is reported and
+ends the run like a dead node. Without it (the default) they run unmanaged.
+
 ``ROS_AUTOMATIC_DISCOVERY_RANGE`` defaults to ``LOCALHOST`` and ``ROS_DOMAIN_ID`` to a random
 domain in 1..101 when the user has not set them (printed, so another shell can join).
 
@@ -69,6 +75,8 @@ NODES: dict[str, tuple[str, str, str]] = {
                          'controller.yaml'),
 }
 MODES = ('lockstep', 'realtime')
+MANAGED_NODES = ('disturbance_observer', 'hsmic_controller')
+"""Nodes that run as lifecycle nodes with ``managed`` (in activation order)."""
 SIM_TIME_NODES = ('hsmic_controller',)
 """Nodes started with ``use_sim_time: true`` (see the module docstring)."""
 _AFFINITY_TRAMPOLINE = ('import os, sys; os.sched_setaffinity(0, {cpus}); '
@@ -167,6 +175,8 @@ class BringUp:
         env: Extra environment variables for the children.
         ros_args: ``{node: [extra --ros-args items]}`` (e.g. remaps ``-r a:=b``).
         cpus: CPU numbers every node process is confined to (None: no pinning).
+        managed: Start the observer and the controller as lifecycle nodes and drive them
+            to active (see the module docstring).
     """
 
     def __init__(self, *, mode: str = 'lockstep',
@@ -178,7 +188,7 @@ class BringUp:
                  log_filter: Callable[[str, str], bool] | None = None,
                  env: Mapping[str, str] | None = None,
                  ros_args: Mapping[str, Sequence[str]] | None = None,
-                 cpus: Sequence[int] | str | None = None) -> None:
+                 cpus: Sequence[int] | str | None = None, managed: bool = False) -> None:
         if mode not in MODES:
             raise ConfigError(f'mode: expected one of {list(MODES)}, got {mode!r}')
         unknown = sorted(set(nodes) - set(NODES))
@@ -194,6 +204,10 @@ class BringUp:
         self.extra_env = dict(env or {})
         self.ros_args = {k: list(v) for k, v in (ros_args or {}).items()}
         self.cpus = parse_cpus(cpus)
+        self.managed = managed
+        self.lifecycle_error: str | None = None
+        self._lifecycle_stop = threading.Event()
+        self._lifecycle_thread: threading.Thread | None = None
         self.processes: dict[str, subprocess.Popen[str]] = {}
         self.returncodes: dict[str, int | None] = {}
         self.lines: dict[str, list[str]] = {n: [] for n in self.nodes}
@@ -223,7 +237,8 @@ class BringUp:
         params_file = self.params_files.get(node, self.config_dir / default_file)
         if not params_file.is_file():
             raise ConfigError(f'{node}: expected a parameter file, got missing {params_file}')
-        argv = (resolve_command(exe, module)
+        flag = ['--managed'] if self.managed and node in MANAGED_NODES else []
+        argv = (resolve_command(exe, module) + flag
                 + ['--ros-args', '-r', f'__node:={node}', '--params-file', str(params_file),
                    '--params-file', str(overrides_file)] + self.ros_args.get(node, []))
         if self.cpus is not None:  # set the affinity, then exec the node (threads inherit it)
@@ -258,6 +273,23 @@ class BringUp:
             thread = threading.Thread(target=self._forward, args=(node, proc), daemon=True)
             thread.start()
             self._threads.append(thread)
+        if self.managed:
+            self._lifecycle_thread = threading.Thread(target=self._drive_lifecycle, daemon=True)
+            self._lifecycle_thread.start()
+
+    def _drive_lifecycle(self) -> None:
+        from dobhsmic.tools.lifecycle_manager import LifecycleError, bring_up
+
+        def log(line: str) -> None:
+            if self.output is not None:
+                print(f'[lifecycle] {line}', file=self.output, flush=True)
+
+        try:
+            bring_up([n for n in MANAGED_NODES if n in self.nodes],
+                     stop=self._lifecycle_stop, log=log)
+        except LifecycleError as exc:
+            self.lifecycle_error = str(exc)
+            log(f'error: {exc}')
 
     def _forward(self, node: str, proc: subprocess.Popen[str]) -> None:
         assert proc.stdout is not None  # noqa: S101 - set by Popen(stdout=PIPE)
@@ -307,6 +339,9 @@ class BringUp:
         """
         crashed_before = {n: rc for n, rc in self.poll().items() if rc not in (None, 0)}
         self._stopping = True
+        self._lifecycle_stop.set()
+        if self._lifecycle_thread is not None:
+            self._lifecycle_thread.join(5.0)
         for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
             alive = [p for p in self.processes.values() if p.poll() is None]
             if not alive:
@@ -371,6 +406,9 @@ def main(argv: list[str] | None = None) -> int:
                         metavar='NODE.PARAM:=VALUE', help='parameter override (repeatable)')
     parser.add_argument('--cpus', default=None, metavar='LIST',
                         help='confine the node processes to these CPUs, e.g. 1 or 0,1')
+    parser.add_argument('--managed', action='store_true',
+                        help='observer and controller as lifecycle nodes, configured and '
+                        'activated by this command')
     args = parser.parse_args(sys.argv[1:] if argv is None else argv)
     try:
         overrides = _parse_set(args.params)
@@ -379,7 +417,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.duration is not None:
             overrides.setdefault('servo_bridge', {})['duration_s'] = args.duration
         up = BringUp(mode=args.mode, overrides=overrides, config_dir=args.config,
-                     cpus=args.cpus)
+                     cpus=args.cpus, managed=args.managed)
     except ConfigError as exc:
         print(f'dobhsmic run: error: {exc}', file=sys.stderr)
         return 2
@@ -387,13 +425,15 @@ def main(argv: list[str] | None = None) -> int:
         try:
             up.start()
             while not stop_event.is_set():
-                if any(rc is not None for rc in up.poll().values()):
-                    break  # the bridge finished its duration, or a node died
+                if any(rc is not None for rc in up.poll().values()) or up.lifecycle_error:
+                    break  # the bridge finished its duration, a node died or refused
                 stop_event.wait(0.1)
         finally:
             ended = {n: rc for n, rc in up.poll().items() if rc is not None}
             codes = up.stop()
     failed = run_failures(ended, codes)
+    if up.lifecycle_error:
+        failed.append(f'lifecycle: {up.lifecycle_error}')
     for line in failed:
         print(f'dobhsmic run: {line}', file=sys.stderr, flush=True)
     return 1 if failed else 0
