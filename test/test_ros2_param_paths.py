@@ -142,6 +142,20 @@ def test_a_valid_gain_vector_typed_as_integers_is_accepted(cli: Cli) -> None:
     assert not result.successful and 'expected 6' in result.reason
 
 
+def test_a_list_mixing_integers_and_decimals_is_accepted(cli: Cli) -> None:
+    """``ros2 param set NODE gains_per_s "[1, 10, 5, 0.5, 1, 0.01]"`` sends a string."""
+    name = 'gains_per_s' if cli.node.get_name() == 'disturbance_observer' else 'gains.m_d'
+    text = '[1, 10, 5, 0.5, 1, 0.01]'
+    assert get_parameter_value(string_value=text).type == ParameterType.PARAMETER_STRING
+    result = cli.set(name, text)
+    assert result.successful, result.reason
+    assert cli.get(name) == (ParameterType.PARAMETER_DOUBLE_ARRAY, [1.0, 10.0, 5.0, 0.5, 1.0,
+                                                                    0.01])
+    for bad in ('[1, 0.5, x]', 'fast'):  # still a string: refused with the type
+        result = cli.set(name, bad)
+        assert not result.successful and 'DOUBLE_ARRAY' in result.reason, result.reason
+
+
 def test_dt_s_is_read_only(cli: Cli) -> None:
     before = cli.get('dt_s')
     result = cli.set('dt_s', '1.0')

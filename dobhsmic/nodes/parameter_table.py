@@ -13,8 +13,9 @@ Types as rclpy delivers them: an integer given for a double (``-p desired_force_
 an empty array (``[]``, or what ``ros2 param dump`` writes for one) are accepted. At start-up
 each parameter is declared with dynamic typing, so such a value passes declaration, then
 given its static type with the value converted (``set_descriptor``); at run time a pre-set
-callback converts the same cases before rclpy's type check. ``ros2 param get`` therefore
-always shows the declared type.
+callback converts the same cases before rclpy's type check (and a list mixing integers and
+decimals, which ``ros2 param set`` sends as a string). ``ros2 param get`` therefore always
+shows the declared type.
 
 A managed (lifecycle) node declares its parameters at construction with ``deferred=True``:
 each value is still checked by the schema when it is set, the cross-field configuration is
@@ -82,6 +83,25 @@ def descriptor(spec: ParameterSpec, *, final: bool = True) -> ParameterDescripto
                                            to_value=int(2**62 if high is None else high),
                                            step=1)]
     return desc
+
+
+def _mixed_list(text: str) -> Any:
+    """``'[1, 0.5]'`` -> ``[1, 0.5]``: what ``ros2 param set`` sends for a mixed list.
+
+    ros2cli types a YAML list as an integer or double array only when all its items have
+    that type; ``[1, 10, 0.5]`` arrives as the string. Anything else stays the string (the
+    type check then gives the reason).
+    """
+    import yaml
+
+    try:
+        value = yaml.safe_load(text)
+    except yaml.YAMLError:
+        return text
+    if isinstance(value, list) and all(isinstance(v, (int, float)) and not isinstance(v, bool)
+                                       for v in value):
+        return value
+    return text
 
 
 class ParameterTable(Generic[ConfigT]):
@@ -168,9 +188,12 @@ class ParameterTable(Generic[ConfigT]):
         for p in params:
             spec = self._specs.get(p.name)
             if spec is not None and p.type_ != ROS_TYPES[spec.type]:
+                value = p.value
+                if spec.is_array and p.type_ == Parameter.Type.STRING:
+                    value = _mixed_list(value)
                 try:  # only the type: the on-set callback applies the rules with a reason
                     p = Parameter(p.name, ROS_TYPES[spec.type],
-                                  ros_value(spec, spec.convert(p.value)))
+                                  ros_value(spec, spec.convert(value)))
                 except ValueError:
                     pass  # no such form: rclpy's type check gives the reason
             out.append(p)
