@@ -16,11 +16,12 @@ from __future__ import annotations
 import argparse
 import json
 from pathlib import Path
+import signal
 import sys
 
 import yaml
 
-from sim_bridge.fault_campaign import FAULTS, CampaignSettings, markdown_table, run_campaign
+from sim_experiments.fault_campaign import FAULTS, CampaignSettings, markdown_table, run_campaign
 
 
 def _overrides(items: list[str]) -> dict[str, dict[str, object]]:
@@ -47,6 +48,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--logs', action='store_true')
     parser.add_argument('--verbose', action='store_true', help='forward node logs')
     args = parser.parse_args(argv)
+    # SIGTERM (timeout, kill) unwinds like Ctrl-C: the session stops its nodes and hogs.
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(128 + signal.SIGTERM))
     names = [n for n in args.faults.split(',') if n]
     by_name = {f.name: f for f in FAULTS}
     unknown = [n for n in names if n not in by_name]

@@ -85,6 +85,8 @@ LATEST_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
 
 SCHEMA = load_schema(Path(__file__).with_name(f'{NODE_NAME}_parameters.yaml'))
 STARTUP_REPORT_S = 5.0
+STOP_POLL_S = 0.05
+"""Lockstep: longest single wait for a command, so that a stop request is seen promptly, s."""
 """Lockstep start-up: log the wait for the first command this often, s."""
 
 
@@ -141,6 +143,7 @@ class ServoBridgeNode(Node):
         self.cycle = 0
         self.commands_received = 0
         self.commands_rejected = 0
+        self.commands_after_end = 0  # commands that arrived after duration_s: ignored
         self.timeouts = 0
         self.late_cycles = 0
         self.clamped_cycles = 0
@@ -192,7 +195,11 @@ class ServoBridgeNode(Node):
 
     def _on_command(self, msg: Float64MultiArray) -> None:
         if self.finished:
-            self._reject('the bridge has stopped (duration_s reached)')
+            # The controller answers the final state too: expected, not an error.
+            self.commands_after_end += 1
+            if self.commands_after_end == 1:
+                self.get_logger().info('a command arrived after the end of the run '
+                                       '(duration_s reached): ignored')
             return
         values = msg.data
         if len(values) != len(self.joint_names):
@@ -387,7 +394,9 @@ class ServoBridgeNode(Node):
             if not self._fresh_command:
                 wait_until = time.monotonic() + cfg['lockstep_timeout_s']
                 while ok() and not self._fresh_command:
-                    ex.spin_once(timeout_sec=cfg['lockstep_timeout_s'])
+                    # In slices: a stop request (SIGTERM/SIGINT) is seen within STOP_POLL_S,
+                    # not after the whole timeout (spin_once returns at the first callback).
+                    ex.spin_once(timeout_sec=min(cfg['lockstep_timeout_s'], STOP_POLL_S))
                     if not self._fresh_command and time.monotonic() > wait_until:
                         self.timeouts += 1
                         self.get_logger().warning(

@@ -112,3 +112,73 @@ def test_start_up_waits_until_the_matched_subscriptions_stop_changing(context: A
         assert ex.spins == 3 + 5
     finally:
         node.destroy_node()
+
+
+class _SilentController:
+    """``spin_once`` that answers cycle 0 only, then blocks for its whole timeout."""
+
+    def __init__(self, node: Any, clock: _Clock) -> None:
+        self.node, self.clock = node, clock
+        self.timeouts_s: list[float] = []
+
+    def spin_once(self, timeout_sec: float = 0.0) -> None:
+        self.timeouts_s.append(timeout_sec)
+        if len(self.timeouts_s) == 1:
+            msg = Float64MultiArray()
+            msg.data = [float(v) for v in self.node.command]
+            self.node._on_command(msg)
+            return
+        self.clock.now_s += timeout_sec  # nothing arrives: the wait lasts the timeout
+
+
+def test_lockstep_wait_for_a_command_sees_a_stop_request_promptly(context: Any,
+                                                                   clock: _Clock) -> None:
+    """SIGTERM while waiting for a command: the bridge stops within STOP_POLL_S of it.
+
+    Not after the remaining ``lockstep_timeout_s`` (10 s here).
+    """
+    from sim_bridge.servo_bridge_node import STOP_POLL_S
+
+    node = _bridge(context, lockstep_timeout_s=10.0, duration_s=1.0)
+    ex = _SilentController(node, clock)
+    stop_at_s = 0.2
+    try:
+        node._run_lockstep(ex, lambda: clock.now_s < stop_at_s)
+        assert clock.now_s <= stop_at_s + STOP_POLL_S + 1e-9
+        assert max(ex.timeouts_s[1:]) <= STOP_POLL_S
+        assert node.timeouts == 0  # stopping is not a lockstep timeout
+    finally:
+        node.destroy_node()
+
+
+def test_a_command_after_the_end_is_ignored_without_an_error(context: Any,
+                                                             clock: _Clock) -> None:
+    """The controller answers the final state too: counted apart, not a rejected command."""
+    node = _bridge(context)
+    stamps: list[int] = []
+    node.pub_js.publish = lambda m: stamps.append(0)  # type: ignore[method-assign]
+    errors: list[str] = []
+    logger = node.get_logger()
+    node.get_logger = lambda: _ErrorSpy(logger, errors)  # type: ignore[method-assign]
+    ex = _Executor(node, stamps, clock)
+    try:
+        node._run_lockstep(ex, lambda: True)
+        assert node.finished
+        ex.spin_once(0.01)  # the answer to the final state
+        assert node.commands_after_end == 1
+        assert node.commands_rejected == 0 and errors == []
+    finally:
+        node.destroy_node()
+
+
+class _ErrorSpy:
+    """A logger that records its error lines and forwards everything."""
+
+    def __init__(self, logger: Any, errors: list[str]) -> None:
+        self.logger, self.errors = logger, errors
+
+    def error(self, text: str, **kwargs: Any) -> None:
+        self.errors.append(text)
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.logger, name)

@@ -17,8 +17,9 @@ are ignored) and judges the message:
 - ``effort_limit``: an effort beyond the model's effort limit (URDF) times a small factor
   (:func:`dobhsmic.core.sample_timing.check_effort`).
 
-Each drop is counted per reason and logged (throttled) with "expected X, got Y"; an accepted
-sample carries its timing (``dt_s`` from the stamps, missed samples, gap).
+Each drop is counted per reason and logged (throttled per reason) with "expected X, got Y"
+(an error; a re-sent sample, :data:`RESEND_REASONS`, at debug level only);
+an accepted sample carries its timing (``dt_s`` from the stamps, missed samples, gap).
 """
 
 from __future__ import annotations
@@ -43,6 +44,9 @@ Array = NDArray[np.float64]
 THROTTLE_S = 1.0
 REJECT_REASONS = ('wrong_names', 'missing_joint', 'wrong_count', 'non_finite', 'out_of_order',
                   'duplicate', 'future_stamp', 'effort_limit')
+RESEND_REASONS = ('duplicate',)
+"""Drops that are re-sends, not faults (the same stamp as the last accepted sample, e.g. a
+driver's or a DDS start-up re-send): counted, logged at debug level only."""
 
 
 def stamp_to_ns(stamp: Any) -> int:
@@ -116,6 +120,7 @@ class JointStateFilter:
         self.rejected = RejectCounter()
         self.accepted = 0
         self._detail = ''
+        self._logged: dict[str, float] = {}  # reason -> wall time of its last log line
 
     @property
     def last_stamp_ns(self) -> int | None:
@@ -204,12 +209,20 @@ class JointStateFilter:
             self._count(reason, self._describe(msg, reason))
 
     def _count(self, reason: str, detail: str) -> None:
+        """Count a drop; log it, at most once per ``THROTTLE_S`` for each reason."""
         self.rejected.add(reason)
-        if self._logger is not None:
-            self._logger.error(
-                f'dropped joint state ({reason}): {detail}; '
-                f'{self.rejected.counts[reason]} dropped for this reason so far',
-                throttle_duration_sec=THROTTLE_S)
+        if self._logger is None:
+            return
+        now = self._clock()
+        if now - self._logged.get(reason, -math.inf) < THROTTLE_S:
+            return
+        self._logged[reason] = now
+        text = (f'dropped joint state ({reason}): {detail}; '
+                f'{self.rejected.counts[reason]} dropped for this reason so far')
+        if reason in RESEND_REASONS:
+            self._logger.debug(text)
+        else:
+            self._logger.error(text)
 
     def accept(self, msg: Any) -> JointSample | None:
         """Validate ``msg`` and return the sample, or None (the drop is counted and logged)."""

@@ -1,20 +1,31 @@
 """Fault campaigns in real-time mode: the cases of issue 10, run, judged and tabulated.
 
 A campaign runs exp3 (planar workpiece, ``sim_tuned``, -40 N by default) through the three
-nodes in real-time mode (:class:`sim_bridge.fault_session.FaultSession`), injects each fault
+nodes in real-time mode (:class:`sim_experiments.fault_session.FaultSession`), injects each fault
 of :data:`FAULTS` once the force loop is steady, and judges every case by the simulator's
 EXACT contact force (never by the estimate the controller uses):
 
 - ``max_dev_n``: max ``|Fz - F_d|`` from the fault's start to the end of its window
   (``recover_s`` after the fault ended); ``peak_n``: max ``|Fz|`` there (the force limit);
-- ``back_s``: time from the fault's end until ``Fz`` is within ``F_d +- band_n`` and stays
-  there to the end of the window (at least ``in_band_s``), None when it never is;
+- ``back_s``: time from the fault's end to the start of the first ``band_window_s`` slice
+  whose median ``|Fz - F_d|`` is at most ``band_n`` (None: never in the window);
+  ``drift_after_n``: the largest slice median from then to the end of the window (a second
+  excursion, e.g. a catch-up jump or lost contact, shows here); ``max_dev_after_n``: the
+  largest ``|Fz - F_d|`` from then on (spikes of a few cycles included); ``worst_slice_n``:
+  the largest slice median after the fault's end (of the no-fault window: over all of it).
+  Slice medians,
+  because a real-time loop on a shared machine adds short spikes (a node suspended for a
+  few cycles): the median says whether the force is regulated in the band, the spikes are
+  reported apart;
 - ``moving``: the held joint command moved in the window's last second (the largest joint
   speed of the command, ``cmd_speed_rad_s``, beside it);
 - ``late_fraction``: late cycles / cycles of the bridge over the window (its 1 kHz clock);
-  ``stale_fraction``: cycles stepped without a new command;
-- ``phases`` seen on ``~/state`` in the window and the ``final_phase``; the controller's
-  log lines of the window.
+  ``stale_fraction``: cycles stepped without a new command; ``lost_fraction``: wall time
+  the simulation lost against the wall clock (the bridge resynchronises after a stall of
+  more than 0.1 s and counts it as one late cycle: this is where such stalls show);
+- ``phases`` seen on ``~/state`` in the window, those of its last second (``last_phases``)
+  and the ``final_phase``; the nodes' log lines of the window; the change of every numeric
+  ``/diagnostics`` value over it (``counters``).
 
 ``isolated=True`` runs each fault in a fresh bring-up (the figures of one fault cannot depend
 on another); otherwise the faults follow each other in one run, each once the previous
@@ -31,7 +42,7 @@ from typing import Any, TextIO
 
 import numpy as np
 
-from sim_bridge.fault_session import CONTROLLER, Fault, FaultSession, Injection, Recording
+from sim_experiments.fault_session import CONTROLLER, Fault, FaultSession, Injection, Recording
 
 FAULTS: tuple[Fault, ...] = (
     Fault('hold_0.2s', 'hold', 0.2),
@@ -43,6 +54,7 @@ FAULTS: tuple[Fault, ...] = (
     Fault('future_stamp_1s', 'joint_state', arg='future_stamp'),
     Fault('effort_1e4Nm', 'joint_state', arg='huge_effort'),
     Fault('missed_sample', 'joint_state', arg='drop'),
+    Fault('controller_stall_0.5s', 'stall', 0.5, target=CONTROLLER),
 )
 """The cases of issue 10, in campaign order."""
 PHASE_NAMES = {-1: 'none', 0: 'waiting', 1: 'ramp', 2: 'active', 3: 'backoff', 4: 'hold',
@@ -57,10 +69,11 @@ class CampaignSettings:
         desired_force_n: F_d along tool0 Z, N (pressing < 0).
         gain_set: Controller gain set.
         band_n: Half width of the force band, N.
+        band_window_s: Slice over which the median deviation is judged (module docstring), s.
+        stay_n: Reported beside ``drift_after_n`` (its bound in the tests), N.
         first_fault_s: Simulation time of the first fault (the loop is steady then), s.
         baseline_start_s: Start of the no-fault window (ends at the first fault), s.
         recover_s: Window after a fault's end in which it is judged, s.
-        in_band_s: Minimum in-band time at the end of a window to count as back, s.
         length_m: Planned path length along base X, m.
         speed_m_s: Planned cruise speed, m/s.
         force_limit_n: The controller's force limit, N.
@@ -73,10 +86,11 @@ class CampaignSettings:
     desired_force_n: float = -40.0
     gain_set: str = 'sim_tuned'
     band_n: float = 3.0
+    band_window_s: float = 0.25
+    stay_n: float = 6.0
     first_fault_s: float = 8.0
     baseline_start_s: float = 6.5
     recover_s: float = 5.0
-    in_band_s: float = 1.0
     length_m: float = 0.2
     speed_m_s: float = 0.004
     force_limit_n: float = 150.0
@@ -116,45 +130,66 @@ class CaseResult:
     phases: list[str]
     final_phase: str
     logs: list[str]
+    counters: dict[str, float] = field(default_factory=dict)
+    last_phases: list[str] = field(default_factory=list)
+    lost_fraction: float = math.nan
+    max_dev_after_n: float = math.nan
+    drift_after_n: float = math.nan
+    worst_slice_n: float = math.nan
 
     def row(self) -> str:
         """A markdown table row (see :func:`markdown_table`)."""
-        back = 'never' if self.back_s is None else f'{self.back_s:.2f} s'
+        back = ('never' if self.back_s is None
+                else f'{self.back_s:.2f} s (then slices <= {self.drift_after_n:.1f} N, '
+                f'spikes {self.max_dev_after_n:.1f} N)')
         return (f'| {self.name} | {self.max_dev_n:.1f} | {self.peak_n:.1f} | {back} | '
                 f'{"yes" if self.moving else "NO"} | {100 * self.late_fraction:.1f} % | '
-                f'{100 * self.stale_fraction:.1f} % | {",".join(self.phases)} -> '
-                f'{self.final_phase} |')
+                f'{100 * self.lost_fraction:.1f} % | {100 * self.stale_fraction:.1f} % | '
+                f'{",".join(self.phases)} -> {self.final_phase} |')
 
 
 def _window(t: np.ndarray, t0: float, t1: float) -> np.ndarray:
     return (t >= t0) & (t <= t1)
 
 
-def back_in_band(t: np.ndarray, dev: np.ndarray, t_from: float, t_to: float,
-                 band_n: float, min_s: float) -> float | None:
-    """Time after ``t_from`` from which ``dev <= band_n`` holds until ``t_to``, s.
+def slice_medians(t: np.ndarray, dev: np.ndarray, t_from: float, t_to: float,
+                  slice_s: float) -> list[tuple[float, float]]:
+    """``(start, median of dev)`` of the slices of ``slice_s`` that cut ``[t_from, t_to)``.
 
     Args:
         t: Sample times, s (sorted).
         dev: ``|Fz - F_d|`` per sample, N.
-        t_from: Start of the search (the fault's end), s.
-        t_to: End of the window, s.
+        t_from: Start of the first slice, s.
+        t_to: End of the last one (a last partial slice shorter than half a slice is
+            left out), s.
+        slice_s: Slice length, s.
+    """
+    out = []
+    for start in np.arange(t_from, t_to - 0.5 * slice_s, slice_s):
+        sel = (t >= start) & (t < min(start + slice_s, t_to))
+        if sel.any():
+            out.append((float(start), float(np.median(dev[sel]))))
+    return out
+
+
+def back_in_band(slices: list[tuple[float, float]], t_from: float,
+                 band_n: float) -> tuple[float | None, float]:
+    """When the force is back in the band, and the worst slice from then on.
+
+    Args:
+        slices: :func:`slice_medians` from the fault's end.
+        t_from: The fault's end, s.
         band_n: Band half width, N.
-        min_s: The in-band stretch must last at least this long, s.
 
     Returns:
-        The delay, or None when the force is not back for ``min_s`` before ``t_to``.
+        ``(back_s, drift_after_n)``: the delay from ``t_from`` to the first slice whose
+        median is within ``band_n`` (None when none is) and the largest median from that
+        slice on (NaN when none).
     """
-    sel = _window(t, t_from, t_to)
-    ts, ds = t[sel], dev[sel]
-    if ts.size == 0:
-        return None
-    outside = np.flatnonzero(ds > band_n)
-    first_in = ts[0] if outside.size == 0 else (
-        ts[outside[-1] + 1] if outside[-1] + 1 < ts.size else math.inf)
-    if t_to - first_in < min_s:
-        return None
-    return float(first_in - t_from)
+    for i, (start, median) in enumerate(slices):
+        if median <= band_n:
+            return start - t_from, max(m for _, m in slices[i:])
+    return None, math.nan
 
 
 def judge(name: str, rec: Recording, data: dict[str, np.ndarray], t0: float, t_end: float,
@@ -170,6 +205,8 @@ def judge(name: str, rec: Recording, data: dict[str, np.ndarray], t0: float, t_e
     probe = data['probe']
     psel = probe[_window(probe[:, 1], t0, t1)] if len(probe) else probe
     cycles = psel[-1, 2] - psel[0, 2] if len(psel) > 1 else 0.0
+    wall = psel[-1, 0] - psel[0, 0] if len(psel) > 1 else 0.0
+    lost = 1.0 - (psel[-1, 1] - psel[0, 1]) / wall if wall > 0 else math.nan
     late = (psel[-1, 3] - psel[0, 3]) / cycles if cycles > 0 else math.nan
     stale = (psel[-1, 5] - psel[0, 5]) / cycles if cycles > 0 else math.nan
     last = probe[_window(probe[:, 1], t1 - 1.0, t1)] if len(probe) else probe
@@ -181,15 +218,47 @@ def judge(name: str, rec: Recording, data: dict[str, np.ndarray], t0: float, t_e
     codes = data['state_phase'][ssel]
     phases = [PHASE_NAMES.get(int(c), str(int(c))) for c in sorted(set(codes.tolist()))]
     final = PHASE_NAMES.get(int(codes[-1]), '?') if codes.size else 'no state'
+    tail = data['state_phase'][_window(data['state_t'], t1 - 1.0, t1)]
+    last_phases = [PHASE_NAMES.get(int(c), str(int(c))) for c in sorted(set(tail.tolist()))]
     w0, w1 = _wall_of(rec, t0), _wall_of(rec, t1)
     logs = [f'[{node}] {line}' for wall, node, line in rec.logs if w0 <= wall <= w1]
+    counters = counter_changes(rec, w0, w1)
+    slices = slice_medians(t, dev, t_end, t1, settings.band_window_s)
+    back, drift = back_in_band(slices, t_end, settings.band_n)
+    asel = _window(t, t_end + back, t1) if back is not None else np.zeros(0, dtype=bool)
+    after = float(dev[asel].max()) if asel.any() else math.nan
     return CaseResult(
         name=name, sim_start_s=t0, sim_end_s=t_end, window_end_s=t1,
         max_dev_n=float(dev[sel].max()) if sel.any() else math.nan,
         peak_n=float(np.abs(fz[sel]).max()) if sel.any() else math.nan,
-        back_s=back_in_band(t, dev, t_end, t1, settings.band_n, settings.in_band_s),
+        back_s=back, max_dev_after_n=after, drift_after_n=drift,
+        worst_slice_n=max((m for _, m in slices), default=math.nan),
         moving=speed > 1e-3, cmd_speed_rad_s=speed, late_fraction=float(late),
-        stale_fraction=float(stale), phases=phases, final_phase=final, logs=logs)
+        stale_fraction=float(stale), phases=phases, final_phase=final, logs=logs,
+        counters=counters, last_phases=last_phases, lost_fraction=max(float(lost), 0.0))
+
+
+def counter_changes(rec: Recording, w0: float, w1: float) -> dict[str, float]:
+    """Change of every numeric ``/diagnostics`` value over ``[w0, w1]`` (wall times).
+
+    Keys are ``'<status name>/<key>'``; the last status received before ``w0`` (or the first
+    after it) is the start, the last one up to ``w1`` the end.
+    """
+    first: dict[str, float] = {}
+    last: dict[str, float] = {}
+    for wall, name, _, _, values in list(rec.diagnostics):
+        if wall > w1:
+            break
+        for key, text in values.items():
+            try:
+                value = float(text)
+            except ValueError:
+                continue
+            full = f'{name}/{key}'
+            if wall <= w0 or full not in first:
+                first[full] = value
+            last[full] = value
+    return {k: last[k] - first[k] for k in last if k in first}
 
 
 def _wall_of(rec: Recording, t_sim: float) -> float:
@@ -227,8 +296,8 @@ def markdown_table(result: CampaignResult) -> str:
     lines = [f'F_d {s.desired_force_n} N, gain set {s.gain_set}, band +-{s.band_n} N, '
              f'{s.cpu_hogs} CPU hogs, {sched}, load average {load} (start, end)',
              '', '| case | max \\|Fz - F_d\\| N | max \\|Fz\\| N | back in band | commands '
-             'moving | late cycles | cycles w/o new command | state |',
-             '|---|---|---|---|---|---|---|---|']
+             'moving | late cycles | wall time lost | cycles w/o new command | state |',
+             '|---|---|---|---|---|---|---|---|---|']
     lines += [c.row() for c in result.baseline + result.cases]
     return '\n'.join(lines) + '\n'
 

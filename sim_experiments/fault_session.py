@@ -2,7 +2,7 @@
 
 :class:`FaultSession` starts the three nodes in **real-time** mode (the bridge wall-clock
 paced, like a hardware driver; the controller on the latest inputs), the bridge being
-:class:`sim_bridge.fault_bridge.FaultInjectingBridge`, plus ``cpu_hogs`` CPU-bound processes
+:class:`sim_experiments.fault_bridge.FaultInjectingBridge`, plus ``cpu_hogs`` CPU-bound processes
 beside them if asked. In its own process it records, without any 1 kHz subscription of its
 own except ``~/state``:
 
@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 import os
 from pathlib import Path
 import re
+import shutil
 import signal
 import subprocess
 import sys
@@ -36,10 +37,24 @@ import numpy as np
 
 from dobhsmic.tools.bringup import BringUp
 
-FAULT_BRIDGE_MODULE = 'sim_bridge.fault_bridge'
+FAULT_BRIDGE_MODULE = 'sim_experiments.fault_bridge'
 CONTROLLER = 'hsmic_controller'
 OBSERVER = 'disturbance_observer'
 HOG_CODE = 'while True:\n    pass\n'
+WRENCH_TOPIC = '/servo_bridge/inject/wrench_fz'
+JOINT_FAULT_TOPIC = '/servo_bridge/inject/joint_state_fault'
+
+
+def fifo_available(priority: int) -> bool:
+    """Whether processes can be started under ``SCHED_FIFO`` ``priority`` here (``chrt``)."""
+    if priority <= 0 or shutil.which('chrt') is None:
+        return False
+    try:
+        done = subprocess.run(['chrt', '-f', str(priority), 'true'], check=False,
+                              capture_output=True, timeout=10.0)
+    except (OSError, subprocess.TimeoutExpired):
+        return False
+    return done.returncode == 0
 
 
 @dataclass(frozen=True)
@@ -52,7 +67,7 @@ class Fault:
             then start it again), ``stall`` (SIGSTOP ``target`` for ``duration_s``, then
             SIGCONT), ``spoof_wrench`` (``value`` N published as the observer's fz, then
             ``~/reset`` after ``duration_s``), ``joint_state`` (one faulty sample ``arg`` of
-            :data:`sim_bridge.fault_bridge.JOINT_STATE_FAULTS`).
+            :data:`sim_experiments.fault_bridge.JOINT_STATE_FAULTS`).
         duration_s: Length of the fault, s.
         target: Node of ``restart`` / ``stall``.
         arg: Joint-state fault name.
@@ -97,6 +112,8 @@ class Recording:
             same clock in every process), so the mapping to simulation time does not depend
             on how late this process handled the probe.
         raw_states: ``(wall, serialized ~/state)``; :attr:`states` decodes them.
+        diagnostics: ``(wall, status name, level, message, {key: value})`` of
+            ``/diagnostics`` (receive time).
         logs: ``(wall, node, line)``.
     """
 
@@ -104,6 +121,7 @@ class Recording:
     probes: list[tuple[float, ...]] = field(default_factory=list)
     raw_states: list[tuple[float, bytes]] = field(default_factory=list)
     logs: list[tuple[float, str, str]] = field(default_factory=list)
+    diagnostics: list[tuple[float, str, int, str, dict[str, str]]] = field(default_factory=list)
 
     @property
     def states(self) -> list[tuple[float, float, float, float, float]]:
@@ -228,6 +246,7 @@ class FaultSession:
         self._thread: threading.Thread | None = None
         self._running = False
         self._clients: dict[str, Any] = {}
+        self._publishers: dict[str, Any] = {}
 
     # ------------------------------------------------------------------ life cycle
 
@@ -268,11 +287,33 @@ class FaultSession:
         # state costs the machine it measures as little as possible; decoded in arrays().
         self._node.create_subscription(Float64MultiArray, f'/{CONTROLLER}/state',
                                        self._on_state, qos, raw=True)
+        from diagnostic_msgs.msg import DiagnosticArray
+
+        self._node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics,
+                                       QoSProfile(depth=100,
+                                                  reliability=ReliabilityPolicy.RELIABLE))
+        self._make_injectors()
         self._executor = SingleThreadedExecutor(context=self._ctx)
         self._executor.add_node(self._node)
         self._running = True
         self._thread = threading.Thread(target=self._spin, daemon=True)
         self._thread.start()
+
+    def _make_injectors(self) -> None:
+        """The injection publishers and service clients, made before the executor spins.
+
+        None is destroyed while the recorder spins (destroying an entity the executor's wait
+        set holds stops the spin thread: no more probes).
+        """
+        from std_msgs.msg import Float64, String
+        from std_srvs.srv import SetBool, Trigger
+
+        self._publishers = {
+            WRENCH_TOPIC: self._node.create_publisher(Float64, WRENCH_TOPIC, 10),
+            JOINT_FAULT_TOPIC: self._node.create_publisher(String, JOINT_FAULT_TOPIC, 10)}
+        for srv_type, name in ((SetBool, f'/{CONTROLLER}/enable'),
+                               (Trigger, f'/{CONTROLLER}/reset')):
+            self._clients[name] = self._node.create_client(srv_type, name)
 
     def _spin(self) -> None:
         while self._running and self._ctx.ok():
@@ -311,6 +352,14 @@ class FaultSession:
         pairs = data[13:]
         self.recording.contact.extend(zip(pairs[0::2], pairs[1::2]))
 
+    def _on_diagnostics(self, msg: Any) -> None:
+        wall = time.monotonic()
+        for status in msg.status:
+            self.recording.diagnostics.append(
+                (wall, status.name, int.from_bytes(status.level, 'little')
+                 if isinstance(status.level, bytes) else int(status.level), status.message,
+                 {kv.key: kv.value for kv in status.values}))
+
     def _on_state(self, raw: bytes) -> None:
         self.recording.raw_states.append((time.monotonic(), raw))
 
@@ -320,17 +369,29 @@ class FaultSession:
         probes = self.recording.probes
         return float(probes[-1][1]) if probes else float('nan')
 
-    def wait_until(self, t_sim_s: float, timeout_s: float = 600.0) -> None:
+    def wait_until(self, t_sim_s: float, stall_s: float = 30.0) -> None:
         """Block until the simulation time reaches ``t_sim_s``.
 
+        Args:
+            t_sim_s: Simulation time to wait for, s.
+            stall_s: Give up when no new probe arrived for this long (wall time), s.
+
         Raises:
-            RuntimeError: When the bridge stops advancing (timeout or a crashed bridge).
+            RuntimeError: When the bridge stops advancing (no probe for ``stall_s``, a
+                crashed bridge or a stopped recorder).
         """
-        deadline = time.monotonic() + timeout_s
+        seen, last_new = len(self.recording.probes), time.monotonic()
         while not self.sim_now >= t_sim_s:
-            if time.monotonic() > deadline or self.up.poll().get('servo_bridge') is not None:
-                raise RuntimeError(f'fault session: expected sim time {t_sim_s} s, got '
-                                   f'{self.sim_now} s (bridge {self.up.poll()})')
+            now = time.monotonic()
+            if len(self.recording.probes) != seen:
+                seen, last_new = len(self.recording.probes), now
+            spinning = self._thread is not None and self._thread.is_alive()
+            if (now - last_new > stall_s or not spinning
+                    or self.up.poll().get('servo_bridge') is not None):
+                raise RuntimeError(
+                    f'fault session: expected sim time {t_sim_s} s, got {self.sim_now} s '
+                    f'(no probe for {now - last_new:.1f} s, recorder spinning: {spinning}, '
+                    f'bridge {self.up.poll()})')
             time.sleep(0.01)
 
     # ------------------------------------------------------------------ injection
@@ -379,29 +440,25 @@ class FaultSession:
         from std_srvs.srv import Trigger
 
         self._client(Trigger, f'/{CONTROLLER}/reset')
-        start = self._publish_once(Float64, '/servo_bridge/inject/wrench_fz',
-                                   Float64(data=float(fault.value)))
+        start = self._publish_once(WRENCH_TOPIC, Float64(data=float(fault.value)))
         time.sleep(fault.duration_s)
         self.call_reset()
         return start
 
-    def _publish_once(self, msg_type: Any, topic: str, msg: Any) -> float:
+    def _publish_once(self, topic: str, msg: Any) -> float:
         """Publish ``msg`` once a subscriber is matched; return the wall time it went out."""
-        pub = self._node.create_publisher(msg_type, topic, 10)
+        pub = self._publishers[topic]
         deadline = time.monotonic() + 5.0
         while pub.get_subscription_count() < 1 and time.monotonic() < deadline:
             time.sleep(0.01)
         start = time.monotonic()
         pub.publish(msg)
-        time.sleep(0.05)
-        self._node.destroy_publisher(pub)
         return start
 
     def _inject_joint_state(self, fault: Fault) -> float:
         from std_msgs.msg import String
 
-        return self._publish_once(String, '/servo_bridge/inject/joint_state_fault',
-                                  String(data=fault.arg))
+        return self._publish_once(JOINT_FAULT_TOPIC, String(data=fault.arg))
 
     def _client(self, srv_type: Any, name: str, timeout_s: float = 10.0) -> Any:
         client = self._clients.get(name)

@@ -3,15 +3,19 @@
 :class:`FaultInjectingBridge` is the ``servo_bridge`` node (same name, parameters, topics and
 timing) plus two things a fault-injection run needs and a real driver never has:
 
-- ``~/inject/joint_state_fault`` (std_msgs/String): the next ``/joint_states`` sample is
-  published faulty, as a broken driver would publish it: ``future_stamp`` (stamped
+- ``~/inject/joint_state_fault`` (std_msgs/String): the next ``/joint_states`` sample (and
+  :data:`FAULT_REPEATS` - 1 more, :data:`FAULT_SPACING` cycles apart) is published faulty,
+  as a broken driver would publish it: ``future_stamp`` (stamped
   :data:`FUTURE_STAMP_S` ahead of the simulation time; the real sample is not published),
   ``huge_effort`` (``effort[1]`` replaced by :data:`HUGE_EFFORT_NM`), ``drop`` (not published
   at all: a missed sample). Anything else is rejected with a log line.
 - ``~/inject/wrench_fz`` (std_msgs/Float64): for the next :data:`SPOOF_CYCLES` cycles a
-  ``WrenchStamped`` with that fz and the cycle's stamp is published on
-  ``/disturbance_observer/wrench``, as a rogue second publisher on the estimate's topic
-  would (stamped like the real estimate, so the controller takes it).
+  ``WrenchStamped`` with that fz, stamped :data:`SPOOF_STAMP_LEAD_NS` after the cycle's
+  stamp, is published on ``/disturbance_observer/wrench``, as a rogue second publisher on
+  the estimate's topic would. The lead makes the spoof win whatever the arrival order: the
+  real estimate of the same cycle is then older than the last accepted stamp (the controller
+  drops it, with its log line); stamped like the real estimate, the spoof would be taken only
+  when it happened to arrive last.
 - ``~/probe`` (std_msgs/Float64MultiArray, every :data:`PROBE_DIVISOR` cycles): the bridge's
   view of the run, so an observer of the experiment needs no 1 kHz subscription of its own
   (which would load the machine it measures): :data:`PROBE_LABELS` (sim time, the bridge's
@@ -20,7 +24,7 @@ timing) plus two things a fault-injection run needs and a real driver never has:
   pairs of every cycle since the previous probe: the simulator's EXACT contact force along
   tool0 Z, the quantity ``~/contact_wrench`` carries.
 
-Run as ``python -m sim_bridge.fault_bridge --ros-args ...`` (the campaign's bring-up does).
+Run as ``python -m sim_experiments.fault_bridge --ros-args ...`` (the campaign's bring-up does).
 """
 
 from __future__ import annotations
@@ -40,8 +44,19 @@ FUTURE_STAMP_S = 1.0
 HUGE_EFFORT_NM = 1e4
 """``huge_effort``: the effort written into joint 2 of the faulty sample, N m."""
 JOINT_STATE_FAULTS = ('future_stamp', 'huge_effort', 'drop')
-SPOOF_CYCLES = 10
+SPOOF_CYCLES = 100
+"""``~/inject/wrench_fz``: the spoofed wrench is published this many cycles."""
+SPOOF_STAMP_LEAD_NS = 1000
+"""The spoofed wrench is stamped this long after the cycle's stamp (1 us), ns."""
+FAULT_REPEATS = 5
+"""A faulty joint-state sample is published this often, :data:`FAULT_SPACING` cycles apart (a
+late node reading only the newest sample could otherwise miss a single one)."""
+FAULT_SPACING = 20
 PROBE_DIVISOR = 10
+PROBE_DEPTH = 6000
+"""History depth of ``~/probe`` (reliable): 60 s of probes. A reliable writer whose history
+is full of samples a slow reader has not acknowledged blocks (Fast DDS: up to 100 ms); the
+recorder runs at normal priority on a loaded machine and must not stall the bridge."""
 PROBE_LABELS = ('t_s', 'wall_s', 'cycle', 'late_cycles', 'commands_received',
                 'stale_command_cycles', 'injected_faults', 'q_cmd_0', 'q_cmd_1', 'q_cmd_2',
                 'q_cmd_3', 'q_cmd_4', 'q_cmd_5')
@@ -54,11 +69,13 @@ class FaultInjectingBridge(ServoBridgeNode):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
         self.pending_fault: str | None = None
+        self._repeats_left = 0
+        self._next_fault_cycle = 0
         self.injected = 0
         self.stale_command_cycles = 0
         self._commands_at_last_step = 0
         self._contact: list[float] = []
-        self.pub_probe = self.create_publisher(Float64MultiArray, '~/probe', 100)
+        self.pub_probe = self.create_publisher(Float64MultiArray, '~/probe', PROBE_DEPTH)
         self.create_subscription(String, '~/inject/joint_state_fault', self._on_fault, 10)
         self.create_subscription(Float64, '~/inject/wrench_fz', self._on_spoof, 10)
         self.pub_spoof = self.create_publisher(WrenchStamped, '/disturbance_observer/wrench', 100)
@@ -75,7 +92,10 @@ class FaultInjectingBridge(ServoBridgeNode):
                                     f'{msg.data!r}')
             return
         self.pending_fault = msg.data
-        self.get_logger().warning(f'inject: the next /joint_states sample is {msg.data}')
+        self._repeats_left = FAULT_REPEATS
+        self._next_fault_cycle = self.cycle
+        self.get_logger().warning(f'inject: the next {FAULT_REPEATS} /joint_states samples, '
+                                  f'{FAULT_SPACING} cycles apart, are {msg.data}')
 
     def _on_spoof(self, msg: Float64) -> None:
         self._spoof.wrench.force.z = float(msg.data)
@@ -93,15 +113,19 @@ class FaultInjectingBridge(ServoBridgeNode):
 
     def publish_signals(self) -> None:
         """Publish the signals (with the pending fault, if any) and, every N cycles, the probe."""
-        fault, self.pending_fault = self.pending_fault, None
-        if fault is None:
+        fault = self.pending_fault
+        if fault is None or self.cycle < self._next_fault_cycle:
             super().publish_signals()
         else:
+            self._repeats_left -= 1
+            self._next_fault_cycle = self.cycle + FAULT_SPACING
+            if self._repeats_left <= 0:
+                self.pending_fault = None
             self._publish_faulty(fault)
         sig = self.signals
         if self._spoof_left > 0:
             self._spoof_left -= 1
-            ns_to_stamp(seconds_to_ns(sig.t_s), self._spoof.header.stamp)
+            ns_to_stamp(seconds_to_ns(sig.t_s) + SPOOF_STAMP_LEAD_NS, self._spoof.header.stamp)
             self.pub_spoof.publish(self._spoof)
         self._contact += (float(sig.t_s), float(sig.contact_wrench_tool0[2]))
         if self.cycle % PROBE_DIVISOR == 0:
@@ -110,12 +134,14 @@ class FaultInjectingBridge(ServoBridgeNode):
     def _publish_faulty(self, fault: str) -> None:
         self.injected += 1
         pub = self.pub_js
+        faulty: Any
         if fault == 'drop':
-            self.pub_js = _NullPublisher()
+            faulty = _NullPublisher()
         elif fault == 'future_stamp':
-            self.pub_js = _StampShifter(pub, int(FUTURE_STAMP_S * 1e9))
+            faulty = _StampShifter(pub, int(FUTURE_STAMP_S * 1e9))
         else:
-            self.pub_js = _EffortSpoofer(pub, 1, HUGE_EFFORT_NM)
+            faulty = _EffortSpoofer(pub, 1, HUGE_EFFORT_NM)
+        self.pub_js = faulty  # duck-typed stand-in for this one sample
         try:
             super().publish_signals()
         finally:
