@@ -17,9 +17,11 @@ EXACT contact force (never by the estimate the controller uses):
   because a real-time loop on a shared machine adds short spikes (a node suspended for a
   few cycles): the median says whether the force is regulated in the band, the spikes are
   reported apart;
-- ``moving``: the held joint command moved in the window's last second (the largest joint
-  speed of the command, ``cmd_speed_rad_s``, beside it);
-- ``late_fraction``: late cycles / cycles of the bridge over the window (its 1 kHz clock);
+- ``moving``: the held joint command moved in the window's last second: its largest joint
+  speed, ``cmd_speed_rad_s``, is at least :data:`MOVING_SHARE` of the no-fault window's
+  (the path must outlast the campaign: the reference time stops only while holding);
+- ``late_fraction``: late cycles / cycles of the bridge from the fault's end to the end of
+  the window (its 1 kHz clock; the same span for the next two);
   ``stale_fraction``: cycles stepped without a new command; ``lost_fraction``: wall time
   the simulation lost against the wall clock (the bridge resynchronises after a stall of
   more than 0.1 s and counts it as one late cycle: this is where such stalls show);
@@ -57,6 +59,10 @@ FAULTS: tuple[Fault, ...] = (
     Fault('controller_stall_0.5s', 'stall', 0.5, target=CONTROLLER),
 )
 """The cases of issue 10, in campaign order."""
+MOVING_SHARE = 0.4
+"""A case's command is moving when its joint speed is this share of the no-fault window's."""
+MIN_MOVING_RAD_S = 1e-3
+"""Lowest threshold of a moving command (and that of the no-fault window), rad/s."""
 PHASE_NAMES = {-1: 'none', 0: 'waiting', 1: 'ramp', 2: 'active', 3: 'backoff', 4: 'hold',
                5: 'disabled', 6: 'ik_failed'}
 
@@ -92,7 +98,7 @@ class CampaignSettings:
     baseline_start_s: float = 6.5
     recover_s: float = 5.0
     length_m: float = 0.2
-    speed_m_s: float = 0.004
+    speed_m_s: float = 0.0025
     force_limit_n: float = 150.0
     cpu_hogs: int = 0
     rt_priority: int = 0
@@ -193,17 +199,21 @@ def back_in_band(slices: list[tuple[float, float]], t_from: float,
 
 
 def judge(name: str, rec: Recording, data: dict[str, np.ndarray], t0: float, t_end: float,
-          settings: CampaignSettings, window_end: float | None = None) -> CaseResult:
+          settings: CampaignSettings, window_end: float | None = None,
+          moving_rad_s: float = MIN_MOVING_RAD_S) -> CaseResult:
     """Figures of the window ``[t0, t_end + recover_s]`` of a recording (module docstring).
 
-    ``data`` is ``rec.arrays()`` (decoded once per recording).
+    ``data`` is ``rec.arrays()`` (decoded once per recording); the command counts as moving
+    when its largest joint speed over the window's last second exceeds ``moving_rad_s``.
     """
     t1 = t_end + settings.recover_s if window_end is None else window_end
     t, fz = data['t'], data['fz']
     sel = _window(t, t0, t1)
     dev = np.abs(fz - settings.desired_force_n)
     probe = data['probe']
-    psel = probe[_window(probe[:, 1], t0, t1)] if len(probe) else probe
+    # The timing of the loop after the fault (a stalled controller's own silence is the
+    # fault, not the state of the machine).
+    psel = probe[_window(probe[:, 1], t_end, t1)] if len(probe) else probe
     cycles = psel[-1, 2] - psel[0, 2] if len(psel) > 1 else 0.0
     wall = psel[-1, 0] - psel[0, 0] if len(psel) > 1 else 0.0
     lost = 1.0 - (psel[-1, 1] - psel[0, 1]) / wall if wall > 0 else math.nan
@@ -233,7 +243,7 @@ def judge(name: str, rec: Recording, data: dict[str, np.ndarray], t0: float, t_e
         peak_n=float(np.abs(fz[sel]).max()) if sel.any() else math.nan,
         back_s=back, max_dev_after_n=after, drift_after_n=drift,
         worst_slice_n=max((m for _, m in slices), default=math.nan),
-        moving=speed > 1e-3, cmd_speed_rad_s=speed, late_fraction=float(late),
+        moving=speed > moving_rad_s, cmd_speed_rad_s=speed, late_fraction=float(late),
         stale_fraction=float(stale), phases=phases, final_phase=final, logs=logs,
         counters=counters, last_phases=last_phases, lost_fraction=max(float(lost), 0.0))
 
@@ -317,21 +327,24 @@ def run_campaign(settings: CampaignSettings, faults: Sequence[Fault] = FAULTS, *
             t_next = settings.first_fault_s
             for fault in group:
                 session.wait_until(t_next)
-                inj = session.inject(fault)
-                session.wait_until(session.recording.sim_time(inj.wall_end)
-                                   + settings.recover_s)
-                injections.append(session.finish(inj))
-                t_next = injections[-1].sim_end + settings.recover_s + 0.2
+                inj = session.finish(session.inject(fault))
+                session.wait_until(inj.sim_end + settings.recover_s)
+                injections.append(inj)
+                t_next = inj.sim_end + settings.recover_s + 0.2
         finally:
             codes.append(session.stop())
         rec = session.recording
         recordings.append(rec)
         data = rec.arrays()
         first = injections[0].sim_start if injections else session.sim_now
-        baseline.append(judge(f'no fault ({group[0].name} run)' if isolated else 'no fault',
-                              rec, data, settings.baseline_start_s, settings.baseline_start_s,
-                              settings, window_end=first))
-        cases += [judge(i.fault.name, rec, data, i.sim_start, i.sim_end, settings)
-                  for i in injections]
+        base = judge(f'no fault ({group[0].name} run)' if isolated else 'no fault',
+                     rec, data, settings.baseline_start_s, settings.baseline_start_s,
+                     settings, window_end=first)
+        baseline.append(base)
+        # Moving = a good part of the cruise speed of the same run (the force loop's own
+        # corrections move a stopped command too, by a few mrad/s).
+        moving = max(MOVING_SHARE * base.cmd_speed_rad_s, MIN_MOVING_RAD_S)
+        cases += [judge(i.fault.name, rec, data, i.sim_start, i.sim_end, settings,
+                        moving_rad_s=moving) for i in injections]
     load.append(os.getloadavg()[0])
     return CampaignResult(settings, baseline, cases, codes, recordings, load)

@@ -20,8 +20,9 @@ through the probes' receive times.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+import math
 import os
 from pathlib import Path
 import re
@@ -42,6 +43,8 @@ CONTROLLER = 'hsmic_controller'
 OBSERVER = 'disturbance_observer'
 HOG_CODE = 'while True:\n    pass\n'
 WRENCH_TOPIC = '/servo_bridge/inject/wrench_fz'
+RECORDER_PRIORITY_BELOW = 10
+"""The recorder thread's SCHED_FIFO priority is the nodes' minus this (when they have one)."""
 JOINT_FAULT_TOPIC = '/servo_bridge/inject/joint_state_fault'
 
 
@@ -226,7 +229,8 @@ class FaultSession:
     Args:
         overrides: ``{node: {parameter: value}}`` for the three nodes.
         cpu_hogs: CPU-bound processes started beside the nodes.
-        rt_priority: ``SCHED_FIFO`` priority of the node processes (0: normal scheduling).
+        rt_priority: ``SCHED_FIFO`` priority of the node processes (0: normal scheduling);
+            the recorder's thread gets :data:`RECORDER_PRIORITY_BELOW` less.
         output: Where node logs are forwarded (None: kept in the recording only).
     """
 
@@ -239,6 +243,10 @@ class FaultSession:
         self.up = _FaultBringUp(self.recording, rt_priority, mode='realtime',
                                 overrides=params, output=output)
         self.cpu_hogs = cpu_hogs
+        # With the nodes under SCHED_FIFO, the recorder's thread runs just below them: at
+        # normal priority on a loaded machine it fell seconds behind the probes.
+        self.recorder_priority = max(rt_priority - RECORDER_PRIORITY_BELOW, 1) if (
+            rt_priority) else 0
         self.hogs: list[subprocess.Popen[bytes]] = []
         self._ctx: Any = None
         self._node: Any = None
@@ -316,6 +324,8 @@ class FaultSession:
             self._clients[name] = self._node.create_client(srv_type, name)
 
     def _spin(self) -> None:
+        if self.recorder_priority:  # this thread only (Linux: pid 0 = the calling thread)
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(self.recorder_priority))
         while self._running and self._ctx.ok():
             self._executor.spin_once(timeout_sec=0.05)
 
@@ -380,8 +390,11 @@ class FaultSession:
             RuntimeError: When the bridge stops advancing (no probe for ``stall_s``, a
                 crashed bridge or a stopped recorder).
         """
+        self._wait_for(lambda: self.sim_now >= t_sim_s, f'sim time {t_sim_s} s', stall_s)
+
+    def _wait_for(self, done: Callable[[], bool], what: str, stall_s: float) -> None:
         seen, last_new = len(self.recording.probes), time.monotonic()
-        while not self.sim_now >= t_sim_s:
+        while not done():
             now = time.monotonic()
             if len(self.recording.probes) != seen:
                 seen, last_new = len(self.recording.probes), now
@@ -389,7 +402,7 @@ class FaultSession:
             if (now - last_new > stall_s or not spinning
                     or self.up.poll().get('servo_bridge') is not None):
                 raise RuntimeError(
-                    f'fault session: expected sim time {t_sim_s} s, got {self.sim_now} s '
+                    f'fault session: expected {what}, got sim time {self.sim_now} s '
                     f'(no probe for {now - last_new:.1f} s, recorder spinning: {spinning}, '
                     f'bridge {self.up.poll()})')
             time.sleep(0.01)
@@ -491,8 +504,22 @@ class FaultSession:
 
         return self._call(Trigger, f'/{CONTROLLER}/reset', Trigger.Request())
 
-    def finish(self, injection: Injection) -> Injection:
-        """Fill the simulation times of ``injection`` (call once probes cover its end)."""
+    def finish(self, injection: Injection, stall_s: float = 30.0) -> Injection:
+        """Fill the simulation times of ``injection`` once the probes cover its end.
+
+        The recorder may receive the probes late (it runs beside the nodes, at normal
+        priority): the wall-to-simulation time mapping is read only once a probe published
+        after ``wall_end`` has arrived (otherwise it would clamp to the last probe received).
+
+        Raises:
+            RuntimeError: When no such probe arrives (see :meth:`wait_until`).
+        """
+        self._wait_for(lambda: self._latest_probe_wall() >= injection.wall_end,
+                       f'a probe published after wall time {injection.wall_end:.3f}', stall_s)
         injection.sim_start = self.recording.sim_time(injection.wall_start)
         injection.sim_end = self.recording.sim_time(injection.wall_end)
         return injection
+
+    def _latest_probe_wall(self) -> float:
+        probes = self.recording.probes
+        return float(probes[-1][0]) if probes else -math.inf

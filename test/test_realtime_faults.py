@@ -13,7 +13,7 @@ logs and ``/diagnostics``:
   and the logs tell the fault (with its reason); a node logs a dropped joint state exactly
   when its drop counter says it dropped one; the path moves again, or the state truthfully
   says it holds; no back-off latch is left after the reset;
-- when the loop ran on time in the case's window (late cycles <= 5 %, wall time lost by
+- when the loop ran on time after the fault (late cycles <= 5 %, wall time lost by
   the simulation <= 5 %, cycles without a new command <= 20 %): back in the band within
   :data:`BACK_WITHIN_S` of the fault's end (the median of ``|Fz - F_d|`` over a 0.25 s
   slice within +-3 N, see :func:`sim_experiments.fault_campaign.back_in_band`) and no slice

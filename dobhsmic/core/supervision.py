@@ -39,9 +39,13 @@ class SupervisionConfig:
             residual is kept) shorter; shorter gaps are stale-input holds), s.
         max_press_lead_m: Lead of the command over the measured pose along the pressing
             direction (1 mm = 20 N on the 20 kN/m workpiece; see command_guard), m.
-        max_lateral_lead_m: Lead along the other translations, m.
-        max_lead_rot_rad: Rotational lead, rad.
-        max_command_speed_m_s: Speed of the commanded position (path plus adjustment), m/s.
+        max_lateral_lead_m: Lead along the other translations (3 mm: the servo lag at the
+            speed bound, with margin; on a surface inclined by up to 18 deg at most 1 mm
+            along its normal), m.
+        max_lead_rot_rad: Rotational lead (0.02 rad: 1 mm at 50 mm from tool0), rad.
+        max_command_speed_m_s: Speed of the commanded position, path plus adjustment (50
+            mm/s, 5x the planned speeds: a resumed or late loop cannot jump to catch up),
+            m/s.
         backoff_distance_m: The back-off retracts this far along the pressing direction, then
             holds until ``~/reset``, m.
         report_throttle_s: Reminder period of a steady hold, s.

@@ -321,23 +321,29 @@ hsmic_controller:
     max_press_lead_m:
       type: double
       unit: m
-      description: lead of the command over the MEASURED pose along the pressing direction
-        (bounds the force a stale loop can add - 1 mm is 20 N on a 20 kN/m workpiece)
+      description: lead of the command over the MEASURED pose along the pressing direction;
+        bounds the force a stale or late loop can add whatever the estimate says (1 mm is 20
+        N on a 20 kN/m workpiece, so -40 N stays far below a 150 N limit; the servo lag in
+        normal operation is about 0.1 mm, so the bound does not act then)
       validation: {gt<>: 0.0}
     max_lateral_lead_m:
       type: double
       unit: m
       description: lead of the command over the measured pose along the other translations
+        (3 mm covers the servo lag at the command speed bound; on a surface inclined by up
+        to 18 deg it adds at most 1 mm along the normal)
       validation: {gt<>: 0.0}
     max_lead_rot_rad:
       type: double
       unit: rad
-      description: rotational lead of the command over the measured pose
+      description: rotational lead of the command over the measured pose (0.02 rad moves
+        a point 50 mm from tool0 by 1 mm, the press lead)
       validation: {gt<>: 0.0}
     max_command_speed_m_s:
       type: double
       unit: m/s
-      description: speed of the commanded tool position (path plus adjustment)
+      description: speed of the commanded tool position (path plus adjustment; 50 mm/s,
+        5x the planned speeds, so a resumed or late loop cannot jump to catch up)
       validation: {gt<>: 0.0}
     backoff_distance_m:
       type: double
