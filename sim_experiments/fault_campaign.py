@@ -59,6 +59,9 @@ FAULTS: tuple[Fault, ...] = (
     Fault('controller_stall_0.5s', 'stall', 0.5, target=CONTROLLER),
 )
 """The cases of issue 10, in campaign order."""
+EDGE_MARGIN_S = 0.2
+"""The no-fault window ends this long before the first fault, s (the next window starts
+this long after the previous one ends)."""
 MOVING_SHARE = 0.4
 """A case's command is moving when its joint speed is this share of the no-fault window's."""
 MIN_MOVING_RAD_S = 1e-3
@@ -330,13 +333,15 @@ def run_campaign(settings: CampaignSettings, faults: Sequence[Fault] = FAULTS, *
                 inj = session.finish(session.inject(fault))
                 session.wait_until(inj.sim_end + settings.recover_s)
                 injections.append(inj)
-                t_next = inj.sim_end + settings.recover_s + 0.2
+                t_next = inj.sim_end + settings.recover_s + EDGE_MARGIN_S
         finally:
             codes.append(session.stop())
         rec = session.recording
         recordings.append(rec)
         data = rec.arrays()
-        first = injections[0].sim_start if injections else session.sim_now
+        # The no-fault window ends EDGE_MARGIN_S before the first fault: the controller
+        # reports the sample it processed (its stamp), which lags the bridge's clock.
+        first = (injections[0].sim_start if injections else session.sim_now) - EDGE_MARGIN_S
         base = judge(f'no fault ({group[0].name} run)' if isolated else 'no fault',
                      rec, data, settings.baseline_start_s, settings.baseline_start_s,
                      settings, window_end=first)

@@ -113,7 +113,7 @@ def test_lockstep_across_hosts(delay_ms: float, static_peers: bool) -> None:
     assert match, log[-3000:]
     cycles, commands, timeouts = (int(g) for g in match.groups())
     # Every cycle got its command in time (no lockstep timeout); the command of the last
-    # cycle may arrive once the bridge has finished (then it is rejected and logged).
+    # cycle may arrive once the bridge has finished (then it is ignored, with an info line).
     assert cycles == round(duration * 1000) and timeouts == 0 and commands >= cycles - 1
     assert min(s['forwarded'] for s in stats.values() if isinstance(s, dict)) > cycles
 
