@@ -18,19 +18,15 @@ import numpy as np
 import pytest
 
 from dobhsmic.core.dynamics import RobotDynamics
-from dobhsmic.core.identification import (
-    IdentificationSettings,
-    IdentifiedModel,
-    PlanningError,
-    ProcedureAbortedError,
-    identify,
-    run_identification,
-)
+from dobhsmic.core.identification.errors import PlanningError, ProcedureAbortedError
 from dobhsmic.core.identification.excitation import ExcitationSettings
 from dobhsmic.core.identification.execution import SafetySettings
 from dobhsmic.core.identification.friction_fit import level_points
 from dobhsmic.core.identification.friction_sweeps import SweepSettings
 from dobhsmic.core.identification.limits import MotionLimits, WorkspaceBox
+from dobhsmic.core.identification.model_file import IdentifiedModel
+from dobhsmic.core.identification.procedure import identify, run_identification
+from dobhsmic.core.identification.settings import IdentificationSettings
 from sim_bridge.profile import SimProfile
 from sim_bridge.world import REFERENCE_TOOL_DOWN_Q
 from sim_experiments.identification_robot import free_space_robot

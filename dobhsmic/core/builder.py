@@ -40,6 +40,7 @@ from dobhsmic.core.dynamics import DEFAULT_JACOBIAN_DAMPING, RobotDynamics
 from dobhsmic.core.errors import ConfigError, require
 from dobhsmic.core.friction import FrictionModel
 from dobhsmic.core.ft_sensor import FtSensorAdapter
+from dobhsmic.core.identification.model_file import IdentifiedModel
 from dobhsmic.core.ik import IKConfig, IKSolver
 from dobhsmic.core.observer import MomentumObserver, ObserverConfig, TorqueCompensation
 from dobhsmic.core.paths import share_file
@@ -181,6 +182,11 @@ class ObserverSettings:
         jacobian_damping: Maximum ``lambda^2`` of the damped ``J^-T``.
         compensation_file: Torque compensation table (.npz / .yaml), '' for none.
         inputs: Joint-state checks (stamps, gaps, effort limits).
+        identified_model_file: Identified-model file of ``dobhsmic identify`` ('' for none):
+            its inertial parameters replace the nominal ones, its friction law replaces
+            ``friction`` and its effort ripple is removed from the measured torque.
+        friction_velocity_window: Velocity the friction is evaluated at: 0 the velocity
+            signal; ``m >= 1`` the encoder difference over ``m`` samples.
     """
 
     joint_names: tuple[str, ...] = JOINT_NAMES
@@ -195,6 +201,8 @@ class ObserverSettings:
     jacobian_damping: float = DEFAULT_JACOBIAN_DAMPING
     compensation_file: str = ''
     inputs: InputChecks = field(default_factory=InputChecks)
+    identified_model_file: str = ''
+    friction_velocity_window: int = 0
 
     def __post_init__(self) -> None:
         _distinct(self.joint_names)
@@ -216,8 +224,13 @@ class ObserverSettings:
         Raises:
             ConfigError: Invalid values, or K_I / friction not of one value per joint.
         """
-        config = ObserverConfig(gains_per_s=self.gains(), dt_s=self.dt_s,
-                                friction=self.friction, jacobian_damping=self.jacobian_damping)
+        identified = identified_model(self)
+        config = ObserverConfig(
+            gains_per_s=self.gains(), dt_s=self.dt_s,
+            friction=self.friction if identified is None else identified.friction,
+            jacobian_damping=self.jacobian_damping,
+            friction_velocity_window=self.friction_velocity_window,
+            effort_ripple=None if identified is None else identified.ripple)
         if n_joints is not None:
             size = config.gains.size
             require(size in (1, n_joints), ConfigError,
@@ -267,6 +280,8 @@ class ControllerSettings:
         ft_sensor: Raw F/T reading -> tool0 (used with ``wrench_source: sensor``).
         supervision: Holds, resumes, estimate checks and command bounds.
         inputs: Joint-state checks (stamps, effort limits).
+        identified_model_file: Identified-model file of ``dobhsmic identify`` ('' for none):
+            its inertial parameters replace the nominal ones in the controller's model.
     """
 
     joint_names: tuple[str, ...] = JOINT_NAMES
@@ -289,6 +304,7 @@ class ControllerSettings:
     ft_sensor: FtSensorAdapter = field(default_factory=FtSensorAdapter)
     supervision: SupervisionConfig = field(default_factory=SupervisionConfig)
     inputs: InputChecks = field(default_factory=InputChecks)
+    identified_model_file: str = ''
 
     def __post_init__(self) -> None:
         _distinct(self.joint_names)
@@ -322,9 +338,19 @@ class ControllerSettings:
         return self.ft_sensor if self.wrench_source == 'sensor' else None
 
 
+def identified_model(settings: ObserverSettings | ControllerSettings,
+                     ) -> IdentifiedModel | None:
+    """The identified model of ``identified_model_file``, or None when it is empty."""
+    if not settings.identified_model_file:
+        return None
+    return IdentifiedModel.load(share_file(settings.identified_model_file))
+
+
 def build_dynamics(settings: ObserverSettings | ControllerSettings,
                    robot_description: str = '') -> RobotDynamics:
-    """The nominal model of either settings.
+    """The model of either settings (nominal, or with the identified inertial parameters).
+
+    With an ``identified_model_file`` its inertial parameters replace the model's.
 
     Without ``arm`` and URDF text: :meth:`RobotDynamics.from_urdf` of ``model_file``,
     ``tool_frame``, ``joint_names`` (as always). Otherwise
@@ -334,6 +360,13 @@ def build_dynamics(settings: ObserverSettings | ControllerSettings,
     default ``joint_names`` / ``tool_frame`` then means the arm's (or every 1-DoF joint and
     ``tool0`` without an arm).
     """
+    dynamics = _nominal_dynamics(settings, robot_description)
+    identified = identified_model(settings)
+    return dynamics if identified is None else identified.dynamics(dynamics)
+
+
+def _nominal_dynamics(settings: ObserverSettings | ControllerSettings,
+                      robot_description: str) -> RobotDynamics:
     text = robot_description or settings.robot_description
     if not settings.arm and not text:
         return RobotDynamics.from_urdf(settings.model_file, tool_frame=settings.tool_frame,

@@ -42,7 +42,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 import math
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import Any, NamedTuple, Protocol, runtime_checkable
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -60,11 +60,34 @@ from dobhsmic.core.errors import (
     require,
 )
 from dobhsmic.core.friction import FrictionModel
+from dobhsmic.core.identification.friction_law import FrictionLaw
 
 Array = NDArray[np.float64]
 
 
 # ---------------------------------------------------------------------------- configuration
+@runtime_checkable
+class JointFriction(Protocol):
+    """A joint friction law: eq. 2 (:class:`FrictionModel`) or an identified one."""
+
+    def torque(self, dq: Array) -> Array:
+        """Friction torque (n,) at joint velocities (n,), N m."""
+        ...
+
+    def for_joints(self, n: int) -> JointFriction:
+        """The law for an ``n``-joint arm (raises ConfigError when it cannot be)."""
+        ...
+
+
+@runtime_checkable
+class EffortRipple(Protocol):
+    """A position-periodic error of the effort signal (motor torque ripple)."""
+
+    def torque(self, q_rad: ArrayLike) -> Array:
+        """Ripple (n,) at joint positions (n,), N m."""
+        ...
+
+
 @dataclass(frozen=True, eq=False)
 class ObserverConfig:
     """Settings of :class:`MomentumObserver` (validated on construction).
@@ -76,14 +99,23 @@ class ObserverConfig:
         gains_per_s: Diagonal of K_I per joint (all > 0), 1/s (the paper: 1, 10, 5, 0.5, 1,
             0.01).
         dt_s: Sample period of :meth:`MomentumObserver.update` (> 0), s.
-        friction: Nominal eq. 2 friction subtracted in ``beta``.
+        friction: Joint friction subtracted in ``beta``: the nominal eq. 2 model, or an
+            identified law (:class:`dobhsmic.core.identification.friction_law.FrictionLaw`).
         jacobian_damping: Maximum ``lambda^2`` of the damped ``J^-T`` (>= 0).
+        friction_velocity_window: The velocity the friction is evaluated at: 0 the velocity
+            signal ``dq`` (the paper); ``m >= 1`` the encoder difference
+            ``(q_k - q_{k-m}) / (m dt)`` (delayed by ``m dt / 2``, but free of the velocity
+            signal's noise, which the steep friction near rest turns into a bias).
+        effort_ripple: Ripple of the effort signal subtracted from the measured torque
+            (:class:`dobhsmic.core.identification.ripple.RippleModel`), or None.
     """
 
     gains_per_s: ArrayLike
     dt_s: float = CONTROL_DT_S
-    friction: FrictionModel = field(default_factory=FrictionModel)
+    friction: FrictionModel | FrictionLaw = field(default_factory=FrictionModel)
     jacobian_damping: float = DEFAULT_JACOBIAN_DAMPING
+    friction_velocity_window: int = 0
+    effort_ripple: EffortRipple | None = None
     _gains: Array = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -94,8 +126,17 @@ class ObserverConfig:
         damping = as_float('jacobian_damping', self.jacobian_damping)
         require(damping >= 0.0, ConfigError,
                 f'jacobian_damping: expected a number >= 0, got {damping!r}')
-        require(isinstance(self.friction, FrictionModel), ConfigError,
-                f'friction: expected a FrictionModel, got {describe(self.friction)}')
+        require(isinstance(self.friction, JointFriction), ConfigError,
+                f'friction: expected a friction law with torque(dq) and for_joints(n), got '
+                f'{describe(self.friction)}')
+        window = self.friction_velocity_window
+        require(isinstance(window, (int, np.integer)) and not isinstance(window, bool)
+                and window >= 0, ConfigError,
+                f'friction_velocity_window: expected an integer >= 0, got {window!r}')
+        require(self.effort_ripple is None or isinstance(self.effort_ripple, EffortRipple),
+                ConfigError, f'effort_ripple: expected None or a ripple with torque(q), got '
+                f'{describe(self.effort_ripple)}')
+        object.__setattr__(self, 'friction_velocity_window', int(window))
         gains.flags.writeable = False
         object.__setattr__(self, 'gains_per_s', gains)
         object.__setattr__(self, '_gains', gains)
@@ -406,6 +447,10 @@ class MomentumObserver:
                 f'{None if compensation is None else compensation.n}')
         self._zero = np.zeros(n)
         self._friction = config.friction.for_joints(n)
+        self._ripple = config.effort_ripple
+        self._window = config.friction_velocity_window
+        self._q_history = np.zeros((self._window + 1, n))
+        self._q_count = 0
         self._initialized = False
         self._r = np.zeros(n)
         self._p_prev = np.zeros(n)
@@ -452,6 +497,7 @@ class MomentumObserver:
         """
         n = self.dynamics.n
         q, dq = check_vector('q', q, n), check_vector('dq', dq, n)
+        self._q_count = 0
         if tau_measured_nm is not None:
             tau = check_vector('tau_measured_nm', tau_measured_nm, n)
             terms = self.dynamics.terms(q, dq, kinematics=False, validate=False)
@@ -536,9 +582,31 @@ class MomentumObserver:
                                 j_inv_t.dot(terms.C_r.dot(terms.dq) - quasi),
                                 comp if comp is not self._zero else self._zero.copy())
 
+    def _friction_velocity(self, q: Array, dq: Array) -> Array:
+        """The velocity the friction is evaluated at (``friction_velocity_window``).
+
+        Pushes ``q`` into the encoder history; until ``m`` samples are there the difference
+        spans the samples seen, and with none the velocity signal is used.
+        """
+        if self._window == 0:
+            return dq
+        m = self._window
+        hist = self._q_history
+        slot = self._q_count % (m + 1)
+        hist[slot] = q
+        span = min(self._q_count, m)
+        self._q_count += 1
+        if span == 0:
+            return dq
+        old = hist[(self._q_count - 1 - span) % (m + 1)]
+        return np.asarray((q - old) / (span * self.config.dt_s))
+
     def _beta(self, terms: JointTerms, tau: Array) -> tuple[Array, Array, Array]:
         """``(tau_comp, beta, tau - G - tau_f)`` of eq. 10 at the terms' state."""
-        quasi = tau - terms.G - self._friction.torque(terms.dq)
+        if self._ripple is not None:
+            tau = tau - self._ripple.torque(terms.q)
+        quasi = tau - terms.G - self._friction.torque(self._friction_velocity(terms.q,
+                                                                              terms.dq))
         beta = quasi + terms.C_r.T.dot(terms.dq)
         if self.compensation is not None:
             comp = self.compensation.torque(terms.q)

@@ -71,6 +71,17 @@ disturbance_observer:
   compensation_file:
     type: string
     description: torque compensation table (.npz or .yaml, see TorqueCompensation); '' = none
+  identified_model_file:
+    type: string
+    description: identified model of `dobhsmic identify` (inertial parameters, friction law,
+      effort ripple; replaces friction.*); '' = none
+    read_only: true
+  friction_velocity_window:
+    type: int
+    unit: samples
+    description: velocity the friction is evaluated at, 0 = the velocity signal, m >= 1 = the
+      encoder difference over m samples (free of the signal's noise)
+    validation: {gt_eq<>: 0}
   publish_naive:
     type: bool
     default_value: true

@@ -255,6 +255,11 @@ hsmic_controller:
       description: magnitude of gravity (along -Z of base_link)
       read_only: true
       validation: {gt_eq<>: 0.0}
+  identified_model_file:
+    type: string
+    description: identified model of `dobhsmic identify` (its inertial parameters replace the
+      nominal ones); '' = none
+    read_only: true
   motion_start_s:
     type: double
     default_value: 0.0

@@ -14,27 +14,7 @@ One concept per module:
   regressor, base-parameter reduction, excitation planning, least squares;
 * :mod:`.model_file`: the identified-model file the observer and controller load;
 * :mod:`.settings`, :mod:`.procedure`: all settings and the procedure itself.
+
+Import from the modules (the package itself imports nothing, so the observer can use the
+friction law and the ripple model without loading the procedure).
 """
-
-from dobhsmic.core.identification.errors import (
-    IdentificationError,
-    PlanningError,
-    ProcedureAbortedError,
-)
-from dobhsmic.core.identification.friction_law import FrictionLaw
-from dobhsmic.core.identification.model_file import IdentifiedModel
-from dobhsmic.core.identification.procedure import (
-    IdentificationRun,
-    identify,
-    plan_identification,
-    run_identification,
-)
-from dobhsmic.core.identification.ripple import RippleModel
-from dobhsmic.core.identification.robot_interface import JointRobot, JointSample, Recording
-from dobhsmic.core.identification.settings import IdentificationSettings
-
-__all__ = [
-    'FrictionLaw', 'IdentificationError', 'IdentificationRun', 'IdentificationSettings',
-    'IdentifiedModel', 'JointRobot', 'JointSample', 'PlanningError', 'ProcedureAbortedError',
-    'Recording', 'RippleModel', 'identify', 'plan_identification', 'run_identification',
-]

@@ -115,6 +115,16 @@ class FrictionLaw:
         return np.asarray(level * np.tanh(v / self.sign_velocity_rad_s)
                           + self.viscous_nm_s_rad[joint] * v)
 
+    def for_joints(self, n: int) -> FrictionLaw:
+        """This law for an ``n``-joint arm (the observer's check).
+
+        Raises:
+            ConfigError: When the law has another number of joints.
+        """
+        require(self.n == n, ConfigError,
+                f'friction: expected {n} joints (one per joint of the model), got {self.n}')
+        return self
+
     def to_eq2(self) -> FrictionModel:
         """The eq. 2 part (f_v, f_c) as the observer's :class:`FrictionModel`."""
         return FrictionModel(viscous_nm_s_rad=self.viscous_nm_s_rad,
