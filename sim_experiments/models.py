@@ -178,9 +178,17 @@ def observer_variant(scenario: Scenario, compensation_kind: str,
                  'calibrated_iterative_ft': 'free-space calibration + iterative F/T '
                  f'compensation ({compensation_iterations} it.)',
                  'file': 'compensation file', 'given': 'compensation table'}[compensation_kind]
-    return {'label': f'K_I {gain_label}, sgn scale {scale:g} rad/s, {comp_text}',
+    model_text = ''
+    obs = scenario.observer
+    if obs.identified_model is not None:
+        model_text = f'identified model ({obs.identified_model}), '
+    if obs.friction_velocity_window:
+        model_text += f'friction at the {obs.friction_velocity_window}-sample encoder velocity, '
+    return {'label': f'K_I {gain_label}, {model_text}sgn scale {scale:g} rad/s, {comp_text}',
             'gain_set': observer_gain_label(scenario), 'k_i_per_s': gains.tolist(),
-            'sign_velocity_rad_s': float(scale), 'compensation': compensation_kind}
+            'sign_velocity_rad_s': float(scale), 'compensation': compensation_kind,
+            'identified_model': obs.identified_model,
+            'friction_velocity_window': obs.friction_velocity_window}
 
 
 def observer_gains(scenario: Scenario) -> Array:
@@ -231,7 +239,26 @@ def observer_settings(scenario: Scenario, profile: Any = None) -> ObserverSettin
         gain_set=obs.gain_set or scenario.controller.gain_set,
         gains_per_s=tuple(float(v) for v in observer_gains(scenario)), dt_s=CONTROL_DT_S,
         friction=observer_friction(scenario, profile),
-        compensation_file=obs.compensation_file or '', **_model(scenario))
+        compensation_file=obs.compensation_file or '',
+        identified_model_file=identified_model_file(scenario),
+        friction_velocity_window=obs.friction_velocity_window,
+        **_model(scenario))
+
+
+def identified_model_file(scenario: Scenario) -> str:
+    """The identified-model file of ``observer.identified_model`` ('' for none).
+
+    ``auto`` identifies the scenario's robot first (cached per arm, profile and seed,
+    :mod:`sim_experiments.identification_run`); a path is used as given (resolved).
+    """
+    name = scenario.observer.identified_model
+    if name is None:
+        return ''
+    if name == 'auto':
+        from sim_experiments.identification_run import identify_scenario_robot
+
+        return str(identify_scenario_robot(scenario)[1].resolve())
+    return str(Path(name).resolve())
 
 
 def controller_settings(scenario: Scenario, q_start: Any = ()) -> ControllerSettings:
@@ -256,7 +283,8 @@ def controller_settings(scenario: Scenario, q_start: Any = ()) -> ControllerSett
                                       speed_m_s=motion.speed_m_s, blend_s=motion.blend_s),
         startup=StartupConfig(engage_delay_s=scenario.timing.engage_delay_s,
                               ramp_s=scenario.timing.ramp_s),
-        wrench_source=ctrl.force_source, **_model(scenario))
+        wrench_source=ctrl.force_source, identified_model_file=identified_model_file(scenario),
+        **_model(scenario))
 
 
 def load_compensation(scenario: Scenario) -> Any:

@@ -137,6 +137,11 @@ class ObserverSpec:
             amplitude and phase are identified from the calibration run (:func:`ripple_fit`)
             and the table is corrected for the ripple phase at the contact configuration.
             0 disables the ripple model.
+        identified_model: Identified-model file (``dobhsmic identify``) the observer and
+            the controller load, ``auto`` to identify the scenario's robot first (cached per
+            arm, profile and seed: :mod:`sim_experiments.identification_run`), or ``null``.
+        friction_velocity_window: Velocity the observer's friction is evaluated at: 0 the
+            velocity signal, ``m >= 1`` the encoder difference over ``m`` samples.
     """
 
     model: str = 'nominal'
@@ -150,6 +155,8 @@ class ObserverSpec:
     calibration_smoothing_s: float = 0.3
     calibration_noise_seed_offset: int = 1000
     calibration_ripple_order: int = 6
+    identified_model: str | None = None
+    friction_velocity_window: int = 0
 
     def __post_init__(self) -> None:
         require(self.model in OBSERVER_MODELS, ConfigError,
@@ -163,6 +170,9 @@ class ObserverSpec:
             require(0.0 < self.sign_velocity_rad_s <= 0.1, ConfigError,
                     'observer.sign_velocity_rad_s: expected 0 < value <= 0.1 rad/s, got '
                     f'{self.sign_velocity_rad_s}')
+        require(self.friction_velocity_window >= 0, ConfigError,
+                'observer.friction_velocity_window: expected an integer >= 0, got '
+                f'{self.friction_velocity_window}')
         require(0.002 <= self.calibration_lift_m <= 0.1, ConfigError,
                 'observer.calibration_lift_m: expected 0.002 <= value <= 0.1 m, got '
                 f'{self.calibration_lift_m}')
