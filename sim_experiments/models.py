@@ -184,11 +184,15 @@ def observer_variant(scenario: Scenario, compensation_kind: str,
         model_text = f'identified model ({obs.identified_model}), '
     if obs.friction_velocity_window:
         model_text += f'friction at the {obs.friction_velocity_window}-sample encoder velocity, '
+    if obs.contact_point_tool0_m is not None:
+        model_text += 'point-contact wrench, '
     return {'label': f'K_I {gain_label}, {model_text}sgn scale {scale:g} rad/s, {comp_text}',
             'gain_set': observer_gain_label(scenario), 'k_i_per_s': gains.tolist(),
             'sign_velocity_rad_s': float(scale), 'compensation': compensation_kind,
             'identified_model': obs.identified_model,
-            'friction_velocity_window': obs.friction_velocity_window}
+            'friction_velocity_window': obs.friction_velocity_window,
+            'contact_point_tool0_m': (None if obs.contact_point_tool0_m is None
+                                      else list(obs.contact_point_tool0_m))}
 
 
 def observer_gains(scenario: Scenario) -> Array:
@@ -242,6 +246,7 @@ def observer_settings(scenario: Scenario, profile: Any = None) -> ObserverSettin
         compensation_file=obs.compensation_file or '',
         identified_model_file=identified_model_file(scenario),
         friction_velocity_window=obs.friction_velocity_window,
+        contact_point_tool0_m=tuple(float(v) for v in obs.contact_point_tool0_m or ()),
         **_model(scenario))
 
 

@@ -142,6 +142,9 @@ class ObserverSpec:
             arm, profile and seed: :mod:`sim_experiments.identification_run`), or ``null``.
         friction_velocity_window: Velocity the observer's friction is evaluated at: 0 the
             velocity signal, ``m >= 1`` the encoder difference over ``m`` samples.
+        contact_point_tool0_m: Estimate the wrench as a force through this tool0 point (the
+            tool tip, :mod:`dobhsmic.core.contact_wrench`), weighted by the identified effort
+            noise; ``null`` for ``J^-T r`` (eq. 11).
     """
 
     model: str = 'nominal'
@@ -157,6 +160,7 @@ class ObserverSpec:
     calibration_ripple_order: int = 6
     identified_model: str | None = None
     friction_velocity_window: int = 0
+    contact_point_tool0_m: tuple[float, ...] | None = None
 
     def __post_init__(self) -> None:
         require(self.model in OBSERVER_MODELS, ConfigError,
@@ -170,6 +174,9 @@ class ObserverSpec:
             require(0.0 < self.sign_velocity_rad_s <= 0.1, ConfigError,
                     'observer.sign_velocity_rad_s: expected 0 < value <= 0.1 rad/s, got '
                     f'{self.sign_velocity_rad_s}')
+        require(self.contact_point_tool0_m is None or len(self.contact_point_tool0_m) == 3,
+                ConfigError, 'observer.contact_point_tool0_m: expected 3 numbers or null, got '
+                f'{self.contact_point_tool0_m}')
         require(self.friction_velocity_window >= 0, ConfigError,
                 'observer.friction_velocity_window: expected an integer >= 0, got '
                 f'{self.friction_velocity_window}')

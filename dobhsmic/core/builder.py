@@ -35,6 +35,7 @@ from dobhsmic.core.config import (
     StartupConfig,
     load_gain_set,
 )
+from dobhsmic.core.contact_wrench import PointContact, observer_residual_std
 from dobhsmic.core.description import JOINT_NAMES
 from dobhsmic.core.dynamics import DEFAULT_JACOBIAN_DAMPING, RobotDynamics
 from dobhsmic.core.errors import ConfigError, require
@@ -187,6 +188,10 @@ class ObserverSettings:
             ``friction`` and its effort ripple is removed from the measured torque.
         friction_velocity_window: Velocity the friction is evaluated at: 0 the velocity
             signal; ``m >= 1`` the encoder difference over ``m`` samples.
+        contact_point_tool0_m: Estimate the wrench as a force through this point of tool0
+            (the tool tip), m; empty for the full ``J^-T r`` of eq. 11.
+        effort_noise_std_nm: Effort-signal noise per joint weighting the point-contact
+            estimate, N m; empty: the identified model's, else equal weights.
     """
 
     joint_names: tuple[str, ...] = JOINT_NAMES
@@ -203,9 +208,19 @@ class ObserverSettings:
     inputs: InputChecks = field(default_factory=InputChecks)
     identified_model_file: str = ''
     friction_velocity_window: int = 0
+    contact_point_tool0_m: tuple[float, ...] = ()
+    effort_noise_std_nm: tuple[float, ...] = ()
 
     def __post_init__(self) -> None:
         _distinct(self.joint_names)
+        require(len(self.contact_point_tool0_m) in (0, 3), ConfigError,
+                f'contact_point_tool0_m: expected 3 values or none, got '
+                f'{list(self.contact_point_tool0_m)}')
+        require(all(v > 0.0 for v in self.effort_noise_std_nm), ConfigError,
+                f'effort_noise_std_nm: expected values > 0, got {list(self.effort_noise_std_nm)}')
+        require(self.friction_velocity_window >= 0, ConfigError,
+                f'friction_velocity_window: expected an integer >= 0, got '
+                f'{self.friction_velocity_window}')
 
     def gains(self) -> tuple[float, ...]:
         """K_I: ``gains_per_s``, else the gain set's ``observer.k_i``."""
@@ -230,7 +245,8 @@ class ObserverSettings:
             friction=self.friction if identified is None else identified.friction,
             jacobian_damping=self.jacobian_damping,
             friction_velocity_window=self.friction_velocity_window,
-            effort_ripple=None if identified is None else identified.ripple)
+            effort_ripple=None if identified is None else identified.ripple,
+            point_contact=self.point_contact(identified))
         if n_joints is not None:
             size = config.gains.size
             require(size in (1, n_joints), ConfigError,
@@ -250,6 +266,15 @@ class ObserverSettings:
     def compensation_path(self) -> Path | None:
         """The resolved compensation file, or None."""
         return share_file(self.compensation_file) if self.compensation_file else None
+
+    def point_contact(self, identified: IdentifiedModel | None) -> PointContact | None:
+        """The point-contact estimate of ``contact_point_tool0_m``, or None."""
+        if not self.contact_point_tool0_m:
+            return None
+        noise = self.effort_noise_std_nm or (
+            identified.effort_noise_std_nm if identified is not None else ())
+        std = observer_residual_std(noise, self.gains(), self.dt_s) if noise else ()
+        return PointContact(self.contact_point_tool0_m, std)
 
 
 @dataclass(frozen=True)

@@ -49,6 +49,7 @@ from numpy.typing import ArrayLike, NDArray
 import yaml
 
 from dobhsmic.core.config import CONTROL_DT_S
+from dobhsmic.core.contact_wrench import PointContact
 from dobhsmic.core.dynamics import DEFAULT_JACOBIAN_DAMPING, JointTerms, RobotDynamics
 from dobhsmic.core.errors import (
     ConfigError,
@@ -108,6 +109,8 @@ class ObserverConfig:
             signal's noise, which the steep friction near rest turns into a bias).
         effort_ripple: Ripple of the effort signal subtracted from the measured torque
             (:class:`dobhsmic.core.identification.ripple.RippleModel`), or None.
+        point_contact: Estimate the wrench as a force through the tool's contact point
+            (:mod:`dobhsmic.core.contact_wrench`) instead of ``J^-T r``, or None.
     """
 
     gains_per_s: ArrayLike
@@ -116,6 +119,7 @@ class ObserverConfig:
     jacobian_damping: float = DEFAULT_JACOBIAN_DAMPING
     friction_velocity_window: int = 0
     effort_ripple: EffortRipple | None = None
+    point_contact: PointContact | None = None
     _gains: Array = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -136,6 +140,9 @@ class ObserverConfig:
         require(self.effort_ripple is None or isinstance(self.effort_ripple, EffortRipple),
                 ConfigError, f'effort_ripple: expected None or a ripple with torque(q), got '
                 f'{describe(self.effort_ripple)}')
+        require(self.point_contact is None or isinstance(self.point_contact, PointContact),
+                ConfigError, f'point_contact: expected None or a PointContact, got '
+                f'{describe(self.point_contact)}')
         object.__setattr__(self, 'friction_velocity_window', int(window))
         gains.flags.writeable = False
         object.__setattr__(self, 'gains_per_s', gains)
@@ -401,7 +408,8 @@ class ObserverEstimate(NamedTuple):
 
     Attributes:
         r_nm: Residual r = K_I (p - p_hat) (n,), N m: estimated external joint torque.
-        wrench_tool0: ``J^-T r`` (6,): wrench on the robot about tool0, in tool0 (eq. 11).
+        wrench_tool0: ``J^-T r`` (6,): wrench on the robot about tool0, in tool0 (eq. 11),
+            or the point-contact estimate of ``ObserverConfig.point_contact``.
         naive_wrench_tool0: ``J^-T (G + tau_f + C_r dq - tau)`` (6,), no observer.
         tau_compensation_nm: The compensation torque used this cycle (n,), N m.
     """
@@ -448,6 +456,9 @@ class MomentumObserver:
         self._zero = np.zeros(n)
         self._friction = config.friction.for_joints(n)
         self._ripple = config.effort_ripple
+        self._contact = config.point_contact
+        if self._contact is not None:
+            self._contact.check_joints(n)
         self._window = config.friction_velocity_window
         self._q_history = np.zeros((self._window + 1, n))
         self._q_count = 0
@@ -578,7 +589,9 @@ class MomentumObserver:
         self.samples += 1
         j_inv_t = self.dynamics.invert_jacobian(terms.J, self.config.jacobian_damping).J_inv_T
         r = self._r
-        return ObserverEstimate(r.copy(), j_inv_t.dot(r),
+        wrench = (j_inv_t.dot(r) if self._contact is None
+                  else self._contact.wrench(terms.J, r))
+        return ObserverEstimate(r.copy(), wrench,
                                 j_inv_t.dot(terms.C_r.dot(terms.dq) - quasi),
                                 comp if comp is not self._zero else self._zero.copy())
 

@@ -82,6 +82,17 @@ disturbance_observer:
     description: velocity the friction is evaluated at, 0 = the velocity signal, m >= 1 = the
       encoder difference over m samples (free of the signal's noise)
     validation: {gt_eq<>: 0}
+  contact_point_tool0_m:
+    type: double_array
+    unit: m
+    description: estimate the wrench as a force through this tool0 point (the tool tip)
+      from all joint residuals ([] = the full J^-T r of eq. 11)
+  effort_noise_std_nm:
+    type: double_array
+    unit: N m
+    description: effort noise per joint weighting the point-contact estimate ([] = the
+      identified model's, else equal weights)
+    validation: {element_gt<>: 0.0}
   publish_naive:
     type: bool
     default_value: true

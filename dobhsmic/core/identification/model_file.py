@@ -9,7 +9,7 @@ A YAML file (``format: dobhsmic_identified_model``, ``version: 1``) with
 * ``inertial``: the base parameters (readable combinations, values, standard errors) and
   the corrected full parameters (ten per body in Pinocchio's order, then the armatures);
 * ``ripple``: ``a sin(w q) + b cos(w q)`` per joint, its order per motor revolution and the
-  amplitude's standard error;
+  amplitude's standard error; ``effort_noise_std_nm``: the effort signal's noise per joint;
 * ``info``: how it was obtained (settings, durations, residuals, condition number).
 
 :meth:`IdentifiedModel.dynamics` writes the corrected inertial parameters into a copy of a
@@ -62,6 +62,8 @@ class IdentifiedModel:
         base_std: Their standard errors.
         parameters: Corrected full inertial parameters (10 per body, then armatures).
         info: Provenance and quality figures.
+        effort_noise_std_nm: Standard deviation of the effort signal's noise per joint
+            (empty: not measured), N m.
     """
 
     robot: str
@@ -78,6 +80,7 @@ class IdentifiedModel:
     base_std: Array
     parameters: Array
     info: dict[str, Any] = field(default_factory=dict)
+    effort_noise_std_nm: tuple[float, ...] = ()
 
     def __post_init__(self) -> None:
         n = len(self.joint_names)
@@ -125,6 +128,7 @@ class IdentifiedModel:
             'friction_eq2': self.friction_eq2.to_mapping(),
             'ripple': {**self.ripple.to_mapping(), 'order': list(self.ripple_order),
                        'amplitude_std_nm': list(self.ripple_amplitude_std_nm)},
+            'effort_noise_std_nm': list(self.effort_noise_std_nm),
             'inertial': {'base_names': list(self.base_names),
                          'base_values': np.asarray(self.base_values).tolist(),
                          'base_std': np.asarray(self.base_std).tolist(),
@@ -178,7 +182,8 @@ class IdentifiedModel:
                        np.asarray(inertial['base_values'], dtype=np.float64),
                        np.asarray(inertial['base_std'], dtype=np.float64),
                        np.asarray(inertial['parameters'], dtype=np.float64),
-                       dict(raw.get('info') or {}))
+                       dict(raw.get('info') or {}),
+                       tuple(float(x) for x in raw.get('effort_noise_std_nm') or ()))
         except (KeyError, TypeError, ValueError) as exc:
             raise ConfigError(f'identified model: expected the keys of version {VERSION}, '
                               f'got an error reading {exc!r}') from exc

@@ -248,9 +248,10 @@ def identify(dynamics: RobotDynamics, run: IdentificationRun,
         laws[f.joint] = f.law
         for k, v in f.std.items():
             std[k][f.joint] = v
-    order, amp_std = [0] * n, [0.0] * n
+    order, amp_std, noise = [0] * n, [0.0] * n, [0.0] * n
     for rf in ripple_fits:
         order[rf.joint], amp_std[rf.joint] = rf.order, rf.amplitude_std_nm
+        noise[rf.joint] = rf.noise_std_nm
     info = {'excitation_condition_planned': run.condition,
             'excitation_condition_fit': inertial.condition,
             'inertial_residual_std_nm': inertial.residual_std_nm.tolist(),
@@ -264,7 +265,8 @@ def identify(dynamics: RobotDynamics, run: IdentificationRun,
             'run_wall_time_s': run.wall_time_s}
     return IdentifiedModel(dynamics.model_name, tuple(dynamics.joint_names), law,
                            tuple(laws), std, eq2, ripple, tuple(order), tuple(amp_std),
-                           base.base_names(), inertial.beta, inertial.std, theta, info)
+                           base.base_names(), inertial.beta, inertial.std, theta, info,
+                           tuple(noise) if all(x > 0.0 for x in noise) else ())
 
 
 def _per_joint(fits: Sequence[JointFrictionFit], n: int, name: str) -> list[float]:

@@ -97,6 +97,8 @@ class JointRippleFit:
         cos_nm: ``b``, N m.
         amplitude_std_nm: Standard error of the amplitude, N m.
         scan: Amplitude and its standard error per scanned order.
+        noise_std_nm: Standard deviation of the effort noise (what is left after the
+            per-window polynomial and the ripple), N m.
     """
 
     joint: int
@@ -106,6 +108,7 @@ class JointRippleFit:
     cos_nm: float
     amplitude_std_nm: float
     scan: dict[int, tuple[float, float]] = field(default_factory=dict)
+    noise_std_nm: float = 0.0
 
 
 def _detrend(x: Array, y: Array, degree: int) -> Array:
@@ -183,10 +186,25 @@ def fit_joint_ripple(joint: int, windows: Sequence[tuple[Array, Array]],
         ratios = {h: a / max(s, 1e-12) for h, (a, s) in scan.items()}
         best = max(ratios, key=lambda h: ratios[h]) if ratios else 0
     if best == 0 or scan[best][0] < significance * scan[best][1]:
-        return JointRippleFit(joint, 0, 0.0, 0.0, 0.0,
-                              scan[best][1] if best else 0.0, scan)
+        return JointRippleFit(joint, 0, 0.0, 0.0, 0.0, scan[best][1] if best else 0.0, scan,
+                              _noise_std(windows, degree, 0.0, 0.0, 0.0))
     a, b = coefs[best]
-    return JointRippleFit(joint, best, best * reduction_ratio, a, b, scan[best][1], scan)
+    w = best * reduction_ratio
+    return JointRippleFit(joint, best, w, a, b, scan[best][1], scan,
+                          _noise_std(windows, degree, w, a, b))
+
+
+def _noise_std(windows: Sequence[tuple[Array, Array]], degree: int, w: float, a: float,
+               b: float) -> float:
+    """RMS of the windows after the polynomial and the ripple ``a sin + b cos``."""
+    total, count = 0.0, 0
+    for q, tau in windows:
+        if q.size <= degree + 1:
+            continue
+        res = _detrend(q, tau - a * np.sin(w * q) - b * np.cos(w * q), degree)
+        total += float(res.dot(res))
+        count += q.size - degree - 1
+    return math.sqrt(total / count) if count else 0.0
 
 
 def ripple_model(fits: Sequence[JointRippleFit], n: int) -> RippleModel:
