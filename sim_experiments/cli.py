@@ -7,6 +7,7 @@ Subcommands::
     dobhsmic calibrate SCENARIO.yaml [--set k=v ...] --out FILE.npz
     dobhsmic report [--seeds 0-4] [--quick] [--workers 2]
     dobhsmic describe [--profile NAME]
+    dobhsmic identify [SCENARIO] [--seed N] [--set k=v ...] [--short] [--truth] --out FILE.yaml
     dobhsmic echo|record|analyze|bag|run ...      (dispatched to dobhsmic.tools.<name>.main)
 
 User errors (missing files, invalid scenario values) print one line and exit with code 2.
@@ -104,6 +105,10 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument('--gain-sets', default=None,
                      help='comma-separated gain sets to report (default: paper and, when it '
                      'exists, sim_tuned)')
+
+    from sim_experiments import identify_cli
+
+    identify_cli.add_parser(sub)
 
     desc = sub.add_parser('describe', help='print a summary of the robot model',
                           description='Masses, reach, joint limits and drive data of the '
@@ -240,6 +245,12 @@ def _cmd_report(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_identify(args: argparse.Namespace) -> int:
+    from sim_experiments.identify_cli import run
+
+    return run(args)
+
+
 def _cmd_describe(args: argparse.Namespace) -> int:
     from sim_experiments.describe import describe_robot
 
@@ -279,7 +290,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return USAGE_ERROR
     handlers = {'experiment': _cmd_experiment, 'compensate': _cmd_compensate,
                 'calibrate': _cmd_calibrate,
-                'report': _cmd_report, 'describe': _cmd_describe}
+                'report': _cmd_report, 'describe': _cmd_describe,
+                'identify': _cmd_identify}
     try:
         return handlers[args.command](args)
     except (DobhsmicError, FileNotFoundError) as exc:
