@@ -181,7 +181,8 @@ def observer_variant(scenario: Scenario, compensation_kind: str,
     model_text = ''
     obs = scenario.observer
     if obs.identified_model is not None:
-        model_text = f'identified model ({obs.identified_model}), '
+        law = 'eq. 2 fit' if obs.identified_friction_law == 'eq2' else 'selected law'
+        model_text = f'identified model ({obs.identified_model}, friction {law}), '
     if obs.friction_velocity_window:
         model_text += f'friction at the {obs.friction_velocity_window}-sample encoder velocity, '
     if obs.contact_point_tool0_m is not None:
@@ -245,6 +246,7 @@ def observer_settings(scenario: Scenario, profile: Any = None) -> ObserverSettin
         friction=observer_friction(scenario, profile),
         compensation_file=obs.compensation_file or '',
         identified_model_file=identified_model_file(scenario),
+        identified_friction_law=obs.identified_friction_law,
         friction_velocity_window=obs.friction_velocity_window,
         contact_point_tool0_m=tuple(float(v) for v in obs.contact_point_tool0_m or ()),
         **_model(scenario))

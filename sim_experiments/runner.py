@@ -231,7 +231,15 @@ def _window_metrics(scenario: Scenario, rec: dict[str, NDArray[Any]],
         diff = rec['naive_wrench'][mask, i] - rec['sensor_filtered_tool0'][mask, i]
         naive_axes[axis] = {'max_dev': float(np.max(np.abs(diff))),
                             'rmse': float(np.sqrt(np.mean(diff * diff)))}
+    # Noise the observer passes: RMS of its estimate above the metric's 10 Hz (what the
+    # filtered sensor would not show), per axis over the window.
+    from dobhsmic.core.metrics import lowpass_zero_phase
+
+    wrench = rec['observer_wrench']
+    high = wrench - lowpass_zero_phase(rec['t_s'], wrench, 10.0)
+    noise = np.sqrt(np.mean(np.square(high[mask]), axis=0))
     return {'naive_axes': naive_axes,
+            'observer_noise_above_10hz': {a: float(v) for a, v in zip(AXIS_NAMES, noise)},
             'contact_fz_window_mean_n': float(np.mean(rec['contact_tool0'][mask, 2])),
             'sensor_filtered_fz_window_range_n': [
                 float(np.min(rec['sensor_filtered_tool0'][mask, 2])),

@@ -140,6 +140,9 @@ class ObserverSpec:
         identified_model: Identified-model file (``dobhsmic identify``) the observer and
             the controller load, ``auto`` to identify the scenario's robot first (cached per
             arm, profile and seed: :mod:`sim_experiments.identification_run`), or ``null``.
+        identified_friction_law: ``selected`` (the law the identification chose per joint,
+            eq. 2 + Stribeck where the data need it) or ``eq2`` (the eq. 2 fit of the same
+            sweeps: the paper's law with identified parameters).
         friction_velocity_window: Velocity the observer's friction is evaluated at: 0 the
             velocity signal, ``m >= 1`` the encoder difference over ``m`` samples.
         contact_point_tool0_m: Estimate the wrench as a force through this tool0 point (the
@@ -159,6 +162,7 @@ class ObserverSpec:
     calibration_noise_seed_offset: int = 1000
     calibration_ripple_order: int = 6
     identified_model: str | None = None
+    identified_friction_law: str = 'selected'
     friction_velocity_window: int = 0
     contact_point_tool0_m: tuple[float, ...] | None = None
 
@@ -174,6 +178,9 @@ class ObserverSpec:
             require(0.0 < self.sign_velocity_rad_s <= 0.1, ConfigError,
                     'observer.sign_velocity_rad_s: expected 0 < value <= 0.1 rad/s, got '
                     f'{self.sign_velocity_rad_s}')
+        require(self.identified_friction_law in ('selected', 'eq2'), ConfigError,
+                "observer.identified_friction_law: expected 'selected' or 'eq2', got "
+                f'{self.identified_friction_law!r}')
         require(self.contact_point_tool0_m is None or len(self.contact_point_tool0_m) == 3,
                 ConfigError, 'observer.contact_point_tool0_m: expected 3 numbers or null, got '
                 f'{self.contact_point_tool0_m}')

@@ -53,3 +53,15 @@ report:
     # calibration: settles sooner, passes more noise and ripple.
     fast_ki_calibrated: ['observer.k_i=[5, 10, 10, 5, 5, 5]',
                          observer.free_space_calibration=true]
+    # The sensor-free identification of the robot (issue 14, `dobhsmic identify`, once per
+    # robot, no per-path run): identified inertial parameters, the friction law the sweeps
+    # select (eq. 2 + Stribeck), the effort ripple, friction at the encoder velocity.
+    identified: [observer.identified_model=auto, observer.friction_velocity_window=10]
+    # The same with the eq. 2 fit of the same sweeps (the paper's friction law, identified).
+    identified_eq2: [observer.identified_model=auto, observer.identified_friction_law=eq2,
+                     observer.friction_velocity_window=10]
+    # The stop-transient remedy: identified model, point-contact wrench estimate (a force
+    # through the tool tip from all six residuals) and K_I = 10 on every joint.
+    identified_fast: [observer.identified_model=auto, observer.friction_velocity_window=10,
+                      'observer.contact_point_tool0_m=[0, 0, 0]',
+                      'observer.k_i=[10, 10, 10, 10, 10, 10]']

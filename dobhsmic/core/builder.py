@@ -186,6 +186,8 @@ class ObserverSettings:
         identified_model_file: Identified-model file of ``dobhsmic identify`` ('' for none):
             its inertial parameters replace the nominal ones, its friction law replaces
             ``friction`` and its effort ripple is removed from the measured torque.
+        identified_friction_law: ``selected`` (the law the identification chose per joint)
+            or ``eq2`` (its eq. 2 fit of the same sweeps).
         friction_velocity_window: Velocity the friction is evaluated at: 0 the velocity
             signal; ``m >= 1`` the encoder difference over ``m`` samples.
         contact_point_tool0_m: Estimate the wrench as a force through this point of tool0
@@ -207,6 +209,7 @@ class ObserverSettings:
     compensation_file: str = ''
     inputs: InputChecks = field(default_factory=InputChecks)
     identified_model_file: str = ''
+    identified_friction_law: str = 'selected'
     friction_velocity_window: int = 0
     contact_point_tool0_m: tuple[float, ...] = ()
     effort_noise_std_nm: tuple[float, ...] = ()
@@ -218,6 +221,9 @@ class ObserverSettings:
                 f'{list(self.contact_point_tool0_m)}')
         require(all(v > 0.0 for v in self.effort_noise_std_nm), ConfigError,
                 f'effort_noise_std_nm: expected values > 0, got {list(self.effort_noise_std_nm)}')
+        require(self.identified_friction_law in ('selected', 'eq2'), ConfigError,
+                "identified_friction_law: expected 'selected' or 'eq2', got "
+                f'{self.identified_friction_law!r}')
         require(self.friction_velocity_window >= 0, ConfigError,
                 f'friction_velocity_window: expected an integer >= 0, got '
                 f'{self.friction_velocity_window}')
@@ -242,7 +248,8 @@ class ObserverSettings:
         identified = identified_model(self)
         config = ObserverConfig(
             gains_per_s=self.gains(), dt_s=self.dt_s,
-            friction=self.friction if identified is None else identified.friction,
+            friction=(self.friction if identified is None else identified.friction_eq2
+                      if self.identified_friction_law == 'eq2' else identified.friction),
             jacobian_damping=self.jacobian_damping,
             friction_velocity_window=self.friction_velocity_window,
             effort_ripple=None if identified is None else identified.ripple,

@@ -76,6 +76,11 @@ disturbance_observer:
     description: identified model of `dobhsmic identify` (inertial parameters, friction law,
       effort ripple; replaces friction.*); '' = none
     read_only: true
+  identified_friction_law:
+    type: string
+    description: selected (the law the identification chose per joint) or eq2 (its eq. 2 fit)
+    read_only: true
+    validation: {one_of<>: [selected, eq2]}
   friction_velocity_window:
     type: int
     unit: samples

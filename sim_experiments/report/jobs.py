@@ -43,6 +43,14 @@ def job_single(name: str, seed: int, quick: bool, extra: Sequence[str], work_dir
             'series': _figure_series(run.series) if keep_series else None}
 
 
+def job_identify(seed: int) -> dict[str, Any]:
+    """The sensor-free identification of the robot of ``seed`` (cached on disk)."""
+    from sim_experiments.identification_run import identify_scenario_robot
+
+    _, path = identify_scenario_robot(load_scenario('exp1', [f'seed={seed}']))
+    return {'path': str(path)}
+
+
 def job_exp1(seed: int, quick: bool, variants: dict[str, list[str]], work_dir: str,
              keep_series: bool) -> dict[str, Any]:
     """Every experiment-1 observer variant of one seed in one worker.

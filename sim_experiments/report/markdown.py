@@ -7,6 +7,7 @@ from pathlib import Path
 from typing import Any
 
 from sim_experiments.report.exp1 import exp1_section
+from sim_experiments.report.identification import identification_section
 from sim_experiments.report.rows import report_rows
 from sim_experiments.report.tables import exp2_sections, exp3_sections, exp4_sections
 from sim_experiments.report.targets import exp1_variant_matrix, targets_section
@@ -120,6 +121,7 @@ def build_markdown(results: Results, errors: dict[tuple[Any, ...], str], *, seed
     lines.extend(_failed_jobs(errors))
     lines.extend(targets_section(results, rows, forces3))
     lines.append('')
+    lines.extend(identification_section(results, sets, forces3, first_seed))
     lines.extend(exp1_variant_matrix(results, variants))
     if any(k[0] == 'exp1' for k in results):
         lines.extend(exp1_section(results, variants, first_seed, fig_dir, out_dir))

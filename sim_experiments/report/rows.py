@@ -20,6 +20,15 @@ def available_gain_sets() -> list[str]:
 
 CALIBRATED_SUFFIX = '_calibrated'
 CALIBRATION_OVERRIDE = 'observer.free_space_calibration=true'
+IDENTIFIED_SUFFIX = '_identified'
+IDENTIFIED_OVERRIDES = ('observer.identified_model=auto', 'observer.friction_velocity_window=10')
+"""The identified model of the scenario's robot (issue 14), friction at the encoder velocity."""
+FAST_SUFFIX = '_identified_fast'
+FAST_OVERRIDES = IDENTIFIED_OVERRIDES + ('observer.contact_point_tool0_m=[0, 0, 0]',
+                                         'observer.k_i=[10, 10, 10, 10, 10, 10]')
+"""The stop-transient remedy: identified model, point-contact wrench, K_I = 10."""
+NO_ITERATIONS = 'compensation.iterations=0'
+"""Identified exp4 rows run without the iterative compensation (the issue's question)."""
 
 
 def report_rows(sets: Sequence[str], experiment: str) -> dict[str, dict[str, Any]]:
@@ -45,7 +54,26 @@ def report_rows(sets: Sequence[str], experiment: str) -> dict[str, dict[str, Any
                 'label': f'gain set `{gs}`, observer with the sensor-free free-space '
                 'calibration' + (' (the iterative compensation starts from it)'
                                  if experiment == 'exp4' else '')}
+        if gs != 'paper':
+            rows.update(identified_rows(gs, experiment))
     return rows
+
+
+def identified_rows(gs: str, experiment: str) -> dict[str, dict[str, Any]]:
+    """``<set>_identified`` and ``<set>_identified_fast`` of one gain set (issue 14)."""
+    extra = [NO_ITERATIONS] if experiment == 'exp4' else []
+    note = ' (no iterative compensation)' if experiment == 'exp4' else ''
+    return {
+        gs + IDENTIFIED_SUFFIX: {
+            'gain_set': gs, 'overrides': [f'controller.gain_set={gs}', *IDENTIFIED_OVERRIDES,
+                                          *extra],
+            'label': f'gain set `{gs}`, observer and controller with the identified model '
+            '(sensor-free, once per robot), friction at the encoder velocity' + note},
+        gs + FAST_SUFFIX: {
+            'gain_set': gs, 'overrides': [f'controller.gain_set={gs}', *FAST_OVERRIDES,
+                                          *extra],
+            'label': f'gain set `{gs}`, identified model, point-contact wrench estimate, '
+            'observer K_I = 10 on every joint (the stop-transient remedy)' + note}}
 
 
 def exp1_variants(sets: Sequence[str]) -> dict[str, list[str]]:

@@ -13,7 +13,13 @@ from typing import Any
 
 from dobhsmic.core.paths import share_dir
 from sim_experiments.loading import load_scenario
-from sim_experiments.report.jobs import QUICK_ITERATIONS, job_exp1, job_exp4, job_single
+from sim_experiments.report.jobs import (
+    QUICK_ITERATIONS,
+    job_exp1,
+    job_exp4,
+    job_identify,
+    job_single,
+)
 from sim_experiments.report.markdown import NOTES_FILE, build_markdown
 from sim_experiments.report.rows import available_gain_sets, exp1_variants, report_rows
 
@@ -96,6 +102,18 @@ def _run_jobs(jobs: list[Job], workers: int, cost: dict[tuple[Any, ...], float],
     return results, errors
 
 
+def _identify_first(jobs: list[Job], seeds: Sequence[int], workers: int,
+                    progress: bool) -> None:
+    """Identify every seed's robot before the jobs that load it (no two workers race)."""
+    if not any('identified_model=auto' in repr(args) for _, _, args in jobs):
+        return
+    ident = [(('identify', seed), job_identify, (seed,)) for seed in seeds]
+    _, errors = _run_jobs(ident, workers, {j[0]: 6.0 for j in ident}, progress,
+                          "identification of every seed's robot")
+    for key, message in errors.items():
+        sys.stderr.write(f'report: {"/".join(map(str, key))} failed: {message}\n')
+
+
 def _flatten_exp1(results: Results) -> Results:
     """``('exp1', seed)`` job results -> ``('exp1', variant, seed)`` entries."""
     out: Results = {}
@@ -154,6 +172,7 @@ def run_report(seeds: Sequence[int] = (0, 1, 2, 3, 4), quick: bool = False, work
     banner = (f'on {workers} workers, seeds {",".join(map(str, seeds))}, gain sets '
               f'{",".join(sets)}, exp1 variants {",".join(variants)}')
     wall0 = time.perf_counter()
+    _identify_first(jobs, seeds, workers, progress)
     results, errors = _run_jobs(jobs, workers, cost, progress, banner)
     wall = time.perf_counter() - wall0
     results = _flatten_exp1(results)

@@ -105,6 +105,9 @@ def _exp4_row_targets(tgt: list[str], results: Results, rows: Rows, gs: str) -> 
                      r['metrics']['uncompensated']) for r in exp4]
     imp = [r['metrics']['impedance'] for r in exp4]
     it = exp4[0]['iterations']
+    if it == 0:
+        _exp4_uncompensated_targets(tgt, gs, unc, imp)
+        return
     rm = stat(pair_values(comp, 'sensor_filtered_vs_desired', 'rmse_n'))[1]
     mx = stat(pair_values(comp, 'sensor_filtered_vs_desired', 'max_dev_n'))[1]
     target_row(tgt, f'exp4 [{gs}] after {it} iterations: filtered sensor RMSE <= 0.5 N',
@@ -115,6 +118,20 @@ def _exp4_row_targets(tgt: list[str], results: Results, rows: Rows, gs: str) -> 
     target_row(tgt, f'exp4 [{gs}] compensation halves RMSE (compensated/uncompensated '
                '<= 0.5)', f'ratio {ratio:.2f}', ratio <= 0.5, '0.49')
     rel = max(_rmse(c) / max(_rmse(i), 1e-12) for c, i in zip(comp, imp))
+    target_row(tgt, f'exp4 [{gs}] HSMIC below impedance on RMSE (HSMIC/impedance < 1)',
+               f'ratio {rel:.2f}', rel < 1.0, '0.78')
+
+
+def _exp4_uncompensated_targets(tgt: list[str], gs: str, unc: Sequence[dict[str, Any]],
+                                imp: Sequence[dict[str, Any]]) -> None:
+    """A row without iterative compensation (issue 14: max <= 0.7 N, RMSE <= 0.2 N)."""
+    rm = stat(pair_values(unc, 'sensor_filtered_vs_desired', 'rmse_n'))[1]
+    mx = stat(pair_values(unc, 'sensor_filtered_vs_desired', 'max_dev_n'))[1]
+    target_row(tgt, f'exp4 [{gs}] without iterative compensation: filtered sensor RMSE <= '
+               '0.2 N', f'{rm:.2f} N', rm <= 0.2, '0.84 N (compensated)')
+    target_row(tgt, f'exp4 [{gs}] without iterative compensation: filtered sensor max dev '
+               '<= 0.7 N', f'{mx:.2f} N', mx <= 0.7, '2.78 N (compensated)')
+    rel = max(_rmse(c) / max(_rmse(i), 1e-12) for c, i in zip(unc, imp))
     target_row(tgt, f'exp4 [{gs}] HSMIC below impedance on RMSE (HSMIC/impedance < 1)',
                f'ratio {rel:.2f}', rel < 1.0, '0.78')
 

@@ -1,0 +1,141 @@
+"""The issue-14 section of RESULTS.md: identify once, track any path.
+
+Every figure of the issue's table, worst over seeds: *now* (the rows without a per-path
+run: the ``paper`` exp1 variant, the uncompensated ``sim_tuned`` rows), *identified* (the
+identified model, friction at the encoder velocity), *identified, fast* (the stop-transient
+remedy: point-contact wrench estimate and K_I = 10) and the target; then the identified
+parameters against the simulator's truth for the first seed.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+from sim_experiments.report.rows import FAST_SUFFIX, IDENTIFIED_SUFFIX
+from sim_experiments.report.stats import fmt, matching, pair_values, stat
+
+Results = dict[tuple[Any, ...], dict[str, Any]]
+
+TARGETS = {'exp1': {'fz': 1.0, 'fy': 1.0, 'fx': 2.0}, 'exp2': 0.2, 'exp3': (1.0, 0.25),
+           'exp4': (0.7, 0.2), 'ratio': 0.8}
+"""The issue's targets (exp1 max per axis, exp2 max, exp3 max / RMSE, exp4 max / RMSE
+without iterative compensation, HSMIC / impedance RMSE on exp4)."""
+
+
+def _exp1(results: Results, variant: str, axis: str, key: str = 'max_dev') -> float:
+    ms = [r['metrics'] for r in matching(results, 'exp1', variant)]
+    return stat([m['axes'][axis][key] for m in ms if m.get('axes')])[1]
+
+
+def _exp1_noise(results: Results, variant: str, axis: str) -> float:
+    ms = [r['metrics'] for r in matching(results, 'exp1', variant)]
+    return stat([(m.get('observer_noise_above_10hz') or {}).get(axis) for m in ms])[1]
+
+
+def _exp2(results: Results, row: str) -> float:
+    ms = [r['metrics'] for r in matching(results, 'exp2', row)]
+    return stat(pair_values(ms, 'sensor_filtered_vs_desired', 'max_dev_n'))[1]
+
+
+def _exp3(results: Results, row: str, force: float, key: str) -> float:
+    ms = [r['metrics'] for k, r in results.items()
+          if k[:2] == ('exp3', row) and k[3] == force and k[4] == 'hsmic']
+    return stat(pair_values(ms, 'sensor_filtered_vs_desired', key))[1]
+
+
+def _exp4(results: Results, row: str, run: str, key: str) -> float:
+    ms = [r['metrics'][run] for r in matching(results, 'exp4', row)]
+    return stat(pair_values(ms, 'sensor_filtered_vs_desired', key))[1]
+
+
+def _exp4_ratio(results: Results, row: str, run: str) -> float:
+    vals = []
+    for r in matching(results, 'exp4', row):
+        a = r['metrics'][run]['pairs']['sensor_filtered_vs_desired']['rmse_n']
+        b = r['metrics']['impedance']['pairs']['sensor_filtered_vs_desired']['rmse_n']
+        vals.append(a / max(b, 1e-12))
+    return stat(vals)[1]
+
+
+def _cells(values: Sequence[float], limit: float) -> list[str]:
+    return [('-' if v != v else f'{fmt(v)} ' + ('PASS' if v <= limit else 'MISS'))
+            for v in values]
+
+
+def issue14_table(results: Results, gain_set: str, forces3: Sequence[float]) -> list[str]:
+    """The issue's table: now / identified / identified, fast / target (worst over seeds)."""
+    ident, fast = gain_set + IDENTIFIED_SUFFIX, gain_set + FAST_SUFFIX
+    lines = ['| figure (worst over seeds) | now | identified | identified, fast | target |',
+             '|---|---|---|---|---|']
+
+    def row(name: str, values: Sequence[float], limit: float, target: str) -> None:
+        lines.append(f'| {name} | ' + ' | '.join(_cells(values, limit)) + f' | {target} |')
+
+    for axis in ('fz', 'fy', 'fx'):
+        limit = TARGETS['exp1'][axis]
+        row(f'exp1 observer vs filtered sensor {axis.upper()} max, N',
+            [_exp1(results, v, axis) for v in ('paper', 'identified', 'identified_fast')],
+            limit, f'<= {limit:g} N')
+    noise = [_exp1_noise(results, v, 'fz') for v in ('paper', 'identified', 'identified_fast')]
+    lines.append('| exp1 observer Fz noise above 10 Hz (RMS), N | '
+                 + ' | '.join(fmt(v, 3) for v in noise) + ' | not more than now |')
+    row('exp2 sensor-fed fluctuation (max, whole window), N',
+        [_exp2(results, r) for r in (gain_set, ident, fast)], TARGETS['exp2'], '<= 0.2 N')
+    mx, rm = TARGETS['exp3']
+    for f in forces3:
+        row(f'exp3 {f:g} N max, N', [_exp3(results, r, f, 'max_dev_n')
+                                      for r in (gain_set, ident, fast)], mx, f'<= {mx:g} N')
+        row(f'exp3 {f:g} N RMSE, N', [_exp3(results, r, f, 'rmse_n')
+                                       for r in (gain_set, ident, fast)], rm, f'<= {rm:g} N')
+    mx, rm = TARGETS['exp4']
+    for key, limit in (('max_dev_n', mx), ('rmse_n', rm)):
+        row(f'exp4 {"max" if key == "max_dev_n" else "RMSE"} without iterative compensation, '
+            'N', [_exp4(results, r, 'uncompensated', key) for r in (gain_set, ident, fast)],
+            limit, f'<= {limit:g} N')
+    row('HSMIC / impedance RMSE, exp4 (now: after the iterative compensation)',
+        [_exp4_ratio(results, gain_set, 'compensated'),
+         _exp4_ratio(results, ident, 'uncompensated'),
+         _exp4_ratio(results, fast, 'uncompensated')], TARGETS['ratio'], '<= 0.8')
+    return lines
+
+
+def truth_tables(seed: int) -> list[str]:
+    """Identified vs true parameters of the cached identification of ``seed`` (if any)."""
+    from dobhsmic.core.identification.model_file import IdentifiedModel
+    from sim_experiments.identification_run import cache_path
+    from sim_experiments.identification_truth import friction_rows, gravity_rows, ripple_rows
+    from sim_experiments.loading import load_scenario
+
+    scenario = load_scenario('exp1', [f'seed={seed}'])
+    path = cache_path(scenario, None)
+    if not path.exists():
+        return []
+    model = IdentifiedModel.load(path)
+    info = model.info
+    return ([f'Identified vs true parameters, robot of seed {seed} (`{path}`, '
+             f'{info.get("recorded_s", 0):.0f} s of motion; the simulator knows the truth, '
+             'the procedure never reads it):', ''] + friction_rows(model, scenario) + ['']
+            + ripple_rows(model, scenario) + [''] + gravity_rows(model, scenario) + [''])
+
+
+def identification_section(results: Results, gain_sets: Sequence[str],
+                           forces3: Sequence[float], first_seed: int) -> list[str]:
+    """The issue-14 section (empty when no identified row ran)."""
+    if not any(k[0] == 'exp1' and k[1] == 'identified' for k in results):
+        return []
+    lines = ['## Identification (issue 14): identify once, track any path', '',
+             'The observer and controller load the model `dobhsmic identify` writes: friction '
+             'sweeps and an inertial excitation in free space, no F/T sensor, once per robot '
+             "(arm, profile, seed: the seed draws the motors' ripple phases; independent "
+             'noise), no per-path run. "now" is the row without a per-path run (exp1 '
+             '`paper`, the other experiments `sim_tuned` without calibration).', '']
+    for gs in gain_sets:
+        if gs == 'paper':
+            continue
+        lines.append(f'Gain set `{gs}`:')
+        lines.append('')
+        lines.extend(issue14_table(results, gs, forces3))
+        lines.append('')
+    lines.extend(truth_tables(first_seed))
+    return lines
