@@ -25,7 +25,7 @@ def _true_model_file(tmp_path, seed):
     base = base_parameters(nominal)
     theta = full_parameters(true_dynamics())
     model = IdentifiedModel(
-        str(nominal.model.name), tuple(nominal.joint_names), friction, ('stribeck',) * 6, {},
+        nominal.model_name, tuple(nominal.joint_names), friction, ('stribeck',) * 6, {},
         type(friction).eq2(friction.viscous_nm_s_rad, friction.coulomb_nm),
         ripple, (6,) * 6, (0.0,) * 6, base.base_names(), base.project(theta),
         np.zeros(base.rank), theta, {}, (0.3, 0.4, 0.2, 0.05, 0.05, 0.03))

@@ -118,7 +118,7 @@ def test_the_builder_loads_an_identified_model_file(dyn, tmp_path):
     base = base_parameters(nominal)
     ripple = RippleModel(6 * nominal.reduction_ratio, np.full(6, 0.2), np.zeros(6))
     model = IdentifiedModel(
-        str(nominal.model.name), tuple(nominal.joint_names), STRIBECK, ('stribeck',) * 6,
+        nominal.model_name, tuple(nominal.joint_names), STRIBECK, ('stribeck',) * 6,
         {}, FrictionLaw.eq2(FV, FC), ripple, (6,) * 6, (0.0,) * 6, base.base_names(),
         base.project(full_parameters(dyn)), np.zeros(base.rank), full_parameters(dyn))
     path = str(model.save(tmp_path / 'identified.yaml'))
