@@ -85,10 +85,30 @@ def test_encoder_window_spans_the_samples_seen_and_resets(dyn):
     dq_signal = v + 0.5  # a wrong velocity signal: only the first sample may use it
     for k in range(3):
         obs.update(Q0 + v * k * DT, dq_signal, np.zeros(6))
-    np.testing.assert_allclose(obs._friction_velocity(Q0 + v * 3 * DT, dq_signal), v,
+    np.testing.assert_allclose(obs._friction_velocity(Q0 + v * 3 * DT, dq_signal, DT), v,
                                atol=1e-12)
     obs.reset(Q0, v)
-    np.testing.assert_array_equal(obs._friction_velocity(Q0, dq_signal), dq_signal)
+    np.testing.assert_array_equal(obs._friction_velocity(Q0, dq_signal, DT), dq_signal)
+
+
+def test_encoder_window_uses_the_stamp_intervals_and_restarts_over_a_gap(dyn):
+    """Jittered sample intervals (0.5-2 ms): the difference divides by the elapsed time."""
+    obs = MomentumObserver(dyn, ObserverConfig(K_I, friction=STRIBECK,
+                                               friction_velocity_window=4))
+    v = np.zeros(6)
+    v[2] = -0.02
+    dq_signal = v + 0.3
+    rng = np.random.default_rng(1)
+    t_s = 0.0
+    for _ in range(6):
+        dt_s = float(rng.uniform(0.5e-3, 2e-3))
+        t_s += dt_s
+        obs.update(Q0 + v * t_s, dq_signal, np.zeros(6), dt_s=dt_s)
+    dt_s = 1.7e-3
+    np.testing.assert_allclose(obs._friction_velocity(Q0 + v * (t_s + dt_s), dq_signal, dt_s),
+                               v, atol=1e-12)
+    obs.restart_warm()
+    np.testing.assert_array_equal(obs._friction_velocity(Q0, dq_signal, 0.05), dq_signal)
 
 
 def test_invalid_options_are_config_errors():
