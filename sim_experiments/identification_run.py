@@ -38,15 +38,25 @@ NOISE_SEED_OFFSET = 2000
 CACHE_DIR = Path('results/identified')
 
 
+def base_configuration(world: Any) -> tuple[Any, float]:
+    """The identification's base configuration of a world's arm, and the work height.
+
+    The arm's reference tool-down pose lifted :data:`IDENTIFICATION_LIFT_M` (rad), and the
+    reference working height (m, base frame).
+    """
+    reference = np.asarray(world.arm.reference_q_rad, dtype=np.float64)
+    x, y, z = (float(v) for v in world.tool_pose(reference)[:3, 3])
+    q_base = np.asarray(world.tool_down_pose(x, y, z + IDENTIFICATION_LIFT_M, reference))
+    return q_base, z
+
+
 def _free_space_robot(scenario: Scenario, profile: Any) -> tuple[SimJointRobot, float]:
     """The scenario's robot in free space at the lifted reference pose, and the work height."""
     from sim_bridge.simulator import SimulatedRobot
     from sim_bridge.world import WorldConfig, build_world
 
     world = build_world(WorldConfig(workpiece=None, arm=scenario.arm), profile)
-    reference = np.asarray(world.arm.reference_q_rad, dtype=np.float64)
-    x, y, z = (float(v) for v in world.tool_pose(reference)[:3, 3])
-    q_base = np.asarray(world.tool_down_pose(x, y, z + IDENTIFICATION_LIFT_M, reference))
+    q_base, z = base_configuration(world)
     sim = SimulatedRobot(world, profile, seed=scenario.seed, q_initial=q_base)
     sim.signal_model.reset(scenario.seed + NOISE_SEED_OFFSET, keep_ripple_phase=True)
     sim.settle(500)

@@ -6,7 +6,7 @@ import pytest
 from dobhsmic.core.identification.base_parameters import base_parameters, full_parameters
 from dobhsmic.core.identification.model_file import IdentifiedModel
 from dobhsmic.core.identification.settings import IdentificationSettings
-from sim_experiments.cli import main
+from sim_experiments.cli import build_parser
 from sim_experiments.identification_run import cache_path, identification_settings
 from sim_experiments.identification_truth import scenario_truth, true_dynamics
 from sim_experiments.identify_cli import SHORT, procedure_settings
@@ -70,7 +70,11 @@ def test_report_rows_and_settings():
     assert cache_path(scenario, short) != cache_path(scenario, None)
 
 
-def test_identify_over_ros_is_refused_with_its_reason(tmp_path, capsys):
-    assert main(['identify', '--ros', '--out', str(tmp_path / 'x.yaml')]) == 2
-    assert 'ROS adapter' in capsys.readouterr().err
-    assert not (tmp_path / 'x.yaml').exists()
+def test_identify_ros_options_parse_into_the_ros_tool_arguments():
+
+    args = build_parser().parse_args(
+        ['identify', '--ros', '--arm', 'ur5', '--workspace', '0', '-1', '0.1', '1', '1', '1',
+         '--set', 'joints=[0]', '--short', '--out', 'x.yaml'])
+    assert args.ros and args.arm == 'ur5' and args.workspace == [0, -1, 0.1, 1, 1, 1]
+    assert args.clearance > 0 and args.command_topic.endswith('/commands')
+    assert procedure_settings(args.overrides, args.short).joints == (0,)

@@ -7,11 +7,12 @@ from sim_experiments.report.rows import exp1_variants, report_rows
 
 
 def test_rows_report_the_paper_set_as_is_and_label_the_calibrated_observer() -> None:
+    identified = ['sim_tuned_identified', 'sim_tuned_identified_fast']
     exp2 = report_rows(['paper', 'sim_tuned'], 'exp2')
-    assert list(exp2) == ['paper', 'sim_tuned']
+    assert list(exp2) == ['paper', 'sim_tuned', *identified]
     for exp in ('exp3', 'exp4'):
         rows = report_rows(['paper', 'sim_tuned'], exp)
-        assert list(rows) == ['paper', 'sim_tuned', 'sim_tuned_calibrated']
+        assert list(rows) == ['paper', 'sim_tuned', 'sim_tuned_calibrated', *identified]
         assert rows['paper']['overrides'] == ['controller.gain_set=paper']
         cal = rows['sim_tuned_calibrated']
         assert cal['gain_set'] == 'sim_tuned'

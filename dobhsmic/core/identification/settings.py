@@ -2,7 +2,9 @@
 
 :class:`IdentificationSettings` composes the settings of each step (sweeps, excitation,
 inertial fit, limits, run-time safety) and the few procedure-wide ones. It loads from a
-nested mapping (a YAML file or ``--set`` overrides), rejecting unknown keys.
+nested mapping (a YAML file or ``--set`` overrides), rejecting unknown keys;
+:func:`settings_from_overrides` is the one parser of the command lines' ``--set KEY=VALUE``
+and ``--short`` (in-process ``dobhsmic identify`` and ``--ros`` alike).
 """
 
 from __future__ import annotations
@@ -17,6 +19,12 @@ from dobhsmic.core.identification.execution import SafetySettings
 from dobhsmic.core.identification.friction_sweeps import SweepSettings
 from dobhsmic.core.identification.inertial_fit import InertialFitSettings
 from dobhsmic.core.identification.limits import MotionLimits, WorkspaceBox
+
+SHORT_PROCEDURE: Mapping[str, Mapping[str, Any]] = {
+    'sweep': {'speeds_rad_s': [0.002, 0.005, 0.01, 0.02, 0.035, 0.06, 0.12],
+              'min_steady_s': 1.0, 'max_steady_s': 1.0},
+    'excitation': {'periods': 1, 'ramp_s': 2.0, 'candidates': 10}}
+"""The short procedure (``--short``): about 190 s of motion on a 6-joint arm instead of 630 s."""
 
 
 @dataclass(frozen=True)
@@ -127,3 +135,34 @@ def _section(name: str, cls: type, value: Any) -> Any:
         return cls(**kwargs)
     except TypeError as exc:
         raise ConfigError(f'identification.{name}: expected valid fields, got {exc}') from exc
+
+
+def settings_from_overrides(overrides: list[str], short: bool = False,
+                            ) -> IdentificationSettings:
+    """The procedure settings of a command line.
+
+    Args:
+        overrides: ``KEY=VALUE`` items, dotted keys into the sections
+            (``sweep.speeds_rad_s=[0.002, 0.01]``), YAML values.
+        short: Start from :data:`SHORT_PROCEDURE` instead of the full procedure.
+
+    Raises:
+        ConfigError: On a malformed item, an unknown key or an invalid value.
+    """
+    import yaml
+
+    raw: dict[str, Any] = {k: dict(v) for k, v in (SHORT_PROCEDURE if short else {}).items()}
+    for item in overrides:
+        require('=' in item, ConfigError, f'--set: expected KEY=VALUE, got {item!r}')
+        key, text = item.split('=', 1)
+        node = raw
+        parts = key.strip().split('.')
+        for part in parts[:-1]:
+            node = node.setdefault(part, {})
+            require(isinstance(node, dict), ConfigError,
+                    f'--set {key}: expected {part} to be a section, got a value')
+        try:
+            node[parts[-1]] = yaml.safe_load(text)
+        except yaml.YAMLError as exc:
+            raise ConfigError(f'--set {key}: expected a YAML value, got {text!r}') from exc
+    return IdentificationSettings.from_mapping(raw) if raw else IdentificationSettings()
