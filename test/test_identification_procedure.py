@@ -103,6 +103,29 @@ def test_inertial_parameters_correct_the_gravity(result):
     assert model.info['inertial_residual_std_nm'][1] < 0.1
 
 
+def test_inertial_parameters_lower_the_inverse_dynamics_error(result):
+    """Random states near the base configuration (|dq| <= 0.5 rad/s, |ddq| <= 2 rad/s^2).
+
+    The identified model's joint torques are within 0.15 N m of the truth (measured 0.10;
+    the nominal model is 0.26 N m off). Not claimed: the wrist's inertia (joints 4-6, whose
+    diagonal of M stays 28-43 % off with the short excitation: their inertial torques are
+    a few mN m, below the effort noise).
+    """
+    _, nominal, _, _, model = result
+    ident = model.dynamics(nominal)
+    truth = true_dynamics()
+    rng = np.random.default_rng(1)
+    q = Q0 + rng.uniform(-0.4, 0.4, (200, 6))
+    dq = rng.uniform(-0.5, 0.5, (200, 6))
+    ddq = rng.uniform(-2.0, 2.0, (200, 6))
+
+    def worst(dyn):
+        return max(np.abs(dyn.inverse_dynamics(x, v, a) - truth.inverse_dynamics(x, v, a)).max()
+                   for x, v, a in zip(q, dq, ddq))
+
+    assert worst(ident) < 0.15 and worst(nominal) > 0.2
+
+
 def test_a_plan_outside_the_workspace_is_refused_before_moving():
     robot = free_space_robot('paper_like', 0, Q0, settle_cycles=10)
     t0 = robot.sim.t_s
