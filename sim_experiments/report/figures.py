@@ -78,3 +78,40 @@ def figure_exp4(results: dict[tuple[Any, ...], dict[str, Any]], gs: str, seed: i
     fig.savefig(path, dpi=100)
     plt.close(fig)
     return path
+
+
+def figure_stop_transient(results: dict[tuple[Any, ...], dict[str, Any]], seed: int,
+                          fig_dir: Path, variants: tuple[str, ...], last_s: float = 2.0,
+                          ) -> Path | None:
+    """Issue 14, item 3: observer minus filtered sensor, Fx and Fz, the window's last seconds.
+
+    One line per experiment-1 variant (first seed); None without their series.
+    """
+    have = [v for v in variants
+            if (results.get(('exp1', v, seed)) or {}).get('series') is not None]
+    if not have:
+        return None
+    plt = pyplot()
+    fig, axes = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
+    end = 0.0
+    for v in have:
+        r = results[('exp1', v, seed)]
+        s, w_end = r['series'], float(r['metrics']['window_s'][1])
+        end = w_end
+        sel = (s['t_s'] > w_end - last_s) & (s['t_s'] <= w_end)
+        err = s['observer_wrench'] - s['sensor_filtered_tool0']
+        for ax, i in zip(axes, (0, 2)):
+            ax.plot(s['t_s'][sel], err[sel, i], label=v, lw=1.0)
+    for ax, name in zip(axes, ('Fx', 'Fz')):
+        ax.axvline(end - 0.5, color='k', lw=0.6, ls='--')
+        ax.set_ylabel(f'{name} observer - filtered sensor (N)')
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=8)
+    axes[1].set_xlabel(f't (s); the motion stops at the window end ({end:.1f} s); dashed: '
+                       'its last 0.5 s')
+    fig.suptitle(f'Experiment 1, seed {seed}: the stop transient (issue 14, item 3)')
+    fig.tight_layout()
+    path = fig_dir / 'fig14_exp1_stop_transient.png'
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path

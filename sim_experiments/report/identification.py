@@ -3,15 +3,21 @@
 Every figure of the issue's table, worst over seeds: *now* (the rows without a per-path
 run: the ``paper`` exp1 variant, the uncompensated ``sim_tuned`` rows), *identified* (the
 identified model, friction at the encoder velocity), *identified, fast* (the stop-transient
-remedy: point-contact wrench estimate and K_I = 10) and the target; then the identified
-parameters against the simulator's truth for the first seed.
+remedy: point-contact wrench estimate and K_I = 10) and the target; the stop transient
+(item 3: the observer error before and in the last 0.5 s of the motion, with the noise it
+passes, and its figure, first seed); then the identified parameters against the simulator's
+truth for the first seed.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
+import numpy as np
+
+from sim_experiments.report.figures import figure_stop_transient
 from sim_experiments.report.rows import FAST_SUFFIX, IDENTIFIED_SUFFIX
 from sim_experiments.report.stats import fmt, matching, pair_values, stat
 
@@ -100,6 +106,46 @@ def issue14_table(results: Results, gain_set: str, forces3: Sequence[float]) -> 
     return lines
 
 
+STOP_VARIANTS = ('paper', 'identified', 'identified_eq2', 'identified_fast')
+"""The experiment-1 variants of the stop-transient table (those that ran)."""
+STOP_S = 0.5
+"""The end of the window the stop-transient table separates, s."""
+
+
+def _stop_maxima(r: dict[str, Any]) -> list[tuple[float, float]]:
+    """``(max |error| before the last STOP_S, in it)`` for Fx, Fy, Fz of one exp1 run."""
+    s = r['series']
+    w0, w1 = (float(x) for x in r['metrics']['window_s'])
+    t = s['t_s']
+    err = np.abs(s['observer_wrench'] - s['sensor_filtered_tool0'])
+    win = (t >= w0) & (t <= w1)
+    late = win & (t > w1 - STOP_S)
+    early = win & ~late
+    return [(float(err[early, i].max()) if early.any() else float('nan'),
+             float(err[late, i].max()) if late.any() else float('nan')) for i in range(3)]
+
+
+def stop_transient_table(results: Results, seed: int) -> list[str]:
+    """Item 3: where the exp1 maxima are (before / in the stop) and the noise passed."""
+    lines = []
+    for v in STOP_VARIANTS:
+        r = results.get(('exp1', v, seed))
+        if not r or r.get('series') is None:
+            continue
+        cells = [f'{fmt(a)} / {fmt(b)}' for a, b in _stop_maxima(r)]
+        noise = r['metrics'].get('observer_noise_above_10hz') or {}
+        lines.append(f'| `{v}` | ' + ' | '.join(cells) + ' | '
+                     + ' / '.join(fmt(noise.get(ax, float('nan')), 3) for ax in ('fx', 'fz'))
+                     + ' |')
+    if not lines:
+        return []
+    return ([f'Stop transient (item 3), seed {seed}: observer vs filtered sensor, max |error| '
+             f'before / in the last {STOP_S:g} s of the window (the motion stops at its end), '
+             'and the observer noise above 10 Hz (RMS):', '',
+             '| variant | Fx, N | Fy, N | Fz, N | noise Fx / Fz, N |', '|---|---|---|---|---|']
+            + lines + [''])
+
+
 def truth_tables(seed: int) -> list[str]:
     """Identified vs true parameters of the cached identification of ``seed`` (if any)."""
     from dobhsmic.core.identification.model_file import IdentifiedModel
@@ -120,8 +166,19 @@ def truth_tables(seed: int) -> list[str]:
 
 
 def identification_section(results: Results, gain_sets: Sequence[str],
-                           forces3: Sequence[float], first_seed: int) -> list[str]:
-    """The issue-14 section (empty when no identified row ran)."""
+                           forces3: Sequence[float], first_seed: int,
+                           fig_dir: Path | None = None, out_dir: Path | None = None,
+                           ) -> list[str]:
+    """The issue-14 section (empty when no identified row ran).
+
+    Args:
+        results: Job results (:func:`sim_experiments.report.markdown.build_markdown`).
+        gain_sets: The reported gain sets.
+        forces3: Desired forces of experiment 3, N.
+        first_seed: The seed of the stop-transient table, the figure and the truth tables.
+        fig_dir: Where the stop-transient figure goes (None: no figure).
+        out_dir: Directory of RESULTS.md (the figure link is relative to it).
+    """
     if not any(k[0] == 'exp1' and k[1] == 'identified' for k in results):
         return []
     lines = ['## Identification (issue 14): identify once, track any path', '',
@@ -137,5 +194,11 @@ def identification_section(results: Results, gain_sets: Sequence[str],
         lines.append('')
         lines.extend(issue14_table(results, gs, forces3))
         lines.append('')
+    lines.extend(stop_transient_table(results, first_seed))
+    if fig_dir is not None:
+        fig = figure_stop_transient(results, first_seed, fig_dir, STOP_VARIANTS)
+        if fig is not None:
+            link = fig.relative_to(out_dir).as_posix() if out_dir is not None else str(fig)
+            lines.extend([f'![stop transient, seed {first_seed}]({link})', ''])
     lines.extend(truth_tables(first_seed))
     return lines

@@ -121,7 +121,7 @@ def build_markdown(results: Results, errors: dict[tuple[Any, ...], str], *, seed
     lines.extend(_failed_jobs(errors))
     lines.extend(targets_section(results, rows, forces3))
     lines.append('')
-    lines.extend(identification_section(results, sets, forces3, first_seed))
+    lines.extend(identification_section(results, sets, forces3, first_seed, fig_dir, out_dir))
     lines.extend(exp1_variant_matrix(results, variants))
     if any(k[0] == 'exp1' for k in results):
         lines.extend(exp1_section(results, variants, first_seed, fig_dir, out_dir))
