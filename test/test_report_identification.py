@@ -1,4 +1,4 @@
-"""The issue-14 section: stop-transient table and figure (sim_experiments.report.identification)."""
+"""Issue-14 section: stop-transient table and figure (sim_experiments.report.identification)."""
 
 import numpy as np
 
