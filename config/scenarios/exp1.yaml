@@ -65,3 +65,10 @@ report:
     identified_fast: [observer.identified_model=auto, observer.friction_velocity_window=10,
                       'observer.contact_point_tool0_m=[0, 0, 0]',
                       'observer.k_i=[10, 10, 10, 10, 10, 10]']
+    # Its two parts apart (issue 14, item 3): the point-contact estimate alone with the
+    # paper's K_I (less noise than eq. 11's J^-T r), and with K_I = 5 on every joint.
+    identified_contact: [observer.identified_model=auto, observer.friction_velocity_window=10,
+                         'observer.contact_point_tool0_m=[0, 0, 0]']
+    identified_contact_k5: [observer.identified_model=auto, observer.friction_velocity_window=10,
+                            'observer.contact_point_tool0_m=[0, 0, 0]',
+                            'observer.k_i=[5, 5, 5, 5, 5, 5]']

@@ -106,7 +106,8 @@ def issue14_table(results: Results, gain_set: str, forces3: Sequence[float]) -> 
     return lines
 
 
-STOP_VARIANTS = ('paper', 'identified', 'identified_eq2', 'identified_fast')
+STOP_VARIANTS = ('paper', 'identified', 'identified_eq2', 'identified_contact',
+                 'identified_contact_k5', 'identified_fast')
 """The experiment-1 variants of the stop-transient table (those that ran)."""
 STOP_S = 0.5
 """The end of the window the stop-transient table separates, s."""
