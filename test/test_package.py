@@ -16,6 +16,8 @@ ROOT = Path(__file__).resolve().parents[1]
 EXECUTABLES = ('servo_bridge', 'disturbance_observer', 'hsmic_controller', 'dobhsmic')
 LINTED = ['dobhsmic', 'sim_bridge', 'sim_experiments', 'test', 'scripts', 'benchmarks', 'launch',
           'setup.py']
+MAX_LINES = 600
+"""No source file outside the tests is longer (the guide is 400)."""
 
 
 def _imports(path: Path) -> set[str]:
@@ -48,6 +50,15 @@ def test_dependencies_run_one_way_harness_simulator_dobhsmic() -> None:
         for path in files:
             bad = _imports(path) & bad_imports
             assert not bad, f'{path.relative_to(ROOT)} imports {sorted(bad)}'
+
+
+def test_no_source_file_is_over_the_line_limit() -> None:
+    sources = [p for t in LINTED if t != 'test' and (ROOT / t).exists()
+               for p in ([ROOT / t] if (ROOT / t).is_file() else (ROOT / t).rglob('*.py'))]
+    assert len(sources) > 30
+    long = {str(p.relative_to(ROOT)): n for p in sources
+            if (n := len(p.read_text(encoding='utf-8').splitlines())) > MAX_LINES}
+    assert not long, f'expected files of at most {MAX_LINES} lines, got {long}'
 
 
 def test_core_imports_without_rclpy_on_the_path() -> None:

@@ -1,6 +1,7 @@
 """The RB03A1-like robot description: one parametric source, two generated formats.
 
-``config/robot/rb03a1_like.yaml`` is the single source of truth. :func:`generate_urdf`
+``config/robot/rb03a1_like.yaml`` is the single source of truth, read into a
+:class:`dobhsmic.core.robot_spec.RobotSpec` by :func:`load_spec`. :func:`generate_urdf`
 writes the URDF used by Pinocchio (the observer and controller models) and
 :func:`generate_mjcf` the MJCF used by MuJoCo (the simulated "true" robot). Both share the
 same kinematic tree, the same link inertias (computed from solid primitives, so they are
@@ -23,7 +24,6 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 import dataclasses
-from dataclasses import dataclass, field
 import math
 from pathlib import Path
 from typing import Any
@@ -34,8 +34,24 @@ import yaml
 
 from dobhsmic.core.errors import ConfigError, as_vector, require
 from dobhsmic.core.paths import share_file
+from dobhsmic.core.robot_spec import (
+    JOINT_NAMES,
+    Inertial,
+    LinkSpec,
+    NominalPerturbation,
+    RobotSpec,
+    Shape,
+    ToolSpec,
+    mat33,
+    rot_z,
+    vec3,
+)
 
-JOINT_NAMES: tuple[str, ...] = tuple(f'joint_{i}' for i in range(1, 7))
+__all__ = ['COM_SHIFT_DIRECTIONS', 'DEFAULT_SPEC_FILE', 'DESCRIPTION_FILES', 'JOINT_NAMES',
+           'Inertial', 'LinkSpec', 'NominalPerturbation', 'RobotSpec', 'Shape', 'ToolSpec',
+           'generate_mjcf', 'generate_urdf', 'load_profile_perturbation', 'load_spec', 'main',
+           'nominal_spec', 'write_description_files']
+
 DEFAULT_SPEC_FILE = 'config/robot/rb03a1_like.yaml'
 # Fixed, documented directions of the nominal centre-of-mass shift, one per link, in the link
 # frame. The shift has length ``com_shift_m`` along the normalised direction.
@@ -44,180 +60,6 @@ COM_SHIFT_DIRECTIONS: tuple[tuple[float, float, float], ...] = (
     (1.0, 1.0, -1.0), (-1.0, -1.0, 1.0), (1.0, -1.0, -1.0))
 
 Array = NDArray[np.float64]
-
-
-@dataclass(frozen=True)
-class Inertial:
-    """Mass properties of one rigid body in its own frame.
-
-    Attributes:
-        mass_kg: Mass.
-        com_m: Centre of mass in the body frame.
-        inertia_kg_m2: 3x3 inertia tensor about the centre of mass, body-frame axes.
-    """
-
-    mass_kg: float
-    com_m: tuple[float, float, float]
-    inertia_kg_m2: tuple[tuple[float, float, float], ...]
-
-    def matrix(self) -> Array:
-        """Return the inertia tensor about the centre of mass as a 3x3 array."""
-        return np.array(self.inertia_kg_m2, dtype=float)
-
-
-@dataclass(frozen=True)
-class Shape:
-    """A solid primitive: ``cylinder`` (radius, length, axis) or ``box`` (size)."""
-
-    type: str
-    centre_m: tuple[float, float, float]
-    radius_m: float = 0.0
-    length_m: float = 0.0
-    axis: str = 'z'
-    size_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
-
-    def inertia(self, mass_kg: float) -> Array:
-        """Inertia tensor about the shape centre for a uniform solid of ``mass_kg``."""
-        if self.type == 'box':
-            x, y, z = self.size_m
-            return np.diag([y * y + z * z, x * x + z * z, x * x + y * y]) * mass_kg / 12.0
-        r, h = self.radius_m, self.length_m
-        axial = 0.5 * mass_kg * r * r
-        radial = mass_kg * (3.0 * r * r + h * h) / 12.0
-        idx = 'xyz'.index(self.axis)
-        diag = [radial, radial, radial]
-        diag[idx] = axial
-        return np.diag(diag)
-
-
-@dataclass(frozen=True)
-class LinkSpec:
-    """One moving link: its mass, the primitive it is modelled as, and a CoM offset."""
-
-    name: str
-    mass_kg: float
-    shape: Shape
-    com_offset_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
-
-    def inertial(self) -> Inertial:
-        """Mass properties of the link in its joint frame."""
-        com = np.array(self.shape.centre_m) + np.array(self.com_offset_m)
-        inertia = self.shape.inertia(self.mass_kg)
-        return Inertial(self.mass_kg, _t3(com), _t33(inertia))
-
-
-@dataclass(frozen=True)
-class ToolSpec:
-    """F/T sensor housing plus flange shaft (paper Fig. 2)."""
-
-    housing_mass_kg: float
-    housing_radius_m: float
-    sensor_frame_offset_m: float
-    sensor_yaw_deg: float
-    shaft_mass_kg: float
-    shaft_radius_m: float
-    shaft_length_m: float
-    tip_radius_m: float
-
-    @property
-    def mass_kg(self) -> float:
-        """Total tool mass (housing + shaft)."""
-        return self.housing_mass_kg + self.shaft_mass_kg
-
-    def housing_inertial(self) -> Inertial:
-        """Housing in the ``flange`` frame: a cylinder from the flange face to the sensor."""
-        shape = Shape('cylinder', (0.0, 0.0, self.sensor_frame_offset_m / 2.0),
-                      radius_m=self.housing_radius_m, length_m=self.sensor_frame_offset_m)
-        return Inertial(self.housing_mass_kg, shape.centre_m,
-                        _t33(shape.inertia(self.housing_mass_kg)))
-
-    def shaft_inertial(self) -> Inertial:
-        """Shaft in the ``ft_sensor`` frame: a cylinder from the sensor to ``tool0``."""
-        shape = Shape('cylinder', (0.0, 0.0, self.shaft_length_m / 2.0),
-                      radius_m=self.shaft_radius_m, length_m=self.shaft_length_m)
-        return Inertial(self.shaft_mass_kg, shape.centre_m,
-                        _t33(shape.inertia(self.shaft_mass_kg)))
-
-
-@dataclass(frozen=True)
-class RobotSpec:
-    """Everything needed to generate the URDF and the MJCF.
-
-    Attributes:
-        name: Robot name.
-        mdh: Modified-DH rows ``(alpha_{i-1} rad, a_{i-1} m, d_i m, theta_offset rad)``.
-        flange_offset_m: d6, wrist centre to flange along the joint-6 axis.
-        lower_rad, upper_rad: Joint range (paper Table 1).
-        max_speed_rad_s: Joint speed limits (paper Table 1).
-        reduction_ratio: Reducer ratios N (paper Table 1).
-        motor_inertia_kg_m2: Rotor inertia J_m on the motor side.
-        max_torque_nm: Drive torque saturation per joint.
-        base_mass_kg: Mass of the fixed base (counts for the total only).
-        links: The six moving links.
-        tool: The F/T sensor and flange shaft.
-    """
-
-    name: str
-    mdh: tuple[tuple[float, float, float, float], ...]
-    flange_offset_m: float
-    lower_rad: tuple[float, ...]
-    upper_rad: tuple[float, ...]
-    max_speed_rad_s: tuple[float, ...]
-    reduction_ratio: tuple[float, ...]
-    motor_inertia_kg_m2: tuple[float, ...]
-    max_torque_nm: tuple[float, ...]
-    base_mass_kg: float
-    links: tuple[LinkSpec, ...]
-    tool: ToolSpec
-    joint_names: tuple[str, ...] = field(default=JOINT_NAMES)
-
-    @property
-    def armature_kg_m2(self) -> Array:
-        """Reflected rotor inertia J_m * N**2 per joint."""
-        return np.array(self.motor_inertia_kg_m2) * np.array(self.reduction_ratio) ** 2
-
-    @property
-    def total_mass_kg(self) -> float:
-        """Base + links + tool."""
-        return self.base_mass_kg + sum(link.mass_kg for link in self.links) + self.tool.mass_kg
-
-    def joint_placement(self, i: int) -> Array:
-        """4x4 placement of joint frame ``i`` (0-based) in its parent frame at q_i = 0."""
-        alpha, a, d, offset = self.mdh[i]
-        return _rot_x(alpha) @ _trans(a, 0.0, 0.0) @ _trans(0.0, 0.0, d) @ _rot_z(offset)
-
-
-@dataclass(frozen=True)
-class NominalPerturbation:
-    """How the nominal (controller) model differs from the true (simulated) one.
-
-    Attributes:
-        link_mass_scale: Factor on each link mass (inertia scaled with it).
-        com_shift_m: Length of the CoM shift of every link, along COM_SHIFT_DIRECTIONS.
-        tool_mass_kg: Nominal tool mass (housing and shaft scaled together).
-    """
-
-    link_mass_scale: tuple[float, ...] = (1.0,) * 6
-    com_shift_m: float = 0.0
-    tool_mass_kg: float | None = None
-
-    @classmethod
-    def from_profile(cls, profile: dict[str, Any]) -> 'NominalPerturbation':
-        """Build from the ``nominal_model`` section of a profile mapping."""
-        nominal = profile.get('nominal_model', {})
-        scale = as_vector('nominal_model.link_mass_scale',
-                          nominal.get('link_mass_scale', [1.0] * 6), 6)
-        require(bool(np.all(scale > 0.0)), ConfigError,
-                f'nominal_model.link_mass_scale: expected positive factors, got {scale}')
-        shift = float(nominal.get('com_shift_m', 0.0))
-        require(shift >= 0.0, ConfigError,
-                f'nominal_model.com_shift_m: expected >= 0, got {shift}')
-        tool = nominal.get('tool_mass_kg')
-        if tool is not None:
-            require(float(tool) > 0.0, ConfigError,
-                    f'nominal_model.tool_mass_kg: expected > 0, got {tool}')
-        return cls(tuple(float(s) for s in scale), shift,
-                   None if tool is None else float(tool))
 
 
 def load_spec(path: str | Path = DEFAULT_SPEC_FILE) -> RobotSpec:
@@ -252,9 +94,9 @@ def _spec_from_dict(raw: dict[str, Any]) -> RobotSpec:
     links = []
     for item in raw['links']:
         s = item['shape']
-        shape = Shape(s['type'], _t3(s['centre']), radius_m=float(s.get('radius', 0.0)),
+        shape = Shape(s['type'], vec3(s['centre']), radius_m=float(s.get('radius', 0.0)),
                       length_m=float(s.get('length', 0.0)), axis=s.get('axis', 'z'),
-                      size_m=_t3(s.get('size', [0.0, 0.0, 0.0])))
+                      size_m=vec3(s.get('size', [0.0, 0.0, 0.0])))
         mass = float(item['mass_kg'])
         require(mass > 0.0, ConfigError, f'{item["name"]}: expected mass > 0, got {mass}')
         links.append(LinkSpec(item['name'], mass, shape))
@@ -296,7 +138,7 @@ def nominal_spec(spec: RobotSpec, perturbation: NominalPerturbation) -> RobotSpe
         unit = np.array(direction) / np.linalg.norm(direction)
         offset = np.array(link.com_offset_m) + perturbation.com_shift_m * unit
         links.append(dataclasses.replace(link, mass_kg=link.mass_kg * scale,
-                                         com_offset_m=_t3(offset)))
+                                         com_offset_m=vec3(offset)))
     tool = spec.tool
     if perturbation.tool_mass_kg is not None and not math.isclose(
             perturbation.tool_mass_kg, tool.mass_kg, rel_tol=1e-12):
@@ -340,7 +182,7 @@ def generate_urdf(spec: RobotSpec) -> str:
            f'<robot name="{spec.name}">',
            '  <link name="base_link">',
            _urdf_inertial(Inertial(spec.base_mass_kg, (0.0, 0.0, 0.1),
-                                   _t33(np.diag([0.05, 0.05, 0.04])))),
+                                   mat33(np.diag([0.05, 0.05, 0.04])))),
            '    <collision><origin xyz="0 0 0.09"/><geometry>'
            '<cylinder radius="0.09" length="0.18"/></geometry></collision>',
            '  </link>']
@@ -461,7 +303,7 @@ def generate_mjcf(spec: RobotSpec, *, world_extra: str = '', assets_extra: str =
            '  <worldbody>',
            '    <body name="base_link" pos="0 0 0">',
            _mj_inertial(Inertial(spec.base_mass_kg, (0.0, 0.0, 0.1),
-                                 _t33(np.diag([0.05, 0.05, 0.04]))), 6),
+                                 mat33(np.diag([0.05, 0.05, 0.04]))), 6),
            '      <geom type="cylinder" size="0.09 0.09" pos="0 0 0.09" rgba="0.3 0.3 0.3 1"/>']
     indent = 6
     for i, link in enumerate(spec.links):
@@ -487,7 +329,7 @@ def generate_mjcf(spec: RobotSpec, *, world_extra: str = '', assets_extra: str =
             f'{_f(tool.sensor_frame_offset_m / 2)}" pos="0 0 {_f(tool.sensor_frame_offset_m / 2)}"'
             ' rgba="0.6 0.6 0.65 1"/>',
             f'{pad}  <body name="ft_sensor" pos="0 0 {_f(tool.sensor_frame_offset_m)}" '
-            f'{_mj_quat(_rot_z(yaw))}>',
+            f'{_mj_quat(rot_z(yaw))}>',
             _mj_inertial(shaft, indent + 4),
             f'{pad}    <site name="ft_sensor" pos="0 0 0" size="0.01"/>',
             f'{pad}    <geom type="cylinder" size="{_f(tool.shaft_radius_m)} '
@@ -497,7 +339,7 @@ def generate_mjcf(spec: RobotSpec, *, world_extra: str = '', assets_extra: str =
             f'pos="0 0 {_f(tip_z)}" contype="2" conaffinity="0" condim="3" '
             'rgba="0.9 0.1 0.1 1"/>',
             f'{pad}    <site name="tool0" pos="0 0 {_f(tool.shaft_length_m)}" '
-            f'{_mj_quat(_rot_z(-yaw))} size="0.005"/>',
+            f'{_mj_quat(rot_z(-yaw))} size="0.005"/>',
             f'{pad}  </body>', f'{pad}</body>']
     for _ in spec.links:
         indent -= 2
@@ -550,35 +392,6 @@ def _mj_quat(transform: Array) -> str:
 def _f(x: float) -> str:
     """Shortest exact text of a float."""
     return repr(float(x))
-
-
-def _t3(v: Sequence[float] | Array) -> tuple[float, float, float]:
-    a = [float(x) for x in v]
-    return (a[0], a[1], a[2])
-
-
-def _t33(m: Array) -> tuple[tuple[float, float, float], ...]:
-    return tuple(_t3(row) for row in np.asarray(m))
-
-
-def _trans(x: float, y: float, z: float) -> Array:
-    t = np.eye(4)
-    t[:3, 3] = (x, y, z)
-    return t
-
-
-def _rot_x(angle: float) -> Array:
-    c, s = math.cos(angle), math.sin(angle)
-    t = np.eye(4)
-    t[1:3, 1:3] = [[c, -s], [s, c]]
-    return t
-
-
-def _rot_z(angle: float) -> Array:
-    c, s = math.cos(angle), math.sin(angle)
-    t = np.eye(4)
-    t[0:2, 0:2] = [[c, -s], [s, c]]
-    return t
 
 
 def _rpy(r: Array) -> tuple[float, float, float]:
