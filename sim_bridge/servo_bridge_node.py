@@ -22,10 +22,13 @@ Modes:
     ``min_subscribers`` matched subscriptions and the command topic a publisher, and then
     until no publisher's matched subscriptions have changed for ``startup_settle_s`` (all
     within ``startup_timeout_s``). Then it publishes the initial state (cycle 0) exactly
-    once and waits for the first command (up to ``startup_timeout_s``). Every topic is
-    reliable, and every subscriber counted was matched before cycle 0 was published, so DDS
-    delivers it to each of them, late as it may be under load; nothing is ever re-sent, so
-    the data topics (and a recording of them) carry exactly one message per cycle.
+    once and waits for the first command (up to ``startup_timeout_s``). Nothing is ever
+    re-sent, so the data topics (and a recording of them) carry exactly one message per
+    cycle. What makes that safe: every topic is reliable; the bridge's data topics, the
+    observer's estimates and, in lockstep, the controller's inputs are transient local, so a
+    link that DDS matches only after a sample was published (the observer's estimate to the
+    controller, under load) still delivers it, once; and the command publisher was matched
+    before cycle 0 was published.
     ``realtime``: wall-clock paced at 1 kHz with the latest command; a cycle that starts
     more than one period late is counted as late (``late_cycles``). A dead or late
     controller is noticed: ``command_timeout_cycles`` cycles without a new command log a
@@ -60,7 +63,7 @@ from geometry_msgs.msg import WrenchStamped
 import numpy as np
 from rclpy.duration import Duration
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
@@ -82,7 +85,10 @@ from sim_bridge.command_watchdog import CommandWatchdog, WatchdogEvent, bridge_s
 NODE_NAME = 'servo_bridge'
 QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 LATEST_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
-
+DATA_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
+"""The data topics: a transient-local subscriber matched after a sample was published still
+receives it (volatile and best-effort subscribers match too, without history)."""
 SCHEMA = load_schema(Path(__file__).with_name(f'{NODE_NAME}_parameters.yaml'))
 STARTUP_REPORT_S = 5.0
 STOP_POLL_S = 0.05
@@ -134,9 +140,9 @@ class ServoBridgeNode(Node):
         self.signals = self.sim.signals()
         self.command = np.array(q0, dtype=float)
         self.pub_clock = self.create_publisher(Clock, '/clock', QOS)
-        self.pub_js = self.create_publisher(JointState, '/joint_states', QOS)
-        self.pub_ft = self.create_publisher(WrenchStamped, '/ft_sensor/wrench', QOS)
-        self.pub_contact = self.create_publisher(WrenchStamped, '~/contact_wrench', QOS)
+        self.pub_js = self.create_publisher(JointState, '/joint_states', DATA_QOS)
+        self.pub_ft = self.create_publisher(WrenchStamped, '/ft_sensor/wrench', DATA_QOS)
+        self.pub_contact = self.create_publisher(WrenchStamped, '~/contact_wrench', DATA_QOS)
         self.sub_cmd = self.create_subscription(
             Float64MultiArray, '/forward_position_controller/commands', self._on_command,
             QOS if self.mode == 'lockstep' else LATEST_QOS)

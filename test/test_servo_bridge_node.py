@@ -9,6 +9,7 @@ once, however late its command comes, and the bridge starts only once discovery 
 from __future__ import annotations
 
 from collections.abc import Iterator
+import time
 from typing import Any
 
 import pytest
@@ -182,3 +183,32 @@ class _ErrorSpy:
 
     def __getattr__(self, name: str) -> Any:
         return getattr(self.logger, name)
+
+
+def test_lockstep_links_deliver_a_sample_published_before_they_matched(context: Any) -> None:
+    """The handshake never re-sends, so a link matched late must still get cycle 0 (once)."""
+    from geometry_msgs.msg import WrenchStamped
+    from rclpy.executors import SingleThreadedExecutor
+
+    from dobhsmic.nodes.disturbance_observer_node import DisturbanceObserverNode
+    from dobhsmic.nodes.hsmic_controller_node import HsmicControllerNode
+
+    observer = DisturbanceObserverNode(context=context)
+    msg = WrenchStamped()
+    msg.wrench.force.z = -30.0
+    observer.pub_wrench.publish(msg)          # cycle 0's estimate, before the controller exists
+    controller = HsmicControllerNode(context=context, parameter_overrides=[
+        Parameter('input_sync', value='exact')])
+    ex = SingleThreadedExecutor(context=context)
+    ex.add_node(observer)
+    ex.add_node(controller)
+    try:
+        deadline = time.monotonic() + 20.0
+        while controller.wrench_stamp_ns is None and time.monotonic() < deadline:
+            ex.spin_once(timeout_sec=0.05)
+        assert controller.wrench_stamp_ns == 0
+        assert controller.wrench is not None and controller.wrench[2] == -30.0
+    finally:
+        ex.shutdown()
+        controller.destroy_node()
+        observer.destroy_node()

@@ -63,7 +63,7 @@ from typing import Any
 from geometry_msgs.msg import WrenchStamped
 import numpy as np
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
@@ -86,6 +86,10 @@ SENSOR_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 # Real time: the newest sample only, best effort (a lost sample is a missed sample, judged by
 # its stamps; a reliable reader would stall ~100 ms for the retransmission of a lost one).
 LATEST_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
+OUTPUT_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
+"""The estimates, and in lockstep the joint states: a transient-local subscriber matched after a
+sample was published still receives it; volatile and best-effort subscribers match too."""
 SETTINGS_DEFAULTS = defaults(ObserverSettings)
 SCHEMA = load_schema(f'{NODE_NAME}_parameters.yaml', SETTINGS_DEFAULTS)
 
@@ -153,11 +157,11 @@ class DisturbanceObserverNode(Node):
         self.warm_restarts = 0
         self.samples = RateMeter()
         self.diagnostics = NodeDiagnostics(self, 'momentum observer', self._diagnostics)
-        self.pub_wrench = self.create_publisher(WrenchStamped, '~/wrench', SENSOR_QOS)
-        self.pub_naive = self.create_publisher(WrenchStamped, '~/naive_wrench', SENSOR_QOS)
-        self.pub_joint = self.create_publisher(JointState, '~/joint_disturbance', SENSOR_QOS)
+        self.pub_wrench = self.create_publisher(WrenchStamped, '~/wrench', OUTPUT_QOS)
+        self.pub_naive = self.create_publisher(WrenchStamped, '~/naive_wrench', OUTPUT_QOS)
+        self.pub_joint = self.create_publisher(JointState, '~/joint_disturbance', OUTPUT_QOS)
         self.create_subscription(JointState, '/joint_states', self._on_joint_state,
-                                 SENSOR_QOS if cfg.input_sync == 'exact' else LATEST_QOS)
+                                 OUTPUT_QOS if cfg.input_sync == 'exact' else LATEST_QOS)
         self.create_service(Trigger, '~/reset', self._on_reset)
         # Messages are reused every cycle (publish() serialises synchronously).
         self._wrench_msg = WrenchStamped()

@@ -65,7 +65,7 @@ from geometry_msgs.msg import WrenchStamped
 import numpy as np
 from numpy.typing import NDArray
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from std_srvs.srv import SetBool, Trigger
@@ -96,6 +96,10 @@ SENSOR_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 # Real time: the newest sample only, best effort (a lost sample is a missed sample, judged by
 # its stamps; a reliable reader would stall ~100 ms for the retransmission of a lost one).
 LATEST_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
+LOCKSTEP_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
+"""Lockstep: outputs, and inputs from the transient-local bridge and observer, so a sample
+published before a link was matched (discovery under load) is still delivered, once."""
 WRENCH_TOPICS = {'observer': '/disturbance_observer/wrench', 'sensor': '/ft_sensor/wrench'}
 RUNTIME_PARAMS = {'desired_force_n', 'max_input_age_s'}
 
@@ -166,13 +170,15 @@ class HsmicControllerNode(Node):
         self.holds = 0
         self.commands_sent = 0
         topic = v['wrench_topic'] or WRENCH_TOPICS[v['wrench_source']]
+        out_qos = LOCKSTEP_QOS if self.exact else SENSOR_QOS
         self.pub_cmd = self.create_publisher(
-            Float64MultiArray, '/forward_position_controller/commands', SENSOR_QOS)
-        self.pub_state = self.create_publisher(Float64MultiArray, '~/state', SENSOR_QOS)
-        # Lockstep: every sample (deep reliable queue). Real time: only the newest sample
+            Float64MultiArray, '/forward_position_controller/commands', out_qos)
+        self.pub_state = self.create_publisher(Float64MultiArray, '~/state', out_qos)
+        # Lockstep: every sample (deep reliable queue), and the ones published before this
+        # subscription was matched (transient local). Real time: only the newest sample
         # (depth 1, best effort), so a slow cycle never builds a backlog of old inputs and a
         # lost sample never stalls the stream.
-        in_qos = SENSOR_QOS if self.exact else LATEST_QOS
+        in_qos = LOCKSTEP_QOS if self.exact else LATEST_QOS
         self.create_subscription(JointState, '/joint_states', self._on_joint_state, in_qos)
         self.create_subscription(WrenchStamped, topic, self._on_wrench, in_qos)
         self.create_service(SetBool, '~/enable', self._on_enable)
