@@ -20,36 +20,55 @@ MAX_LINES = 600
 """No source file outside the tests is longer (the guide is 400)."""
 
 
-def _imports(path: Path) -> set[str]:
+def _imported_modules(path: Path) -> set[str]:
+    """Every module a file imports (at module level or inside functions), as written."""
     tree = ast.parse(path.read_text(encoding='utf-8'))
     names: set[str] = set()
     for node in ast.walk(tree):
         if isinstance(node, ast.Import):
-            names.update(alias.name.split('.')[0] for alias in node.names)
-        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
-            names.add(node.module.split('.')[0])
+            names.update(alias.name for alias in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            assert node.level == 0, f'{path}: relative import (the layer checks need absolute)'
+            assert node.module is not None
+            names.add(node.module)
     return names
 
 
+def _violations(path: Path, forbidden: set[str]) -> list[str]:
+    """Imported modules that are, or live inside, one of the forbidden packages."""
+    return sorted(m for m in _imported_modules(path)
+                  if any(m == f or m.startswith(f + '.') for f in forbidden))
+
+
 def test_core_never_imports_ros_or_the_simulator() -> None:
-    files = sorted((ROOT / 'dobhsmic' / 'core').glob('*.py'))
+    files = sorted((ROOT / 'dobhsmic' / 'core').rglob('*.py'))
     assert len(files) >= 5
+    assert any(p.parent.name == 'identification' for p in files)  # subpackages are checked too
+    forbidden = {'rclpy', 'sim_bridge', 'sim_experiments', 'launch', 'launch_ros', 'mujoco',
+                 'dobhsmic.nodes', 'dobhsmic.tools'}
     for path in files:
-        bad = _imports(path) & {'rclpy', 'sim_bridge', 'sim_experiments', 'launch',
-                                'launch_ros', 'mujoco'}
-        assert not bad, f'{path.relative_to(ROOT)} imports {sorted(bad)}'
+        bad = _violations(path, forbidden)
+        assert not bad, f'{path.relative_to(ROOT)} imports {bad}'
 
 
-def test_dependencies_run_one_way_harness_simulator_dobhsmic() -> None:
-    """sim_experiments -> sim_bridge -> dobhsmic, never back."""
+def test_dependencies_run_one_way() -> None:
+    """sim_experiments -> sim_bridge -> dobhsmic (tools -> nodes -> core), never back."""
     forbidden = {'dobhsmic': {'sim_bridge', 'sim_experiments'},
+                 'dobhsmic/nodes': {'dobhsmic.tools'},
                  'sim_bridge': {'sim_experiments'}}
     for package, bad_imports in forbidden.items():
         files = sorted((ROOT / package).rglob('*.py'))
         assert files, package
         for path in files:
-            bad = _imports(path) & bad_imports
-            assert not bad, f'{path.relative_to(ROOT)} imports {sorted(bad)}'
+            bad = _violations(path, bad_imports)
+            assert not bad, f'{path.relative_to(ROOT)} imports {bad}'
+
+
+def test_layer_check_sees_imports_inside_functions(tmp_path: Path) -> None:
+    probe = tmp_path / 'probe.py'
+    probe.write_text('import numpy\n\n\ndef f():\n    from sim_bridge.world import World\n')
+    assert _violations(probe, {'sim_bridge'}) == ['sim_bridge.world']
+    assert _violations(probe, {'sim'}) == []
 
 
 def test_no_source_file_is_over_the_line_limit() -> None:

@@ -20,7 +20,7 @@ from rclpy.parameter import Parameter  # noqa: E402
 from std_msgs.msg import Float64MultiArray  # noqa: E402
 
 FIRST_COMMAND_DELAY_S = 1.2
-"""Longer than any resend period a handshake could use (it used to be 0.5 s)."""
+"""A controller slow to answer cycle 0: long enough for any re-send timer to fire (none may)."""
 
 
 class _Clock:
