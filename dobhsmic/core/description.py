@@ -273,6 +273,34 @@ def _urdf_origin(placement: Array) -> str:
 # ----------------------------------------------------------------------------- MJCF
 
 
+def _mj_tool(spec: RobotSpec, indent: int) -> list[str]:
+    """MJCF lines of the flange, the F/T sensor housing and the shaft with its tip and sites."""
+    pad = ' ' * indent
+    tool = spec.tool
+    yaw = math.radians(tool.sensor_yaw_deg)
+    housing = tool.housing_inertial()
+    shaft = tool.shaft_inertial()
+    tip_z = tool.shaft_length_m - tool.tip_radius_m
+    return [f'{pad}<body name="flange" pos="0 0 {_f(spec.flange_offset_m)}">',
+            _mj_inertial(housing, indent + 2),
+            f'{pad}  <geom type="cylinder" size="{_f(tool.housing_radius_m)} '
+            f'{_f(tool.sensor_frame_offset_m / 2)}" pos="0 0 {_f(tool.sensor_frame_offset_m / 2)}"'
+            ' rgba="0.6 0.6 0.65 1"/>',
+            f'{pad}  <body name="ft_sensor" pos="0 0 {_f(tool.sensor_frame_offset_m)}" '
+            f'{_mj_quat(rot_z(yaw))}>',
+            _mj_inertial(shaft, indent + 4),
+            f'{pad}    <site name="ft_sensor" pos="0 0 0" size="0.01"/>',
+            f'{pad}    <geom type="cylinder" size="{_f(tool.shaft_radius_m)} '
+            f'{_f(tool.shaft_length_m / 2)}" pos="0 0 {_f(tool.shaft_length_m / 2)}" '
+            'rgba="0.75 0.75 0.8 1"/>',
+            f'{pad}    <geom name="tool_tip" type="sphere" size="{_f(tool.tip_radius_m)}" '
+            f'pos="0 0 {_f(tip_z)}" contype="2" conaffinity="0" condim="3" '
+            'rgba="0.9 0.1 0.1 1"/>',
+            f'{pad}    <site name="tool0" pos="0 0 {_f(tool.shaft_length_m)}" '
+            f'{_mj_quat(rot_z(-yaw))} size="0.005"/>',
+            f'{pad}  </body>', f'{pad}</body>']
+
+
 def generate_mjcf(spec: RobotSpec, *, world_extra: str = '', assets_extra: str = '',
                   sensors_extra: str = '', timestep_s: float = 0.0005) -> str:
     """Return an MJCF model of ``spec`` (the simulated robot) as a string.
@@ -317,30 +345,7 @@ def generate_mjcf(spec: RobotSpec, *, world_extra: str = '', assets_extra: str =
         out.append(_mj_inertial(link.inertial(), indent + 2))
         out.append(pad2 + _mj_geom(link.shape))
         indent += 2
-    pad = ' ' * indent
-    tool = spec.tool
-    yaw = math.radians(tool.sensor_yaw_deg)
-    housing = tool.housing_inertial()
-    shaft = tool.shaft_inertial()
-    tip_z = tool.shaft_length_m - tool.tip_radius_m
-    out += [f'{pad}<body name="flange" pos="0 0 {_f(spec.flange_offset_m)}">',
-            _mj_inertial(housing, indent + 2),
-            f'{pad}  <geom type="cylinder" size="{_f(tool.housing_radius_m)} '
-            f'{_f(tool.sensor_frame_offset_m / 2)}" pos="0 0 {_f(tool.sensor_frame_offset_m / 2)}"'
-            ' rgba="0.6 0.6 0.65 1"/>',
-            f'{pad}  <body name="ft_sensor" pos="0 0 {_f(tool.sensor_frame_offset_m)}" '
-            f'{_mj_quat(rot_z(yaw))}>',
-            _mj_inertial(shaft, indent + 4),
-            f'{pad}    <site name="ft_sensor" pos="0 0 0" size="0.01"/>',
-            f'{pad}    <geom type="cylinder" size="{_f(tool.shaft_radius_m)} '
-            f'{_f(tool.shaft_length_m / 2)}" pos="0 0 {_f(tool.shaft_length_m / 2)}" '
-            'rgba="0.75 0.75 0.8 1"/>',
-            f'{pad}    <geom name="tool_tip" type="sphere" size="{_f(tool.tip_radius_m)}" '
-            f'pos="0 0 {_f(tip_z)}" contype="2" conaffinity="0" condim="3" '
-            'rgba="0.9 0.1 0.1 1"/>',
-            f'{pad}    <site name="tool0" pos="0 0 {_f(tool.shaft_length_m)}" '
-            f'{_mj_quat(rot_z(-yaw))} size="0.005"/>',
-            f'{pad}  </body>', f'{pad}</body>']
+    out += _mj_tool(spec, indent)
     for _ in spec.links:
         indent -= 2
         out.append(' ' * indent + '</body>')

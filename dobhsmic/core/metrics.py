@@ -191,6 +191,33 @@ def _wrench(name: str, value: ArrayLike | None, n: int) -> Array | None:
     return arr
 
 
+def _observer_axes(t: Array, obs: Array, filt: Array, mask: NDArray[np.bool_],
+                   bands: tuple[float, float], motion_start_s: float,
+                   ) -> tuple[dict[str, Any], dict[str, float | None]]:
+    """Per-axis observer vs filtered sensor: window max deviation and RMSE, settle times.
+
+    Args:
+        t: Sample times (N,), s.
+        obs: Observer wrench (N, 6) in tool0.
+        filt: Filtered sensor wrench (N, 6) in tool0.
+        mask: Metrics window (N,).
+        bands: Settle bands ``(force_n, moment_nm)``.
+        motion_start_s: Motion start; settle times are reported relative to it.
+
+    Returns:
+        ``{axis: {'max_dev', 'rmse'}}`` and ``{axis: settle time s or None}``.
+    """
+    axes: dict[str, Any] = {}
+    settle_axes: dict[str, float | None] = {}
+    for i, name in enumerate(AXES):
+        axes[name] = {'max_dev': max_deviation(obs[mask, i], filt[mask, i]),
+                      'rmse': rmse(obs[mask, i], filt[mask, i])}
+        band = bands[0] if i < 3 else bands[1]
+        st = settle_time(t, obs[:, i], filt[:, i], band, motion_start_s)
+        settle_axes[name] = None if st is None else st - motion_start_s
+    return axes, settle_axes
+
+
 def compute_metrics(t_s: ArrayLike, *, observer_wrench_tool0: ArrayLike | None,
                     sensor_wrench_tool0: ArrayLike | None, truth_wrench_tool0: ArrayLike | None,
                     naive_wrench_tool0: ArrayLike | None, desired_force_n: float | None,
@@ -251,19 +278,10 @@ def compute_metrics(t_s: ArrayLike, *, observer_wrench_tool0: ArrayLike | None,
         'truth_vs_desired': _pair(fz(truth), desired, mask),
         'naive_vs_sensor_filtered': _pair(fz(naive), fz(filt), mask),
     }
-    axes: dict[str, Any] | None = None
-    settle: float | None = None
-    settle_axes: dict[str, float | None] | None = None
+    axes, settle_axes = None, None
     if obs is not None and filt is not None:
-        axes = {}
-        settle_axes = {}
-        for i, name in enumerate(AXES):
-            axes[name] = {'max_dev': max_deviation(obs[mask, i], filt[mask, i]),
-                          'rmse': rmse(obs[mask, i], filt[mask, i])}
-            band = settle_band_n if i < 3 else settle_band_nm
-            st = settle_time(t, obs[:, i], filt[:, i], band, motion_start_s)
-            settle_axes[name] = None if st is None else st - motion_start_s
-        settle = settle_axes['fz']
+        axes, settle_axes = _observer_axes(t, obs, filt, mask, (settle_band_n, settle_band_nm),
+                                           motion_start_s)
     sim_time = float(t[-1] - t[0]) if sim_time_s is None else float(sim_time_s)
     rtf = None
     if wall_time_s is not None and wall_time_s > 0.0:
@@ -280,7 +298,7 @@ def compute_metrics(t_s: ArrayLike, *, observer_wrench_tool0: ArrayLike | None,
         'compensation_iterations': int(compensation_iterations),
         'pairs': pairs,
         'axes': axes,
-        'observer_settle_time_s': settle,
+        'observer_settle_time_s': None if settle_axes is None else settle_axes['fz'],
         'observer_settle_time_per_axis_s': settle_axes,
         'settle_band_n': settle_band_n,
         'sim_time_s': sim_time,

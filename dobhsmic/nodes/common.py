@@ -1,10 +1,9 @@
 """Shared helpers of the dobhsmic nodes (the servo bridge uses them too).
 
-- :class:`JointStateFilter` (:mod:`dobhsmic.nodes.joint_state_filter`, re-exported here):
-  validation and stamp timing of ``sensor_msgs/JointState`` input.
-- :func:`run_node` (from :mod:`dobhsmic.nodes.process`): the Jazzy ``main()`` pattern.
-
-Parameters are declared from the node schemas (:mod:`dobhsmic.nodes.parameters`,
+Stamp and wrench conversions between numpy and ROS messages, the log throttle period, and
+the joint-state input types of :mod:`dobhsmic.nodes.joint_state_filter` (re-exported for
+the nodes). The Jazzy ``main()`` pattern is :mod:`dobhsmic.nodes.process`; parameters are
+declared from the node schemas (:mod:`dobhsmic.nodes.parameters`,
 :mod:`dobhsmic.nodes.parameter_table`).
 """
 
@@ -17,21 +16,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from dobhsmic.nodes.joint_state_filter import (  # noqa: F401 - re-exported for the nodes
-    REJECT_REASONS,
     JointSample,
     JointStateFilter,
-    RejectCounter,
     stamp_to_ns,
 )
-
-try:  # re-exported (they moved to dobhsmic.nodes.process); rclpy is optional here
-    from dobhsmic.nodes.process import (
-        flush_publishers as flush_publishers,
-        make_executor as make_executor,
-        run_node as run_node,
-    )
-except ImportError:  # pragma: no cover - exercised only without ROS
-    pass
 
 Array = NDArray[np.float64]
 

@@ -140,25 +140,14 @@ def analyze(bag: str | Path, out_dir: str | Path | None, *, desired_force_n: flo
     from dobhsmic.core.metrics import compute_metrics, filtered_sensor
 
     bag = Path(bag)
-    run_info: dict[str, Any] = {}
-    if (bag / RUN_INFO).is_file():
-        run_info = json.loads((bag / RUN_INFO).read_text())
-    run_info.update(info or {})
+    run_info = _run_info(bag, info)
     if desired_force_n is None:
         desired_force_n = run_info.get('desired_force_n')
     if window_s is None and run_info.get('window_s'):
         window_s = (float(run_info['window_s'][0]), float(run_info['window_s'][1]))
     data = read_bag(bag)
-    if 'joint_states' not in data:
-        raise ConfigError(f'{bag}: expected /joint_states in the bag, got '
-                          f'{sorted(TOPICS[k] for k in data)}')
+    stamps, rows = _joint_rows(bag, data)
     js = data['joint_states']
-    stamps = js['stamp_ns']
-    order = np.argsort(stamps, kind='stable')
-    stamps = stamps[order]
-    keep = np.concatenate([[True], np.diff(stamps) > 0])
-    rows = js['data'][order][keep]
-    stamps = stamps[keep]
     t0_ns = int(run_info.get('motion_start_ns', 0))
     t_s = (stamps - t0_ns) * 1e-9
     dyn = _model(urdf or run_info.get('urdf') or DEFAULT_URDF, str(run_info.get('arm', '')))
@@ -185,9 +174,6 @@ def analyze(bag: str | Path, out_dir: str | Path | None, *, desired_force_n: flo
     metrics['bag'] = str(bag)
     metrics['samples'] = int(len(t_s))
     if out_dir is not None:
-        out = Path(out_dir)
-        out.mkdir(parents=True, exist_ok=True)
-        (out / 'metrics.json').write_text(json.dumps(metrics, indent=2, allow_nan=True) + '\n')
         series: dict[str, Array] = {'t_s': t_s, 'q': q, 'dq': rows[:, 6:12],
                                     'tau': rows[:, 12:18]}
         for name, value in (('observer_wrench', observer), ('naive_wrench', naive),
@@ -197,10 +183,44 @@ def analyze(bag: str | Path, out_dir: str | Path | None, *, desired_force_n: flo
                 series[name] = value
         if sensor_tool0 is not None:
             series['sensor_filtered_tool0'] = filtered_sensor(t_s, sensor_tool0)
-        np.savez_compressed(out / 'series.npz', **series)  # type: ignore[arg-type]
-        if plots:
-            write_plots(out, series, metrics)
+        _write_outputs(Path(out_dir), metrics, series, plots)
     return metrics
+
+
+def _run_info(bag: Path, info: dict[str, Any] | None) -> dict[str, Any]:
+    """``BAG/run_info.json`` (when present) updated with ``info``."""
+    run_info: dict[str, Any] = {}
+    if (bag / RUN_INFO).is_file():
+        run_info = json.loads((bag / RUN_INFO).read_text())
+    run_info.update(info or {})
+    return run_info
+
+
+def _joint_rows(bag: Path, data: dict[str, dict[str, Any]]) -> tuple[Array, Array]:
+    """Joint-state stamps (ns) and rows in stamp order, one row per stamp (the first).
+
+    Raises:
+        ConfigError: When the bag has no ``/joint_states``.
+    """
+    if 'joint_states' not in data:
+        raise ConfigError(f'{bag}: expected /joint_states in the bag, got '
+                          f'{sorted(TOPICS[k] for k in data)}')
+    js = data['joint_states']
+    stamps = js['stamp_ns']
+    order = np.argsort(stamps, kind='stable')
+    stamps = stamps[order]
+    keep = np.concatenate([[True], np.diff(stamps) > 0])
+    return stamps[keep], js['data'][order][keep]
+
+
+def _write_outputs(out: Path, metrics: dict[str, Any], series: dict[str, Array],
+                   plots: bool) -> None:
+    """``metrics.json``, ``series.npz`` and (with ``plots``) the PNG plots in ``out``."""
+    out.mkdir(parents=True, exist_ok=True)
+    (out / 'metrics.json').write_text(json.dumps(metrics, indent=2, allow_nan=True) + '\n')
+    np.savez_compressed(out / 'series.npz', **series)  # type: ignore[arg-type]
+    if plots:
+        write_plots(out, series, metrics)
 
 
 def write_plots(out: Path, series: dict[str, Array], metrics: dict[str, Any]) -> list[Path]:
