@@ -44,8 +44,8 @@ RECORD_TOPICS = {
 }
 """What the recorder of a ROS run records, with the message types."""
 
-DRAIN_S = 2.0
-"""Wall time the recorder keeps running after the bridge finished (last deliveries)."""
+BAG_POLL_S = 0.25
+"""How often the bag is looked at while the run waits for it to hold every message."""
 
 
 def scenario_node_parameters(scenario: Scenario) -> dict[str, dict[str, Any]]:
@@ -78,12 +78,18 @@ def scenario_node_parameters(scenario: Scenario) -> dict[str, dict[str, Any]]:
 
 @dataclass
 class _Attempt:
-    """One lockstep run: did the bridge finish, wall time, exit codes, messages per topic."""
+    """One lockstep run: bag complete, wall time, exit codes, messages per topic.
 
-    finished: bool = False
+    ``exited`` holds the nodes that exited before the run stopped them (a crash), with their
+    exit codes; ``recorder_output`` is what the recorder printed (its summary).
+    """
+
+    complete: bool = False
     wall_s: float = 0.0
     codes: dict[str, int | None] = field(default_factory=dict)
     counts: dict[str, int] = field(default_factory=dict)
+    exited: dict[str, int] = field(default_factory=dict)
+    recorder_output: str = ''
 
 
 def _recorder_command(bag: Path) -> list[str]:
@@ -102,9 +108,51 @@ def _message_counts(recorder_output: str) -> dict[str, int]:
     return {t: counts.get(t, 0) for t in RECORD_TOPICS}
 
 
+def _bag_counts(bag: Path) -> dict[str, int]:
+    """Messages per topic in the whole chunks the recorder has written so far."""
+    from dobhsmic.tools.bag_repair import BagError, scan_mcap
+
+    files = sorted(bag.glob('*.mcap')) if bag.is_dir() else []
+    if not files:
+        return {}
+    try:
+        return scan_mcap(files[0]).topic_counts()
+    except BagError:  # not even the header yet
+        return {}
+
+
+def _wait_for_bag(processes: dict[str, Any], bag: Path, expected: int,
+                  timeout_s: float) -> bool:
+    """Wait until the bag holds ``expected`` messages of every recorded topic.
+
+    The run ends when the recorder has everything, not after a fixed time: the nodes stay up
+    meanwhile (the bridge idles after its last cycle), so their reliable writers still
+    deliver to a recorder that lags behind on a loaded machine.
+
+    Args:
+        processes: ``{name: object with poll()}``: the nodes' and the recorder's processes;
+            any of them exiting ends the wait.
+        bag: The recorder's bag directory.
+        expected: Messages every topic of :data:`RECORD_TOPICS` must have.
+        timeout_s: Longest wait, s.
+
+    Returns:
+        True when the bag is complete; False when a process exited or after ``timeout_s``.
+    """
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if any(proc.poll() is not None for proc in processes.values()):
+            return False
+        counts = _bag_counts(bag)
+        if all(counts.get(topic, 0) >= expected for topic in RECORD_TOPICS):
+            return True
+        time.sleep(BAG_POLL_S)
+    return False
+
+
 def _run_once(scenario: Scenario, params: dict[str, dict[str, Any]], bag: Path,
-              timeout_s: float, output: Any) -> _Attempt:
-    """Start the nodes and the recorder, wait for the bridge to finish, stop everything."""
+              expected: int, timeout_s: float, output: Any) -> _Attempt:
+    """Start the recorder and the nodes, wait until the bag is complete, stop everything."""
     from dobhsmic.tools.bringup import BringUp
 
     if bag.exists():
@@ -115,20 +163,24 @@ def _run_once(scenario: Scenario, params: dict[str, dict[str, Any]], bag: Path,
         data = scenario.to_dict()
         data.pop('source_file', None)
         scn_file.write_text(yaml.safe_dump(data, sort_keys=False))
-        params['servo_bridge']['scenario'] = str(scn_file)
-        # The recorder is a third /joint_states subscriber the bridge waits for; it
-        # subscribes /joint_states only once its other subscriptions are matched.
-        params['servo_bridge']['min_subscribers'] = 3
-        up = BringUp(mode='lockstep', overrides=params, output=output)
+        bridge = dict(params['servo_bridge'], scenario=str(scn_file),
+                      # The recorder is a third /joint_states subscriber; it subscribes
+                      # /joint_states only once its other subscriptions are matched. The
+                      # bridge never starts without it, however long it takes to come up.
+                      min_subscribers=3, startup_timeout_s=min(timeout_s, 3600.0),
+                      on_finish='idle')
+        up = BringUp(mode='lockstep', overrides=dict(params, servo_bridge=bridge),
+                     output=output)
         rec = subprocess.Popen(_recorder_command(bag), stdout=subprocess.PIPE,
                                stderr=subprocess.STDOUT, text=True,
                                env=dict(os.environ, PYTHONUNBUFFERED='1'))
         wall0 = time.perf_counter()
         try:
             up.start()
-            attempt.finished = up.wait(timeout_s=timeout_s)
+            processes = dict(up.processes, recorder=rec)
+            attempt.complete = _wait_for_bag(processes, bag, expected, timeout_s)
             attempt.wall_s = time.perf_counter() - wall0
-            time.sleep(DRAIN_S)
+            attempt.exited = {n: rc for n, p in processes.items() if (rc := p.poll()) is not None}
         finally:
             attempt.codes = up.stop()
             rec.send_signal(signal.SIGINT)
@@ -138,6 +190,7 @@ def _run_once(scenario: Scenario, params: dict[str, dict[str, Any]], bag: Path,
                 rec.kill()
                 rec_out, _ = rec.communicate()
     attempt.counts = _message_counts(rec_out)
+    attempt.recorder_output = rec_out
     return attempt
 
 
@@ -163,10 +216,12 @@ def run_scenario(scenario: Scenario, out_dir: str | Path, *, timeout_s: float = 
     """Run a scenario through the three node processes in lockstep, record and analyse it.
 
     Writes ``out_dir/run.mcap`` (bag folder with ``run_info.json``), ``metrics.json``,
-    ``series.npz`` and the plots (:mod:`dobhsmic.tools.analyze`). A run whose bag misses
-    messages (seen rarely on this host: the in-process recorder matched to the observer and
-    controller but received nothing from them) is repeated, up to ``attempts`` times; the
-    lockstep run is deterministic, so a repeat gives the same result.
+    ``series.npz`` and the plots (:mod:`dobhsmic.tools.analyze`). The recorder starts with
+    the nodes and the bridge waits for it; the run ends once the bag holds every message
+    (the bridge idles after its last cycle so that its writers, like the other nodes',
+    still deliver to a recorder that lags behind), or after ``timeout_s``. A bag still
+    incomplete then is repeated, up to ``attempts`` times (the lockstep run is
+    deterministic, so a repeat gives the same result), with the recorder's summary logged.
 
     Args:
         scenario: The scenario (overrides included).
@@ -195,18 +250,18 @@ def run_scenario(scenario: Scenario, out_dir: str | Path, *, timeout_s: float = 
     expected = int(round(params['servo_bridge']['duration_s'] * 1000.0)) + 1
     attempt = _Attempt()
     for number in range(max(1, attempts)):
-        attempt = _run_once(scenario, params, bag, timeout_s, log)
-        if not attempt.finished:
+        attempt = _run_once(scenario, params, bag, expected, timeout_s, log)
+        if attempt.exited:
             break
         short = {t: n for t, n in attempt.counts.items() if n < expected}
         if not short:
             break
         print(f'run {number + 1} of {scenario.name}: bag incomplete {short} (expected '
-              f'{expected} each); repeating', file=sys.stderr)
-    if not attempt.finished:
-        raise ConfigError(f'ROS run of {scenario.name}: expected the bridge to finish, got '
-                          f'exit codes {attempt.codes} (timeout {timeout_s} s or a node '
-                          'crashed)')
+              f'{expected} each, waited {attempt.wall_s:.1f} s); repeating; the recorder '
+              f'said:\n{attempt.recorder_output.strip()}', file=sys.stderr)
+    if attempt.exited:
+        raise ConfigError(f'ROS run of {scenario.name}: expected the nodes to run until the '
+                          f'bag was complete, got {attempt.exited} exiting (exit codes)')
     if any(n < expected for n in attempt.counts.values()):
         raise ConfigError(f'ROS run of {scenario.name}: expected {expected} messages per '
                           f'topic in the bag, got {attempt.counts}')

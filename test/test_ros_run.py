@@ -145,3 +145,43 @@ def test_analyze_reproduces_in_process_metrics(runs: dict[str, Any], tmp_path: P
     for axis, values in expected['axes'].items():
         assert metrics['axes'][axis]['rmse'] == pytest.approx(values['rmse'], abs=0.05)
     assert (out / 'force_z.png').is_file()
+
+
+class _Process:
+    """Stands in for a node or recorder process: ``poll()`` gives its exit code."""
+
+    def __init__(self, returncode: int | None = None) -> None:
+        self.returncode = returncode
+
+    def poll(self) -> int | None:
+        return self.returncode
+
+
+def test_run_ends_when_the_bag_holds_every_message(tmp_path: Path) -> None:
+    from rosbags.typesys import Stores, get_typestore
+
+    from dobhsmic.tools.bag_writer import BagWriter
+    from sim_experiments import ros_run
+
+    bag = tmp_path / 'run.mcap'
+    writer = BagWriter(bag).open()
+    store = get_typestore(Stores.ROS2_JAZZY)
+    conns = [writer.add_connection(t, m, typestore=store)
+             for t, m in ros_run.RECORD_TOPICS.items()]
+
+    def record(n: int) -> None:
+        for conn in conns:
+            for _ in range(n):
+                writer.write(conn, 1, b'\x00\x01\x00\x00')
+        writer.flush()
+
+    running = {'servo_bridge': _Process(), 'recorder': _Process()}
+    record(2)
+    assert ros_run._bag_counts(bag) == {t: 2 for t in ros_run.RECORD_TOPICS}
+    assert not ros_run._wait_for_bag(running, bag, 3, timeout_s=0.3)  # one message short
+    record(1)
+    assert ros_run._wait_for_bag(running, bag, 3, timeout_s=30.0)
+    crashed = dict(running, disturbance_observer=_Process(1))
+    assert not ros_run._wait_for_bag(crashed, bag, 3, timeout_s=30.0)
+    writer.close()
+    assert ros_run._bag_counts(tmp_path / 'missing') == {}
