@@ -71,6 +71,7 @@ from std_msgs.msg import Float64MultiArray
 from dobhsmic.core.description import JOINT_NAMES
 from dobhsmic.core.errors import ConfigError
 from dobhsmic.nodes.common import (
+    OUTPUT_HISTORY,
     THROTTLE_S,
     ns_to_stamp,
     seconds_to_ns,
@@ -85,7 +86,7 @@ from sim_bridge.command_watchdog import CommandWatchdog, WatchdogEvent, bridge_s
 NODE_NAME = 'servo_bridge'
 QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 LATEST_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
-DATA_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
+DATA_QOS = QoSProfile(depth=OUTPUT_HISTORY, reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
 """The data topics: a transient-local subscriber matched after a sample was published still
 receives it (volatile and best-effort subscribers match too, without history)."""

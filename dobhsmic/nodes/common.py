@@ -24,6 +24,11 @@ from dobhsmic.nodes.joint_state_filter import (  # noqa: F401 - re-exported for 
 Array = NDArray[np.float64]
 
 THROTTLE_S = 1.0
+OUTPUT_HISTORY = 5000
+"""History depth of the reliable data outputs (bridge, observer, lockstep controller): a
+reliable subscriber that lags behind, a bag recorder on a loaded machine, loses no sample
+unless it falls this many samples behind (5 s at 1 kHz); with a shallow history the writer
+overwrites what the lagging reader has not acknowledged yet (gaps in the recording)."""
 
 
 # --------------------------------------------------------------------------- joint states

@@ -71,6 +71,7 @@ from dobhsmic.core.builder import ObserverSettings, build_dynamics, build_observ
 from dobhsmic.core.observer import MomentumObserver, TorqueCompensation
 from dobhsmic.core.settings import defaults, parse
 from dobhsmic.nodes.common import (
+    OUTPUT_HISTORY,
     THROTTLE_S,
     JointSample,
     JointStateFilter,
@@ -86,7 +87,7 @@ SENSOR_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 # Real time: the newest sample only, best effort (a lost sample is a missed sample, judged by
 # its stamps; a reliable reader would stall ~100 ms for the retransmission of a lost one).
 LATEST_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
-OUTPUT_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
+OUTPUT_QOS = QoSProfile(depth=OUTPUT_HISTORY, reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
 """The estimates, and in lockstep the joint states: a transient-local subscriber matched after a
 sample was published still receives it; volatile and best-effort subscribers match too."""

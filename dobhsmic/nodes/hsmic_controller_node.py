@@ -78,6 +78,7 @@ from dobhsmic.core.sample_timing import SampleTimeline
 from dobhsmic.core.settings import defaults, parse
 from dobhsmic.core.supervisor import PHASE_CODES, REASON_CODES, STATE_LABELS, Report
 from dobhsmic.nodes.common import (
+    OUTPUT_HISTORY,
     THROTTLE_S,
     JointSample,
     JointStateFilter,
@@ -96,7 +97,7 @@ SENSOR_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 # Real time: the newest sample only, best effort (a lost sample is a missed sample, judged by
 # its stamps; a reliable reader would stall ~100 ms for the retransmission of a lost one).
 LATEST_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
-LOCKSTEP_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
+LOCKSTEP_QOS = QoSProfile(depth=OUTPUT_HISTORY, reliability=ReliabilityPolicy.RELIABLE,
                           durability=DurabilityPolicy.TRANSIENT_LOCAL)
 """Lockstep: outputs, and inputs from the transient-local bridge and observer, so a sample
 published before a link was matched (discovery under load) is still delivered, once."""
