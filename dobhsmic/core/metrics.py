@@ -191,6 +191,22 @@ def _wrench(name: str, value: ArrayLike | None, n: int) -> Array | None:
     return arr
 
 
+def _fz_pairs(filt: Array | None, obs: Array | None, truth: Array | None,
+              naive: Array | None, desired: float | None, mask: NDArray[np.bool_],
+              ) -> dict[str, dict[str, float] | None]:
+    """The tool0 Fz comparisons of the metrics window (None where a side is missing)."""
+    def fz(w: Array | None) -> Array | None:
+        return None if w is None else w[:, 2]
+
+    return {
+        'sensor_filtered_vs_desired': _pair(fz(filt), desired, mask),
+        'observer_vs_desired': _pair(fz(obs), desired, mask),
+        'observer_vs_sensor_filtered': _pair(fz(obs), fz(filt), mask),
+        'truth_vs_desired': _pair(fz(truth), desired, mask),
+        'naive_vs_sensor_filtered': _pair(fz(naive), fz(filt), mask),
+    }
+
+
 def _observer_axes(t: Array, obs: Array, filt: Array, mask: NDArray[np.bool_],
                    bands: tuple[float, float], motion_start_s: float,
                    ) -> tuple[dict[str, Any], dict[str, float | None]]:
@@ -269,15 +285,8 @@ def compute_metrics(t_s: ArrayLike, *, observer_wrench_tool0: ArrayLike | None,
     t0, t1 = float(window_s[0]), float(window_s[1])
     mask = window_mask(t, t0, t1)
     filt = filtered_sensor(t, sensor, cutoff_hz) if sensor is not None else None
-    fz = (lambda w: None if w is None else w[:, 2])  # noqa: E731
     desired = None if desired_force_n is None else float(desired_force_n)
-    pairs = {
-        'sensor_filtered_vs_desired': _pair(fz(filt), desired, mask),
-        'observer_vs_desired': _pair(fz(obs), desired, mask),
-        'observer_vs_sensor_filtered': _pair(fz(obs), fz(filt), mask),
-        'truth_vs_desired': _pair(fz(truth), desired, mask),
-        'naive_vs_sensor_filtered': _pair(fz(naive), fz(filt), mask),
-    }
+    pairs = _fz_pairs(filt, obs, truth, naive, desired, mask)
     axes, settle_axes = None, None
     if obs is not None and filt is not None:
         axes, settle_axes = _observer_axes(t, obs, filt, mask, (settle_band_n, settle_band_nm),
