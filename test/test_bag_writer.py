@@ -109,21 +109,54 @@ def test_closed_bag_is_read_by_rosbags_and_mcap(tmp_path: Path, store: Any) -> N
         BagWriter(tmp_path / 'bag').open()
 
 
+class ManualClock:
+    """A monotonic clock that moves only when told (deterministic chunk ages)."""
+
+    def __init__(self) -> None:
+        self.now_s = 100.0
+
+    def __call__(self) -> float:
+        return self.now_s
+
+
 def test_open_chunk_reaches_the_file_after_the_flush_interval(tmp_path: Path,
                                                               store: Any) -> None:
-    w = BagWriter(tmp_path / 'bag', flush_interval_s=0.05).open()
+    """Without another write or call: the writer's own thread writes the due chunk."""
+    clock = ManualClock()
+    w = BagWriter(tmp_path / 'bag', flush_interval_s=0.04, clock=clock).open()
     conn = w.add_connection('/w', WRENCH, typestore=store)
-    size0 = w.file_path.stat().st_size  # header, schema and channel are on disk already
-    assert size0 > 100 and scan_mcap(w.file_path).channels
+    silent = w.add_connection('/silent', ARRAY, typestore=store)  # never gets a message
+    size0 = w.file_path.stat().st_size  # header, schemas and channels are on disk already
+    assert size0 > 100 and len(scan_mcap(w.file_path).channels) == 2
+    clock.now_s += 10.0  # the age counts from the chunk's first message, not from open()
     w.write(conn, 1, _wrench(store, 1))
-    assert w.file_path.stat().st_size == size0  # still in the open chunk
-    time.sleep(0.1)
-    w.flush_if_due()
-    assert w.file_path.stat().st_size > size0
-    scan = scan_mcap(w.file_path)
-    assert scan.topic_counts() == {'/w': 1} and not scan.complete
+    time.sleep(0.2)  # 20 background checks
+    assert w.file_path.stat().st_size == size0  # still in the open chunk: 0 s old
+    assert w.on_disk_counts() == {'/w': 0, '/silent': 0} and w.topic_counts()['/w'] == 1
+    clock.now_s += 0.039
+    time.sleep(0.2)
+    assert w.file_path.stat().st_size == size0  # 39 ms old
+    clock.now_s += 0.002
+    deadline = time.monotonic() + 30.0
+    while w.file_path.stat().st_size == size0 and time.monotonic() < deadline:
+        time.sleep(0.01)
+    assert w.on_disk_counts() == {'/w': 1, '/silent': 0}
+    # What a SIGKILL now leaves: the message and the silent topic, reported with 0.
+    shutil.copy(w.file_path, tmp_path / 'copy.mcap')
+    scan = scan_mcap(tmp_path / 'copy.mcap')
+    assert scan.topic_counts() == {'/w': 1, '/silent': 0} and not scan.complete
+    w.write(silent, 2, _array(store, 2))
     w.close()
     assert scan_mcap(w.file_path).complete
+    victim = tmp_path / 'victim'
+    victim.mkdir()
+    shutil.copy(tmp_path / 'copy.mcap', victim / 'victim_0.mcap')
+    report = repair_bag(victim)
+    assert report.messages == {'/w': 1, '/silent': 0}
+    meta = yaml.safe_load((victim / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    assert {t['topic_metadata']['name']: t['message_count']
+            for t in meta['topics_with_message_count']} == {'/w': 1, '/silent': 0}
+    assert read_mcap(victim) == {'/w': 1} and read_rosbags(victim, store) == {'/w': [1]}
 
 
 def test_repair_keeps_every_whole_chunk_at_any_cut(tmp_path: Path, store: Any) -> None:
@@ -170,7 +203,8 @@ def test_repair_of_a_complete_bag_changes_nothing(tmp_path: Path, store: Any) ->
 
 def test_repair_cuts_garbage_and_regenerates_missing_indexes(tmp_path: Path,
                                                              store: Any) -> None:
-    w = _write_bag(store, tmp_path / 'bag', 100, chunk_size_bytes=10**9)
+    w = _write_bag(store, tmp_path / 'bag', 100, chunk_size_bytes=10**9,
+                   flush_interval_s=3600.0)
     w.flush()  # one chunk with its message indexes
     scan = scan_mcap(w.file_path)
     chunk = scan.chunks[-1]

@@ -6,6 +6,14 @@ from before the recorder starts, ``/disturbance_observer/wrench`` appearing 0.3 
 found through the graph) whose publisher waits for a subscriber, as the lockstep bridge
 does. Every message carries its index. The bag is read back with rosbags and with the
 ``mcap`` reader; the figures (messages lost per kill, stop time) are printed (``-s``).
+
+The signal is sent at a random moment once the recorder reported (its progress line) that
+it receives every topic: what a publisher sends before the recorder's side of the DDS match
+is complete never reaches the recorder (on a loaded host that took up to 1.8 s after the
+publisher's side had matched, measured) and is no loss of the recorder's. SIGKILL may lose
+at most the last second of what the recorder received: everything its progress lines
+reported at least 1 s before the kill (line arrival times here bound their emission times
+from above), and everything they reported on disk, must be in the repaired bag.
 """
 
 from __future__ import annotations
@@ -19,7 +27,7 @@ import subprocess
 import sys
 import threading
 import time
-from typing import Any
+from typing import Any, NamedTuple
 
 import pytest
 
@@ -37,6 +45,9 @@ pytestmark = pytest.mark.ros
 QOS = QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE)
 TOPICS = ['/joint_states', '/disturbance_observer/wrench', '/rec_test/array']
 PERIOD_S = 1e-3
+#: The recorder's progress line period in these tests, s.
+PROGRESS_S = 0.2
+PROGRESS = re.compile(r'progress: [\d.]+ s, (\d+) messages \((\d+) on disk in \d+ chunks\); (.*)')
 
 
 class Traffic:
@@ -142,38 +153,96 @@ def _counts_mcap(bag: Path) -> dict[str, int]:
     return out
 
 
-def _start_recorder(bag: Path) -> subprocess.Popen[str]:
-    proc = subprocess.Popen([sys.executable, '-m', 'dobhsmic.tools.record', '-o', str(bag),
-                             *TOPICS], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True, env=dict(os.environ, PYTHONUNBUFFERED='1'))
-    assert proc.stderr is not None
-    line = proc.stderr.readline()  # 'recording ... (Ctrl-C to stop)' once the bag is open
-    assert 'recording' in line, line
-    return proc
+class Progress(NamedTuple):
+    """One progress line of the recorder, with the time it arrived here."""
+
+    arrived_s: float
+    on_disk: int
+    counts: dict[str, int]
 
 
-def _run(tmp_path: Path, sig: signal.Signals, seed: int) -> tuple[Path, Traffic, float, str,
-                                                                    float]:
+class RecorderProcess:
+    """``dobhsmic record`` in a subprocess; its stderr lines are read as they arrive."""
+
+    def __init__(self, bag: Path) -> None:
+        self.proc = subprocess.Popen(
+            [sys.executable, '-m', 'dobhsmic.tools.record', '-o', str(bag), *TOPICS,
+             '--progress-interval', str(PROGRESS_S)], stdout=subprocess.DEVNULL,
+            stderr=subprocess.PIPE, text=True, env=dict(os.environ, PYTHONUNBUFFERED='1'))
+        assert self.proc.stderr is not None
+        line = self.proc.stderr.readline()  # 'recording ... (Ctrl-C to stop)': bag open
+        assert 'recording' in line, line
+        self.lines: list[str] = [line]
+        self.progress: list[Progress] = []
+        self._reader = threading.Thread(target=self._read, daemon=True)
+        self._reader.start()
+
+    def _read(self) -> None:
+        assert self.proc.stderr is not None
+        for line in self.proc.stderr:
+            now = time.monotonic()
+            self.lines.append(line)
+            match = PROGRESS.fullmatch(line.strip())
+            if match:
+                counts = dict(item.rsplit(' ', 1) for item in match.group(3).split(', '))
+                self.progress.append(Progress(now, int(match.group(2)),
+                                              {t: int(n) for t, n in counts.items()}))
+
+    def wait_receiving_all(self, timeout_s: float) -> bool:
+        """Wait for a progress line with messages on every topic."""
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline and self.proc.poll() is None:
+            if self.progress and all(self.progress[-1].counts.get(t, 0) for t in TOPICS):
+                return True
+            time.sleep(0.02)
+        return False
+
+    def finish(self, timeout_s: float) -> str:
+        """Wait for the exit (killed if it does not come) and return the whole stderr."""
+        try:
+            self.proc.wait(timeout_s)
+        finally:
+            if self.proc.poll() is None:
+                self.proc.kill()
+                self.proc.wait(10.0)
+            self._reader.join(10.0)
+        return ''.join(self.lines)
+
+
+class Run(NamedTuple):
+    """What one recording that ended with a signal left."""
+
+    bag: Path
+    traffic: Traffic
+    t_signal: float
+    err: str
+    stop_s: float
+    progress: list[Progress]
+
+
+def _run(tmp_path: Path, sig: signal.Signals, seed: int) -> Run:
     """Record, send ``sig`` at a random moment of traffic, return what is needed to check."""
     bag = tmp_path / f'bag_{sig.name}_{seed}'
     traffic = Traffic()
-    proc = _start_recorder(bag)
+    rec = RecorderProcess(bag)
     traffic.start()
     try:
-        # /joint_states starts once the recorder matched it (discovery time is not measured
-        # here); the two other topics appear 0.3 s later.
+        # /joint_states starts once the recorder matched it; the two other topics appear
+        # 0.3 s later. The signal comes once the recorder reported receiving all three
+        # (the DDS match and discovery time is not the recorder's), 1.2-2.5 s later.
         assert traffic.matched.wait(60.0), 'the recorder never matched /joint_states'
-        time.sleep(random.Random(seed).uniform(0.8, 2.5))
+        assert rec.wait_receiving_all(60.0), ''.join(rec.lines)
+        time.sleep(random.Random(seed).uniform(1.2, 2.5))
         t_signal = time.monotonic()
-        proc.send_signal(sig)
-        _, err = proc.communicate(timeout=20.0)
+        rec.proc.send_signal(sig)
+        err = rec.finish(20.0)
         stop_s = time.monotonic() - t_signal
     finally:
-        if proc.poll() is None:
-            proc.kill()
+        if rec.proc.poll() is None:
+            rec.proc.kill()
         traffic.stop()
-    assert proc.returncode == (0 if sig == signal.SIGINT else -signal.SIGKILL), err
-    return bag, traffic, t_signal, err, stop_s
+    assert rec.proc.returncode == (0 if sig == signal.SIGINT else -signal.SIGKILL), err
+    return Run(bag, traffic, t_signal, err, stop_s, list(rec.progress))
 
 
 def _check_contiguous(got: dict[str, list[int]], err: str) -> None:
@@ -191,7 +260,7 @@ def _check_contiguous(got: dict[str, list[int]], err: str) -> None:
 
 @pytest.mark.parametrize('seed', [1, 2, 3])
 def test_sigint_finishes_a_readable_bag_and_loses_nothing(tmp_path: Path, seed: int) -> None:
-    bag, traffic, t_signal, err, stop_s = _run(tmp_path, signal.SIGINT, seed)
+    bag, traffic, t_signal, err, stop_s, _ = _run(tmp_path, signal.SIGINT, seed)
     assert 'Traceback' not in err and 'terminate called' not in err, err
     assert scan_mcap(next(bag.glob('*.mcap'))).complete  # no repair needed
     got = _indices_rosbags(bag)
@@ -215,12 +284,12 @@ def test_sigint_finishes_a_readable_bag_and_loses_nothing(tmp_path: Path, seed: 
             assert f'{topic}: its publisher sent {first} messages before' in err, err
         else:
             assert f'{topic}: its publisher sent' not in err, err
-    assert 'drops: none' in err
+    assert 'drops: none' in err and 'drain: stopped' not in err
 
 
 @pytest.mark.parametrize('seed', [4, 5, 6])
 def test_sigkill_loses_at_most_the_last_second_after_repair(tmp_path: Path, seed: int) -> None:
-    bag, traffic, t_kill, err, _ = _run(tmp_path, signal.SIGKILL, seed)
+    bag, traffic, t_kill, err, _, progress = _run(tmp_path, signal.SIGKILL, seed)
     mcap_file = next(bag.glob('*.mcap'))
     assert not scan_mcap(mcap_file).complete and not (bag / 'metadata.yaml').exists()
     report = repair_bag(bag)
@@ -229,9 +298,19 @@ def test_sigkill_loses_at_most_the_last_second_after_repair(tmp_path: Path, seed
     assert _counts_mcap(bag) == {t: len(v) for t, v in got.items()}
     assert report.messages == {t: len(v) for t, v in got.items()}
     _check_contiguous(got, err)
-    lost_s = {t: t_kill - traffic.sent[t][got[t][-1]] for t in TOPICS}
+    # What the recorder had received 1 s before the kill is in the bag (the waits before the
+    # kill guarantee such a report), and so is what it reported on disk before the kill.
+    early = [p for p in progress if p.arrived_s <= t_kill - 1.0]
+    last = [p for p in progress if p.arrived_s < t_kill][-1]
+    assert early and all(early[-1].counts[t] for t in TOPICS), progress
+    kept = {t: len(got[t]) for t in TOPICS}
+    lost_s = {t: round(t_kill - traffic.sent[t][got[t][-1]], 3) for t in TOPICS}
     lost_n = {t: sum(1 for s in traffic.sent[t] if s < t_kill) - (got[t][-1] + 1)
               for t in TOPICS}
-    print(f'\nSIGKILL seed {seed}: lost {lost_n} messages, {lost_s} s')
+    print(f'\nSIGKILL seed {seed}: bag {kept}; received by the recorder >= 1 s before the kill '
+          f'{early[-1].counts}, on disk {t_kill - last.arrived_s:.2f} s before the kill '
+          f'{last.on_disk}; after the last message in the bag the publishers sent {lost_n} '
+          f'messages, {lost_s} s, before the kill')
     for topic in TOPICS:
-        assert lost_s[topic] <= 1.0, (topic, lost_s)
+        assert kept[topic] >= early[-1].counts[topic], (topic, kept, early[-1])
+    assert sum(kept.values()) >= last.on_disk, (kept, last)

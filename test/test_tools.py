@@ -121,13 +121,16 @@ def test_recorder_writes_a_readable_mcap_bag(tmp_path: Path) -> None:
     rclpy.init(context=ctx)
     node = rclpy.create_node('record_test_pub', context=ctx)
     pub = node.create_publisher(WrenchStamped, '/record_test/wrench', 10)
+    silent = node.create_publisher(WrenchStamped, '/record_test/silent', 10)  # never publishes
     bag = tmp_path / 'bag'
-    rec = Recorder(bag, ['/record_test/wrench', '/record_test/missing'])
+    rec = Recorder(bag, ['/record_test/wrench', '/record_test/missing', '/record_test/silent'])
     try:
         rec.start()
-        deadline = time.monotonic() + 10.0
-        while pub.get_subscription_count() < 1 and time.monotonic() < deadline:
-            time.sleep(0.02)
+        deadline = time.monotonic() + 30.0
+        while (pub.get_subscription_count() < 1 or silent.get_subscription_count() < 1
+               or '/record_test/silent' not in rec.writer.topic_counts()) and (
+                   time.monotonic() < deadline):
+            time.sleep(0.02)  # the recorder matched the silent topic: it is in the bag
         time.sleep(0.2)
         for i in range(25):
             pub.publish(_wrench(i))
@@ -137,20 +140,34 @@ def test_recorder_writes_a_readable_mcap_bag(tmp_path: Path) -> None:
         counts = rec.stop()
         node.destroy_node()
         ctx.try_shutdown()
-    assert counts == {'/record_test/wrench': 25, '/record_test/missing': 0}
+    assert counts == {'/record_test/wrench': 25, '/record_test/missing': 0,
+                      '/record_test/silent': 0}
+    assert rec.summary is not None
+    lines = rec.summary.lines()
+    assert '/record_test/missing: 0 messages (not in the bag: no publisher was matched)' in lines
+    assert '/record_test/silent: 0 messages' in lines  # in the bag, with 0 messages
     store = get_typestore(Stores.ROS2_JAZZY)
     with Reader(bag) as reader:
         conns = {c.topic: c for c in reader.connections}
-        assert set(conns) == {'/record_test/wrench'}
+        assert set(conns) == {'/record_test/wrench', '/record_test/silent'}
+        assert conns['/record_test/silent'].msgcount == 0
         assert conns['/record_test/wrench'].msgtype == 'geometry_msgs/msg/WrenchStamped'
         assert conns['/record_test/wrench'].msgcount == 25
         msgs: list[Any] = [store.deserialize_cdr(raw, c.msgtype)
                 for c, _, raw in reader.messages(connections=list(conns.values()))]
+    # `dobhsmic bag info` (the MCAP records) and metadata.yaml agree with the summary.
+    from dobhsmic.tools.bag_repair import find_mcap_file, scan_mcap
+
+    in_bag = {'/record_test/wrench': 25, '/record_test/silent': 0}
+    assert scan_mcap(find_mcap_file(bag)).topic_counts() == in_bag
     assert [m.header.stamp.sec for m in msgs] == list(range(25))
     np.testing.assert_allclose([m.wrench.force.z for m in msgs], -1.5 * np.arange(25))
     meta = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
     assert meta['storage_identifier'] == 'mcap' and meta['message_count'] == 25
-    topic_meta = meta['topics_with_message_count'][0]['topic_metadata']
+    assert {t['topic_metadata']['name']: t['message_count']
+            for t in meta['topics_with_message_count']} == in_bag
+    topic_meta = next(t['topic_metadata'] for t in meta['topics_with_message_count']
+                      if t['message_count'])
     assert topic_meta['offered_qos_profiles'][0]['reliability'] == 'reliable'
     assert meta['duration']['nanoseconds'] > 0
 

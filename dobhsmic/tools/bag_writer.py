@@ -6,11 +6,13 @@ that keeps everything until ``close()``, this one bounds what a crash can lose:
 
 - Schemas and channels are written to the file the moment a connection is added.
 - Messages are collected in a chunk that is closed (zstd-compressed, CRC32) and written with
-  its message indexes once it holds ``chunk_size_bytes`` or is ``flush_interval_s`` old
-  (checked on every write and by :meth:`BagWriter.flush_if_due`); every chunk is flushed to
-  the operating system at once (a SIGKILL then loses at most the open chunk) and fsynced every
-  ``fsync_interval_s`` by a background thread (a power loss loses at most that much more; a
-  slow disk never stalls the writing thread).
+  its message indexes once it holds ``chunk_size_bytes`` or its first message is
+  ``flush_interval_s`` old. That age is checked on every write and by a background thread
+  every ``flush_interval_s / 4`` (so a writer whose caller stops writing, or is busy elsewhere,
+  still flushes); every chunk is flushed to the operating system at once (a SIGKILL then loses
+  at most the open chunk: the messages of the last ``flush_interval_s`` and a little
+  scheduling delay) and fsynced every ``fsync_interval_s`` by the same thread (a power loss
+  loses at most that much more; a slow disk never stalls the writing thread).
 - ``close()`` writes the summary, the footer and ``metadata.yaml``; a file whose writer died
   before that is made whole again by :func:`dobhsmic.tools.bag_repair.repair_bag`
   (``dobhsmic bag repair BAG``).
@@ -27,7 +29,9 @@ Thread-safe: one lock around every file operation.
 from __future__ import annotations
 
 from collections import defaultdict
+from collections.abc import Callable
 from dataclasses import dataclass
+import functools
 import os
 from pathlib import Path
 import threading
@@ -68,15 +72,21 @@ def bag_file_name(bag_dir: Path) -> str:
     return f'{name[:-5] if name.endswith(".mcap") else name}_0.mcap'
 
 
+@functools.lru_cache(maxsize=1)
+def default_typestore() -> Any:
+    """The rosbags Jazzy typestore, loaded once per process (about 0.1 s, more when loaded)."""
+    from rosbags.typesys import Stores, get_typestore
+
+    return get_typestore(Stores.ROS2_JAZZY)
+
+
 def message_definition(msgtype: str, typestore: Any = None) -> tuple[str, str, str]:
     """``(encoding, definition text, RIHS01 hash)`` of a message type from a rosbags typestore.
 
     An unknown type gives ``('', '', '')`` (the messages stay readable as raw CDR).
     """
     if typestore is None:
-        from rosbags.typesys import Stores, get_typestore
-
-        typestore = get_typestore(Stores.ROS2_JAZZY)
+        typestore = default_typestore()
     try:
         text, _ = typestore.generate_msgdef(msgtype, ros_version=2)
         digest = typestore.hash_rihs01(msgtype)
@@ -93,14 +103,17 @@ class BagWriter:
         path: Bag directory to create (must not exist; its parent is created).
         compression: Chunk compression, ``'zstd'`` or ``''``.
         chunk_size_bytes: Close a chunk once its records reach this size.
-        flush_interval_s: Close a chunk once it is this old (bounds the loss on SIGKILL).
+        flush_interval_s: Close a chunk once its first message is this old (bounds the loss
+            on SIGKILL).
         fsync_interval_s: fsync the file at most this often (bounds the loss on power loss).
+        clock: Monotonic clock for the chunk age, s (tests pass a manual one).
     """
 
     def __init__(self, path: str | Path, *, compression: str = 'zstd',
                  chunk_size_bytes: int = DEFAULT_CHUNK_SIZE_BYTES,
                  flush_interval_s: float = DEFAULT_FLUSH_INTERVAL_S,
-                 fsync_interval_s: float = DEFAULT_FSYNC_INTERVAL_S) -> None:
+                 fsync_interval_s: float = DEFAULT_FSYNC_INTERVAL_S,
+                 clock: Callable[[], float] = time.monotonic) -> None:
         if compression not in ('', 'zstd'):
             raise BagError(f'compression: expected "" or "zstd", got {compression!r}')
         if chunk_size_bytes < 1 or flush_interval_s <= 0 or fsync_interval_s <= 0:
@@ -112,9 +125,11 @@ class BagWriter:
         self.chunk_size_bytes = int(chunk_size_bytes)
         self.flush_interval_s = float(flush_interval_s)
         self.fsync_interval_s = float(fsync_interval_s)
+        self._clock = clock
         self.connections: list[BagConnection] = []
         self.topics: list[bag_metadata.TopicInfo] = []
         self.counts: dict[int, int] = {}
+        self.on_disk: dict[int, int] = {}
         self.start_ns = 2**63 - 1
         self.end_ns = 0
         self.chunks_written = 0
@@ -126,9 +141,13 @@ class BagWriter:
         self._channel_records: list[bytes] = []
         self._chunks: list[rec.ChunkInfo] = []
         self._offset = 0
-        self._fsync_thread: threading.Thread | None = None
-        self._fsync_stop = threading.Event()
-        self._new_chunk()
+        self._background: threading.Thread | None = None
+        self._background_stop = threading.Event()
+        self._records = bytearray()
+        self._index: dict[int, list[tuple[int, int]]] = defaultdict(list)
+        self._chunk_start = 2**63 - 1
+        self._chunk_end = 0
+        self._first_write: float | None = None  # clock time of the open chunk's 1st message
 
     # ------------------------------------------------------------------ life cycle
 
@@ -144,6 +163,9 @@ class BagWriter:
         self._file = self.file_path.open('xb')
         self._append(rec.MAGIC + rec.header_record(LIBRARY))
         self._sync(force=True)
+        self._background = threading.Thread(target=self._background_loop,
+                                            name='dobhsmic-bag-flush', daemon=True)
+        self._background.start()
         return self
 
     def __enter__(self) -> BagWriter:
@@ -197,6 +219,7 @@ class BagWriter:
             self.connections.append(conn)
             self.topics.append(info)
             self.counts[conn.id] = 0
+            self.on_disk[conn.id] = 0
             self._append(records + channel)
             self._file.flush()
             return conn
@@ -225,15 +248,21 @@ class BagWriter:
             self.counts[connection.id] = n + 1
             self._chunk_start = min(self._chunk_start, t)
             self._chunk_end = max(self._chunk_end, t)
+            now = self._clock()
+            if self._first_write is None:
+                self._first_write = now
             if (len(self._records) >= self.chunk_size_bytes
-                    or time.monotonic() - self._chunk_opened >= self.flush_interval_s):
+                    or now - self._first_write >= self.flush_interval_s):
                 self._close_chunk()
 
     def flush_if_due(self) -> None:
-        """Write the open chunk if it is older than ``flush_interval_s`` (call when idle)."""
+        """Write the open chunk if its first message is ``flush_interval_s`` old.
+
+        The background thread calls it every ``flush_interval_s / 4``; callers may too.
+        """
         with self._lock:
-            if (self.is_open and self._index
-                    and time.monotonic() - self._chunk_opened >= self.flush_interval_s):
+            if (self.is_open and self._first_write is not None
+                    and self._clock() - self._first_write >= self.flush_interval_s):
                 self._close_chunk()
 
     def flush(self) -> None:
@@ -263,7 +292,7 @@ class BagWriter:
                 self._append(rec.summary_bytes(
                     self._offset, self._schema_records, self._channel_records, self._chunks,
                     (meta_offset, len(meta_record), 'rosbag2'), self.counts, start, end))
-                self._fsync_stop.set()
+                self._background_stop.set()
                 self._sync(force=True)
                 self._file.close()
                 self._closed = True
@@ -274,9 +303,16 @@ class BagWriter:
 
     def topic_counts(self) -> dict[str, int]:
         """Messages written (or pending in the open chunk) per topic."""
+        return self._per_topic(self.counts)
+
+    def on_disk_counts(self) -> dict[str, int]:
+        """Messages in written chunks per topic (what a SIGKILL now would leave)."""
+        return self._per_topic(self.on_disk)
+
+    def _per_topic(self, counts: dict[int, int]) -> dict[str, int]:
         out: dict[str, int] = {}
-        for conn in self.connections:
-            out[conn.topic] = out.get(conn.topic, 0) + self.counts[conn.id]
+        for conn in list(self.connections):
+            out[conn.topic] = out.get(conn.topic, 0) + counts.get(conn.id, 0)
         return out
 
     def metadata(self) -> dict[str, Any]:
@@ -294,14 +330,13 @@ class BagWriter:
 
     def _new_chunk(self) -> None:
         self._records = bytearray()
-        self._index: dict[int, list[tuple[int, int]]] = defaultdict(list)
+        self._index = defaultdict(list)
         self._chunk_start = 2**63 - 1
         self._chunk_end = 0
-        self._chunk_opened = time.monotonic()
+        self._first_write = None
 
     def _close_chunk(self) -> None:
         if not self._index:
-            self._chunk_opened = time.monotonic()
             return
         data, info = rec.chunk_bytes(bytes(self._records), self._chunk_start, self._chunk_end,
                                      self.compression, self._index, self._offset)
@@ -310,6 +345,8 @@ class BagWriter:
         self._append(data)
         self._chunks.append(info)
         self.chunks_written += 1
+        for cid, entries in self._index.items():
+            self.on_disk[cid] += len(entries)
         self._new_chunk()
         self._sync()
 
@@ -322,15 +359,16 @@ class BagWriter:
         self._file.flush()
         if force:
             os.fsync(self._file.fileno())
-        elif self._fsync_thread is None:
-            self._fsync_thread = threading.Thread(target=self._fsync_loop,
-                                                  name='dobhsmic-bag-fsync', daemon=True)
-            self._fsync_thread.start()
 
-    def _fsync_loop(self) -> None:
+    def _background_loop(self) -> None:
+        """Close a due chunk every ``flush_interval_s / 4``; fsync every ``fsync_interval_s``."""
         fd = os.dup(self._file.fileno())  # stays valid however the writer closes its file
+        next_fsync = time.monotonic() + self.fsync_interval_s
         try:
-            while not self._fsync_stop.wait(self.fsync_interval_s):
-                os.fsync(fd)
+            while not self._background_stop.wait(self.flush_interval_s / 4):
+                self.flush_if_due()
+                if time.monotonic() >= next_fsync:
+                    next_fsync = time.monotonic() + self.fsync_interval_s
+                    os.fsync(fd)  # outside the lock: a slow disk never stalls the writer
         finally:
             os.close(fd)

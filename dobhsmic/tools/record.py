@@ -1,10 +1,12 @@
 """``dobhsmic record -o BAG TOPIC...``: record topics into a crash-safe rosbag2 MCAP bag.
 
-Written with :class:`dobhsmic.tools.bag_writer.BagWriter`: chunks reach the disk every
-0.25 s, so a SIGKILL loses at most that (``dobhsmic bag repair BAG`` then rebuilds the
-summary and ``metadata.yaml``); Ctrl-C, SIGTERM and SIGHUP finish the bag within
-:data:`STOP_TIMEOUT_S` even while the topics keep publishing (what was sent before the signal
-is drained first, for at most :data:`DRAIN_MAX_S`).
+Written with :class:`dobhsmic.tools.bag_writer.BagWriter`: a message the recorder received
+reaches the disk within 0.25 s, so a SIGKILL loses at most that (``dobhsmic bag repair BAG``
+then rebuilds the summary and ``metadata.yaml``); Ctrl-C, SIGTERM and SIGHUP finish the bag
+within :data:`STOP_TIMEOUT_S` even while the topics keep publishing (what was sent before the
+signal is drained first, for at most :data:`DRAIN_MAX_S`). ``dobhsmic record`` prints a
+progress line every ``--progress-interval`` s (messages received per topic, and how many of
+them are on disk).
 
 Messages are taken from generic ``raw=True`` subscriptions by the recorder's own loop (no
 executor: about 40 us per message instead of 150 us through ``spin_once``), every queued
@@ -18,8 +20,10 @@ Topics are subscribed as early as possible: a topic of the dobhsmic contract
 publisher exists, so discovery matches it as the publisher appears; any other topic as soon
 as the graph shows it (polled every :data:`GRAPH_POLL_S`). See
 :class:`dobhsmic.tools.record_topics.TopicSubscriber` for the second subscription that covers
-a slow discovery match and best-effort publishers. A bag connection is created at the first
-message, with the publishers' offered QoS.
+a slow discovery match and best-effort publishers. A bag connection is created once a
+publisher is matched (or at the first message), with the publishers' offered QoS; what a
+publisher sends before the recorder's side of the match is complete never reaches the
+recorder (on a loaded host that took up to 1.8 s, measured) and is reported as missed.
 
 The summary printed at the end (:class:`RecordSummary`) gives messages per topic, the bag
 duration, the messages a late subscription missed (the first received message's publisher
@@ -49,7 +53,7 @@ from typing import Any
 
 from dobhsmic.core.errors import ConfigError
 from dobhsmic.tools import SignalStop
-from dobhsmic.tools.bag_writer import BagError, BagWriter
+from dobhsmic.tools.bag_writer import BagError, BagWriter, default_typestore
 from dobhsmic.tools.record_topics import (
     CONTRACT_TOPIC_TYPES,
     RESUBSCRIBE_S,
@@ -63,12 +67,15 @@ STOP_TIMEOUT_S = 1.7
 TEARDOWN_S = 5.0
 #: Messages sent before the stop and still queued are taken for at most this long.
 DRAIN_MAX_S = 1.2
-#: The drain ends after this many passes in a row found every queue empty.
-DRAIN_EMPTY_PASSES = 5
 #: Sleep between two passes that found nothing, s.
 IDLE_SLEEP_S = 0.001
-#: Graph poll period (missing topics, unmatched subscriptions).
+#: Graph poll period (missing topics, unmatched subscriptions, new bag connections).
 GRAPH_POLL_S = 0.05
+#: In the drain, a topic that delivered nothing for this long is taken as idle (its
+#: publisher stopped or is slow), s.
+DRAIN_QUIET_S = 0.5
+#: Default period of the ``dobhsmic record`` progress line, s (0: none).
+PROGRESS_INTERVAL_S = 5.0
 __all__ = ['CONTRACT_TOPIC_TYPES', 'RecordSummary', 'Recorder', 'main']
 
 
@@ -85,6 +92,10 @@ class RecordSummary:
         resubscribed: Per topic, second subscriptions added (a slow discovery match; while
             two exist, messages of the topic may be written slightly out of order).
         write_errors: Messages that could not be written (bag already closed).
+        in_bag: Topics with a bag connection (matched or received); a requested topic
+            outside it never had a matched publisher.
+        not_drained: Topics still behind (nothing received that was sent after the stop)
+            when the drain ended at :data:`DRAIN_MAX_S`.
         chunks: Chunks written.
         stop_s: Time from the stop request to the finished bag, s.
         size_bytes: File size.
@@ -97,6 +108,8 @@ class RecordSummary:
     drops: dict[str, int] = field(default_factory=dict)
     resubscribed: dict[str, int] = field(default_factory=dict)
     write_errors: int = 0
+    in_bag: set[str] = field(default_factory=set)
+    not_drained: list[str] = field(default_factory=list)
     chunks: int = 0
     stop_s: float = 0.0
     size_bytes: int = 0
@@ -106,7 +119,9 @@ class RecordSummary:
         out = [f'recorded {self.duration_s:.3f} s into {self.bag_file} '
                f'({self.size_bytes / 1e6:.2f} MB, {self.chunks} chunks; finished '
                f'{self.stop_s:.2f} s after the stop)']
-        out += [f'{topic}: {n} messages' for topic, n in self.counts.items()]
+        out += [f'{topic}: {n} messages' + ('' if topic in self.in_bag else
+                                             ' (not in the bag: no publisher was matched)')
+                for topic, n in self.counts.items()]
         for topic, n in self.missed_at_start.items():
             if n:
                 out.append(f'  {topic}: its publisher sent {n} messages before the recorder '
@@ -118,6 +133,9 @@ class RecordSummary:
         lost = {t: n for t, n in self.drops.items() if n}
         out.append('drops: ' + (', '.join(f'{t} {n}' for t, n in lost.items()) if lost
                                 else "none (no gap in the publishers' sequence numbers)"))
+        if self.not_drained:
+            out.append(f'drain: stopped after {DRAIN_MAX_S} s with {", ".join(self.not_drained)}'
+                       ' behind (messages sent just before the stop may be missing)')
         if self.write_errors:
             out.append(f'write errors: {self.write_errors} messages arrived after the bag '
                        'was closed')
@@ -175,6 +193,8 @@ class Recorder:
         self._subs: dict[str, TopicSubscriber] = {}
         self._clock = SimClock() if use_sim_time else None
         self._clock_sub: TopicSubscriber | None = None
+        self._not_drained: list[str] = []
+        self._started_s = 0.0
         self.summary: RecordSummary | None = None
 
     @property
@@ -197,7 +217,9 @@ class Recorder:
         Raises:
             BagError: When the bag cannot be created.
         """
+        default_typestore()  # loaded before the first topic connects, not in its way
         self.writer.open()
+        self._started_s = time.monotonic()
         self._thread = threading.Thread(target=self._run, name='dobhsmic-recorder',
                                         daemon=True)
         self._thread.start()
@@ -205,6 +227,15 @@ class Recorder:
         deadline = time.monotonic() + wait_for_topics_s
         while len(self._subs) < len(self.topics) and time.monotonic() < deadline:
             time.sleep(0.02)
+
+    def progress_line(self) -> str:
+        """One line: elapsed time, messages received per topic and how many are on disk."""
+        counts = self.counts
+        on_disk = sum(self.writer.on_disk_counts().values())
+        return (f'progress: {time.monotonic() - self._started_s:.1f} s, '
+                f'{sum(counts.values())} messages ({on_disk} on disk in '
+                f'{self.writer.chunks_written} chunks); '
+                + ', '.join(f'{t} {n}' for t, n in counts.items()))
 
     def stop(self, timeout_s: float = STOP_TIMEOUT_S,
              teardown_s: float = TEARDOWN_S) -> dict[str, int]:
@@ -253,6 +284,7 @@ class Recorder:
             drops={t: s.drops for t, s in subs.items()},
             resubscribed={t: s.resubscriptions for t, s in subs.items()},
             write_errors=sum(s.write_errors for s in subs.values()),
+            in_bag={t for t, s in subs.items() if s.in_bag}, not_drained=self._not_drained,
             chunks=w.chunks_written, size_bytes=path.stat().st_size if path.exists() else 0)
 
     def _run(self) -> None:
@@ -282,6 +314,7 @@ class Recorder:
             self._ready.set()
             self._spin(node, context)
             self._drain(context)
+            self._connect_matched()  # a matched topic is in the bag, 0 messages or more
         except BaseException as exc:  # noqa: BLE001 - reported by stop()
             self._error = exc
         finally:
@@ -299,6 +332,10 @@ class Recorder:
         if self._clock_sub is not None and self._clock_sub not in subs:
             subs.insert(0, self._clock_sub)
         return subs
+
+    def _connect_matched(self) -> None:
+        for sub in self._all_subs():
+            sub.connect_if_matched()
 
     def _add(self, node: Any, topic: str, type_name: str, best_effort: bool = False) -> None:
         sub = TopicSubscriber(self.writer, topic, type_name)
@@ -335,7 +372,7 @@ class Recorder:
             if now < next_poll:
                 continue
             next_poll = now + GRAPH_POLL_S
-            self.writer.flush_if_due()
+            self._connect_matched()
             gate = self._gate
             if gate is not None and gate not in self._subs and (
                     now > gate_deadline or all(s.matched() for s in self._subs.values())):
@@ -361,22 +398,25 @@ class Recorder:
         """Take what was sent before the stop and is still queued.
 
         Done when every topic that delivered messages has delivered one sent at or after
-        the stop (source timestamps: one clock on one host), or when
-        :data:`DRAIN_EMPTY_PASSES` passes in a row found every queue empty, or after
-        :data:`DRAIN_MAX_S`. Wall-clock quiet is not a criterion: a recorder descheduled
-        on a loaded machine would end its drain with its queues full.
+        the stop (source timestamps: one clock on one host) or been idle for
+        :data:`DRAIN_QUIET_S` (its publisher stopped, or sends slowly), or after
+        :data:`DRAIN_MAX_S` (the topics still behind are named in the summary). Empty queues
+        alone are not a criterion: on a loaded machine the middleware's delivery lags the
+        publishers (a few empty passes in a row do not mean that nothing is in transit).
         """
         stop_ns = time.time_ns()
-        end = time.monotonic() + DRAIN_MAX_S
-        empty = 0
-        while context.ok() and time.monotonic() < end and empty < DRAIN_EMPTY_PASSES:
-            active = [s for s in self._subs.values() if s.count]
-            if active and all(s.last_source_ns >= stop_ns for s in active):
+        start = time.monotonic()
+        while context.ok():
+            taken = self._take_pass()
+            now = time.monotonic()
+            behind = [t for t, s in self._subs.items() if s.count and s.last_source_ns < stop_ns
+                      and now - max(s.last_receive_s, start) < DRAIN_QUIET_S]
+            if not behind:
                 return
-            if self._take_pass():
-                empty = 0
-            else:
-                empty += 1
+            if now - start >= DRAIN_MAX_S:
+                self._not_drained = behind
+                return
+            if not taken:
                 time.sleep(IDLE_SLEEP_S)
 
 
@@ -402,6 +442,9 @@ def main(argv: list[str] | None = None) -> int:
                         help='subscribe this typed topic last, once the others are matched')
     parser.add_argument('--flush-interval', type=float, default=0.25, metavar='S',
                         help='write the open chunk at least this often (default 0.25 s)')
+    parser.add_argument('--progress-interval', type=float, default=PROGRESS_INTERVAL_S,
+                        metavar='S', help='print a progress line this often (default '
+                        f'{PROGRESS_INTERVAL_S:g} s; 0: never)')
     args = parser.parse_args(sys.argv[1:] if argv is None else argv)
     try:
         types = dict(t.split('=', 1) for t in args.types)
@@ -417,9 +460,14 @@ def main(argv: list[str] | None = None) -> int:
     deadline = None if args.duration is None else time.monotonic() + args.duration
     stop = signals.event
     code = 0
+    period = args.progress_interval
+    next_progress = time.monotonic() + period
     try:
         while not stop.is_set() and (deadline is None or time.monotonic() < deadline):
-            stop.wait(0.1)
+            stop.wait(0.1 if period <= 0 else min(0.1, period))
+            if 0 < period and time.monotonic() >= next_progress and not stop.is_set():
+                next_progress = time.monotonic() + period
+                print(rec.progress_line(), file=sys.stderr, flush=True)
     finally:
         try:
             rec.stop(teardown_s=0.0)  # the summary first, the ROS teardown after it

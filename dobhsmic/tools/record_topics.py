@@ -1,11 +1,13 @@
 """One recorded topic: its raw subscription, bag connection and loss accounting.
 
-Used by :class:`dobhsmic.tools.record.Recorder`. The bag connection is added at the first
-message (then the publishers are matched, so their offered QoS is known and written with
-it). Loss accounting from the rmw message info: the publisher's sequence number of the
-first message received (how many it sent before the subscription matched) and the gaps
-between consecutive ones (messages lost while recording). Gaps are only counted while one
-publisher feeds the topic (sequence numbers are per publisher).
+Used by :class:`dobhsmic.tools.record.Recorder`. The bag connection is added (and flushed to
+the file) as soon as a publisher is matched, with the publishers' offered QoS, or at the
+first message: a topic the recorder matched is in the bag, with 0 messages if none arrived
+(as ``ros2 bag info`` shows it). Loss accounting from the rmw message info: the
+publisher's sequence number of the first message received (how many it sent before the
+subscription matched) and the gaps between consecutive ones (messages lost while
+recording). Gaps are only counted while one publisher feeds the topic (sequence numbers are
+per publisher).
 """
 
 from __future__ import annotations
@@ -169,6 +171,20 @@ class TopicSubscriber:
         self.resubscriptions += 1
         self.subscribe(node, all(int(i.qos_profile.reliability) == 2 for i in infos))
         return True
+
+    @property
+    def in_bag(self) -> bool:
+        """True once the topic has its bag connection."""
+        return self._conn is not None
+
+    def connect_if_matched(self) -> None:
+        """Add the bag connection once a publisher is matched (no-op before, or when done).
+
+        Raises:
+            BagError: When the bag is closed.
+        """
+        if self._conn is None and self.recording and self.matched():
+            self._conn = self._connection()
 
     def _connection(self) -> BagConnection:
         infos = self._node.get_publishers_info_by_topic(self.topic) if self._node else []
