@@ -334,8 +334,12 @@ class Recorder:
         return subs
 
     def _connect_matched(self) -> None:
+        """Give every matched topic its bag connection (a topic matched is in the bag)."""
         for sub in self._all_subs():
-            sub.connect_if_matched()
+            try:
+                sub.connect_if_matched()
+            except BagError:  # closed by a timed-out stop(): nothing more goes in
+                return
 
     def _add(self, node: Any, topic: str, type_name: str, best_effort: bool = False) -> None:
         sub = TopicSubscriber(self.writer, topic, type_name)
