@@ -1,30 +1,31 @@
 """The simulation run of the sensor-free free-space calibration (``dobhsmic calibrate``).
 
-:func:`free_space_calibration` runs the scenario's planned motion lifted
-``observer.calibration_lift_m`` above the workpiece in the simulator and hands the recording
-to the core algorithm (:func:`dobhsmic.core.calibration.calibration_table`), which maps it
-onto the contact path with the simulator's inverse kinematics of the true robot. No F/T
-sensor value is used. Tables are cached per process, so one calibration serves several
+:func:`free_space_calibration` runs the core procedure
+(:func:`dobhsmic.core.calibration_procedure.run_free_space_calibration`, the same code a
+robot over ROS runs, :mod:`dobhsmic.tools.calibrate`) on the simulated arm as a
+``JointRobot``: from the scenario's contact start the tool is lifted by
+``observer.calibration_lift_m``, the planned motion is run in the air with a fast observer,
+and the residual is mapped onto the contact path with the nominal model's IK. No F/T sensor
+value is used. The simulator's exact contact force checks that the lifted pass never
+touched the workpiece. Tables are cached per process, so one calibration serves several
 contact runs (the report's exp1 variants).
 """
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
+import time
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from dobhsmic.core.calibration import calibration_table
 from dobhsmic.core.errors import ConfigError, require
-from dobhsmic.core.ripple import ripple_cycles_per_rad
-from sim_bridge.scene import build_sim_world, start_configuration
 from sim_experiments.models import model_dynamics
 from sim_experiments.planned_path import PlannedPath
-from sim_experiments.result import RunResult
-from sim_experiments.scenario import CONTROL_DT_S, Scenario
-from sim_experiments.world import scenario_profile
+from sim_experiments.scenario import Scenario
+from sim_experiments.world import build_world, scenario_profile
 
 Array = NDArray[np.float64]
 
@@ -43,74 +44,56 @@ def _calibration_key(scenario: Scenario, planned: PlannedPath | None) -> tuple[A
             obs.calibration_noise_seed_offset, obs.calibration_ripple_order, path_key)
 
 
-def scenario_ripple_cycles_per_rad(scenario: Scenario) -> Array | None:
-    """Ripple cycles per joint radian of the scenario's observer model.
-
-    The reduction ratios come from the observer's URDF transmissions, the order from
-    ``observer.calibration_ripple_order`` (a motor datasheet figure, not read from the
-    simulator); amplitude and phase are identified by :func:`dobhsmic.core.ripple.ripple_fit`.
+def _run_procedure(scenario: Scenario, planned: PlannedPath | None,
+                   noise_seed: int) -> tuple[Any, float]:
+    """The core procedure on the simulated arm from the scenario's contact start.
 
     Returns:
-        ``w`` per joint (6,), or None when the order is 0 (no ripple model).
+        ``(CalibrationResult, largest exact contact force during the lifted pass, N)``.
     """
-    order = scenario.observer.calibration_ripple_order
-    if order <= 0:
-        return None
-    return ripple_cycles_per_rad(order, model_dynamics(scenario).reduction_ratio)
+    from dobhsmic.core.calibration_procedure import (
+        CalibrationSettings,
+        converged_ik,
+        run_free_space_calibration,
+    )
+    from dobhsmic.core.ik import IKConfig, IKSolver
+    from sim_bridge.simulator import SimulatedRobot
+    from sim_experiments.models import observer_friction
+    from sim_experiments.procedure_feed import ContactProbeRobot
+    from sim_experiments.procedure_setup import scenario_path
+
+    obs = scenario.observer
+    profile = scenario_profile(scenario)
+    world, q0 = build_world(scenario, profile)
+    sim = SimulatedRobot(world, profile, seed=scenario.seed, q_initial=q0)
+    if noise_seed != scenario.seed:
+        # The robot (its ripple phases) is that of the scenario's seed, the noise independent.
+        sim.signal_model.reset(int(noise_seed), keep_ripple_phase=True)
+    dyn = model_dynamics(scenario)
+    robot = ContactProbeRobot(sim, dyn.joint_names)
+    settings = CalibrationSettings(
+        lift_m=obs.calibration_lift_m, gain_per_s=obs.calibration_gain_per_s,
+        smoothing_s=obs.calibration_smoothing_s, ripple_order=obs.calibration_ripple_order)
+    solve = converged_ik(IKSolver(model_dynamics(scenario), IKConfig(max_iterations=20)))
+    result = run_free_space_calibration(robot, dyn, scenario_path(scenario, planned, q0), q0,
+                                        solve, observer_friction(scenario, profile), settings)
+    first, last = result.info['pass_rows']
+    forces = np.asarray(robot.contact_forces_n[first:last])
+    return result, float(forces.max()) if forces.size else 0.0
 
 
-def lifted_run_table(run: RunResult, lift_m: float, smoothing_s: float, gain_per_s: float,
-                     ripple_cycles_per_rad: Array | None = None) -> tuple[Array, Array]:
-    """The compensation table of a lifted simulation run, on the contact path.
-
-    The contact configurations are solved on the simulator's true kinematics (MuJoCo DLS,
-    :func:`sim_bridge.world.solve_ik`), starting from the scenario's contact start pose.
-
-    Args:
-        run: The lifted run.
-        lift_m: Its height above the contact path, m.
-        smoothing_s: Moving-average length, s.
-        gain_per_s: K_I of its observer, 1/s.
-        ripple_cycles_per_rad: Ripple harmonic per joint radian (6,), or None.
-
-    Returns:
-        ``(q_samples_rad (M, n), tau_nm (M, n))``.
-    """
-    from sim_bridge.world import solve_ik
-
-    series = run.series
-    scn = run.scenario
-    _, world = build_sim_world(scn.workpiece, scenario_profile(scn), scn.arm)
-    q_seed = start_configuration(world, scn.start, 0.0,
-                                 np.asarray(series['q'][0], dtype=np.float64))
-
-    def solve(target: Array, seed: Array) -> Array:
-        return np.asarray(solve_ik(world.model, world.tool_site, target,
-                                   world.hold_qpos(seed), n=world.n))
-
-    return calibration_table(
-        np.asarray(series['q'], dtype=np.float64), np.asarray(series['observer_r']),
-        np.asarray(series['tool_position_m']), np.asarray(series['tool_rotation']),
-        lift_m=lift_m, smoothing_s=smoothing_s, gain_per_s=gain_per_s, dt_s=CONTROL_DT_S,
-        solve_ik=solve, q_seed=q_seed, ripple_cycles_per_rad=ripple_cycles_per_rad)
-
-
-def _calibration_info(scenario: Scenario, run: RunResult, tau: Array, samples: int,
-                      noise_seed: int) -> dict[str, Any]:
+def _calibration_info(scenario: Scenario, result: Any, max_contact_n: float, noise_seed: int,
+                      wall_s: float) -> dict[str, Any]:
     """What metrics.json records under ``calibration`` (and the no-contact check)."""
     obs = scenario.observer
-    contact = np.asarray(run.series['contact_tool0'])
-    info = {'lift_m': obs.calibration_lift_m, 'observer_gain_per_s': obs.calibration_gain_per_s,
-            'ripple_order': obs.calibration_ripple_order,
-            'smoothing_s': obs.calibration_smoothing_s, 'noise_seed': noise_seed,
-            'samples': samples,
-            'max_contact_force_n': float(np.max(np.abs(contact[:, :3]))),
-            'table_mean_nm': tau.mean(axis=0).tolist(),
-            'table_max_abs_nm': np.abs(tau).max(axis=0).tolist(),
-            'wall_time_s': run.metrics.get('wall_time_s')}
-    require(info['max_contact_force_n'] < 1e-6, ConfigError,
+    info = dict(result.info)
+    info.update({'ripple_order': obs.calibration_ripple_order,
+                 'smoothing_s': obs.calibration_smoothing_s, 'noise_seed': noise_seed,
+                 'max_contact_force_n': max_contact_n, 'wall_time_s': wall_s,
+                 'procedure': 'dobhsmic.core.calibration_procedure'})
+    require(max_contact_n < 1e-6, ConfigError,
             'free-space calibration: expected no contact in the lifted run, got '
-            f'{info["max_contact_force_n"]:.3g} N (raise observer.calibration_lift_m)')
+            f'{max_contact_n:.3g} N (raise observer.calibration_lift_m)')
     return info
 
 
@@ -120,7 +103,7 @@ def free_space_calibration(scenario: Scenario, planned: PlannedPath | None = Non
     """Sensor-free low-speed model-error compensation (the paper's remedy, section 6.2.1).
 
     Runs the scenario's planned motion ``observer.calibration_lift_m`` above the workpiece
-    (same start point, same timing, no contact, no force controller) with a fast observer
+    (same path and timing, no contact, no force controller) with a fast observer
     (``observer.calibration_gain_per_s`` on every joint, the scenario's nominal model and
     friction), so its residual is the model error along the motion
     (:mod:`dobhsmic.core.calibration`); the contact run loads the table as
@@ -130,35 +113,31 @@ def free_space_calibration(scenario: Scenario, planned: PlannedPath | None = Non
     Args:
         scenario: The contact scenario (its ``observer`` section configures the calibration).
         planned: Its planned path (experiment 4), or None for the straight motion.
-        out_dir: Where the calibration run's metrics and table go (None: nowhere).
-        progress: Show progress on a terminal.
+        out_dir: Where the table and ``calibration.json`` go (None: nowhere).
+        progress: Unused (the procedure shows no progress line); kept for the callers.
 
     Returns:
         ``(TorqueCompensation, info)``, ``info`` recorded under ``calibration`` in metrics.
     """
     from dobhsmic.core.observer import TorqueCompensation
-    from sim_experiments.runner import run_experiment
 
+    del progress
     obs = scenario.observer
     key = _calibration_key(scenario, planned)
     cached = _CALIBRATION_CACHE.get(key)
     if cached is None:
-        gain = obs.calibration_gain_per_s
-        cal = scenario.replace(controller__type='none', observer__free_space_calibration=False,
-                               observer__compensation_file=None,
-                               observer__k_i=(gain,) * model_dynamics(scenario).n,
-                               planning__enabled=False)
+        wall0 = time.perf_counter()
         noise_seed = scenario.seed + obs.calibration_noise_seed_offset
-        run = run_experiment(cal, out_dir, progress=progress, plots=False, bag=False,
-                             planned=planned, lift_m=obs.calibration_lift_m,
-                             noise_seed=noise_seed, compensation_kind='none',
-                             label=f'{scenario.name} free-space calibration')
-        q_c, tau = lifted_run_table(run, obs.calibration_lift_m, obs.calibration_smoothing_s,
-                                    gain, scenario_ripple_cycles_per_rad(cal))
-        info = _calibration_info(scenario, run, tau, int(len(q_c)), noise_seed)
-        cached = (q_c, tau, info)
+        result, max_contact = _run_procedure(scenario, planned, noise_seed)
+        table = result.compensation
+        info = _calibration_info(scenario, result, max_contact, noise_seed,
+                                 time.perf_counter() - wall0)
+        cached = (table.q_samples_rad, table.tau_nm, info)
         _CALIBRATION_CACHE[key] = cached
         if out_dir is not None:
-            TorqueCompensation(q_c, tau).save(Path(out_dir) / 'calibration_table.npz')
+            out = Path(out_dir)
+            out.mkdir(parents=True, exist_ok=True)
+            table.save(out / 'calibration_table.npz')
+            (out / 'calibration.json').write_text(json.dumps(info, indent=2) + '\n')
     q_c, tau, info = cached
     return TorqueCompensation(q_c.copy(), tau.copy()), dict(info)

@@ -5,24 +5,18 @@
 0. (once) the planning trajectory is recorded with the scenario's ``planning`` controller
    (the paper: F/T-sensor-fed proportional control at -15 N along A -> B); the recorded tool
    path becomes the planned trajectory of every run below;
-1. the planned trajectory is run with the scenario's controller fed by the **observer**
-   (the paper: HSMIC at -10 N) and the current compensation table loaded into the observer
-   (zero in the first run);
-2. offline, along the run, the joint-torque correction
-   ``delta_tau(q) = J(q)^T (F_observer - F_sensor_filtered)`` is computed (tool0 wrenches, the
-   sensor transformed by eq. 12 and zero-phase filtered as DESIGN.md section 9 defines it) with
-   :func:`dobhsmic.core.observer.compensation_increment`, averaged in ``compensation.bins``
-   bins along the path (noise), from ``SETTLE_S`` after motion start on (before that the
-   observer has not converged and its error says nothing about the model);
-3. it is accumulated into the table (:meth:`TorqueCompensation.accumulate`: the new table
-   holds ``old(q_i) + gain * delta_tau_i`` on the bin centres of this run) and written to
-   the compensation file the observer (in-process or the ``disturbance_observer`` node,
-   parameter ``compensation_file``) loads. Steps 1-3 repeat ``N`` times.
+1.-3. the core procedure (:func:`dobhsmic.core.compensation_procedure.run_iterative_compensation`,
+   the same loop a robot over ROS runs, :mod:`dobhsmic.tools.compensate`): each pass runs
+   the planned trajectory with the scenario's observer-fed controller and the current table
+   in the observer; offline ``J^T (F_observer - F_sensor_filtered)`` is binned along the path
+   and accumulated into the table, written to the compensation file after each correction.
 
-The F/T sensor is used offline only (step 2): the controller of every run is fed by the
-observer. Sign: the observer residual converges to ``tau_ext + model_error - tau_comp``
-(:mod:`dobhsmic.core.observer`), so adding ``J^T (F_obs - F_sensor)`` moves the estimate
-onto the sensor.
+The contact passes here are in-process experiment runs (:func:`run_experiment`, with every
+series and the metrics of the report); the core's run-time checks
+(:class:`dobhsmic.core.contact_safety.ContactSafety`) are applied to every sample of each
+run afterwards (the simulated arm cannot be hurt; a violation still stops the procedure).
+With ``observer.free_space_calibration`` the first pass starts from the sensor-free
+calibration table instead of zero.
 """
 
 from __future__ import annotations
@@ -36,16 +30,22 @@ import numpy as np
 from numpy.typing import NDArray
 
 from dobhsmic.core.builder import build_dynamics
+from dobhsmic.core.compensation_procedure import (
+    CompensationSettings,
+    ContactRecording,
+    run_iterative_compensation,
+)
+from dobhsmic.core.contact_safety import ContactSafety
 from dobhsmic.core.errors import ConfigError, require
-from dobhsmic.core.observer import TorqueCompensation, compensation_increment
+from dobhsmic.core.identification.errors import ProcedureAbortedError
+from dobhsmic.core.identification.robot_interface import JointSample
+from dobhsmic.core.observer import TorqueCompensation
 from sim_experiments.calibration_run import free_space_calibration
 from sim_experiments.models import observer_settings
 from sim_experiments.planned_path import record_planning_path
 from sim_experiments.runner import run_experiment
 
 Array = NDArray[np.float64]
-SETTLE_S = 2.0
-"""Samples before this time after motion start are not used for the correction."""
 
 
 @dataclass
@@ -65,58 +65,48 @@ class CompensationResult:
     planned_path_file: Path | None = None
 
 
-def binned_increment(dynamics: Any, t_s: Array, q: Array, wrench_observer_tool0: Array,
-                     wrench_sensor_filtered_tool0: Array, path_s: Array, bins: int,
-                     settle_s: float = SETTLE_S) -> tuple[Array, Array]:
-    """Bin-averaged ``J^T (F_obs - F_sensor)`` along the path.
-
-    Args:
-        dynamics: The observer's (nominal) :class:`RobotDynamics`.
-        t_s: Sample times since motion start (N,).
-        q: Joint positions (N, 6).
-        wrench_observer_tool0: Observer wrenches (N, 6).
-        wrench_sensor_filtered_tool0: Filtered sensor wrenches in tool0 (N, 6).
-        path_s: Path coordinate of each sample (N,), e.g. the distance travelled.
-        bins: Number of bins over the used part of the path.
-        settle_s: Samples before this time are not used.
-
-    Returns:
-        ``(q_bins (M, 6), delta_tau_bins (M, 6))`` for the non-empty bins, in path order.
-
-    Raises:
-        ConfigError: When no sample is left after ``settle_s``.
-    """
-    use = t_s >= settle_s
-    require(int(np.count_nonzero(use)) >= 2, ConfigError,
-            f'compensation: expected samples after {settle_s} s, got none')
-    s = path_s[use]
-    edges = np.linspace(float(s.min()), float(s.max()) + 1e-12, bins + 1)
-    idx = np.clip(np.searchsorted(edges, s, side='right') - 1, 0, bins - 1)
-    q_use = q[use]
-    diff_obs = wrench_observer_tool0[use]
-    diff_sen = wrench_sensor_filtered_tool0[use]
-    q_bins: list[Array] = []
-    w_obs: list[Array] = []
-    w_sen: list[Array] = []
-    for b in range(bins):
-        sel = idx == b
-        if not np.any(sel):
-            continue
-        q_bins.append(q_use[sel].mean(axis=0))
-        w_obs.append(diff_obs[sel].mean(axis=0))
-        w_sen.append(diff_sen[sel].mean(axis=0))
-    qb = np.array(q_bins)
-    # Consecutive bins must be distinct joint-space points for the polyline lookup.
-    keep = np.concatenate([[True], np.linalg.norm(np.diff(qb, axis=0), axis=1) > 1e-9])
-    qb = qb[keep]
-    delta = compensation_increment(dynamics, qb, np.array(w_obs)[keep], np.array(w_sen)[keep])
-    return qb, np.asarray(delta, dtype=np.float64)
+def check_run(safety: ContactSafety, dynamics: Any, series: dict[str, Array]) -> None:
+    """Every sample of a run through :meth:`ContactSafety.violation` (raises at the first)."""
+    for k in range(len(series['t_s'])):
+        sample = JointSample(float(series['t_s'][k]), series['q'][k], series['dq'][k],
+                             series['tau'][k])
+        reason = safety.violation(dynamics, sample, series['tool_position_m'][k],
+                                  series['observer_wrench'][k], series['sensor_tool0'][k])
+        if reason is not None:
+            raise ProcedureAbortedError(f'compensation run stopped at t = '
+                                        f'{sample.t_s:.3f} s: {reason}', series)
 
 
-def path_coordinate(position_m: Array) -> Array:
-    """Distance travelled along a sampled tool path (N, 3) -> (N,)."""
-    steps = np.linalg.norm(np.diff(position_m, axis=0), axis=1)
-    return np.concatenate([[0.0], np.cumsum(steps)])
+class HarnessRunner:
+    """The core procedure's contact runner: one in-process experiment run per pass."""
+
+    def __init__(self, scenario: Any, work: Path, planned: Any, kind: str, progress: bool,
+                 safety: ContactSafety | None = None) -> None:
+        self.scenario, self.work, self.planned = scenario, work, planned
+        self.kind, self.progress = kind, progress
+        self.safety = safety or ContactSafety()
+        self.dynamics = build_dynamics(observer_settings(scenario))
+        self.iterations = scenario.compensation.iterations
+
+    def run_pass(self, iteration: int, table: TorqueCompensation | None) -> ContactRecording:
+        """Run the scenario with ``table`` in the observer; its series as the recording."""
+        run = run_experiment(
+            self.scenario, self.work / f'iter_{iteration}', progress=self.progress,
+            plots=False, bag=False, planned=self.planned, compensation=table,
+            compensation_iterations=iteration,
+            compensation_kind=self.kind if table is not None else None,
+            label=f'{self.scenario.name} compensation {iteration}/{self.iterations}')
+        series = run.series
+        check_run(self.safety, self.dynamics, series)
+        return ContactRecording(series['t_s'], series['q'], series['observer_wrench'],
+                                series['sensor_tool0'], series['tool_position_m'],
+                                dict(run.metrics), run)
+
+
+def compensation_settings(scenario: Any, iterations: int) -> CompensationSettings:
+    """The core settings of the scenario's ``compensation`` section."""
+    spec = scenario.compensation
+    return CompensationSettings(iterations=iterations, bins=spec.bins, gain=spec.gain)
 
 
 def run_compensation(scenario: Any, iterations: int, out_file: Path, *,
@@ -142,6 +132,7 @@ def run_compensation(scenario: Any, iterations: int, out_file: Path, *,
 
     Raises:
         ConfigError: When the controller is fed by the sensor or iterations < 0.
+        ProcedureAbortedError: When a run broke a :class:`ContactSafety` check.
     """
     require(iterations >= 0, ConfigError, f'iterations: expected >= 0, got {iterations}')
     require(scenario.controller.force_source == 'observer', ConfigError,
@@ -164,36 +155,23 @@ def run_compensation(scenario: Any, iterations: int, out_file: Path, *,
         table, _ = free_space_calibration(scenario, planned=planned,
                                           out_dir=work / 'calibration', progress=progress)
         kind = 'calibrated_iterative_ft'
-    dyn = build_dynamics(observer_settings(scenario))
-    for it in range(iterations + 1):
-        run_dir = work / f'iter_{it}'
-        run = run_experiment(
-            scenario, run_dir, progress=progress, plots=False, bag=False, planned=planned,
-            compensation=table, compensation_iterations=it,
-            compensation_kind=kind if table is not None else None,
-            label=f'{scenario.name} compensation {it}/{iterations}')
+    runner = HarnessRunner(scenario, work, planned, kind, progress)
+    outcome = run_iterative_compensation(
+        runner, runner.dynamics, compensation_settings(scenario, iterations), initial=table,
+        on_table=lambda new, _it: new.save(out_file))
+    for rec in outcome.passes:
+        run = rec.result
         result.runs.append(run)
         pairs = run.metrics.get('pairs', {})
-        row = {'iteration': it,
-               'sensor_filtered_vs_desired': pairs.get('sensor_filtered_vs_desired'),
-               'observer_vs_sensor_filtered': pairs.get('observer_vs_sensor_filtered')}
-        result.history.append(row)
-        if it == iterations:
-            break
-        series = run.series
-        qb, delta = binned_increment(
-            dyn, series['t_s'], series['q'], series['observer_wrench'],
-            series['sensor_filtered_tool0'], path_coordinate(series['tool_position_m']),
-            scenario.compensation.bins)
-        delta = scenario.compensation.gain * delta
-        table = (TorqueCompensation(qb, delta) if table is None
-                 else table.accumulate(qb, delta))
-        table.save(out_file)
-    if table is None:  # zero iterations: an explicit zero table along the planned path
-        table = TorqueCompensation.zeros_along(result.runs[0].series['q'][::100])
-        table.save(out_file)
-    elif iterations == 0:  # zero iterations from the free-space calibration
-        table.save(out_file)
+        result.history.append({
+            'iteration': len(result.history),
+            'sensor_filtered_vs_desired': pairs.get('sensor_filtered_vs_desired'),
+            'observer_vs_sensor_filtered': pairs.get('observer_vs_sensor_filtered')})
+    final = outcome.table
+    if final is None:  # zero iterations: an explicit zero table along the planned path
+        final = TorqueCompensation.zeros_along(result.runs[0].series['q'][::100])
+    if iterations == 0:
+        final.save(out_file)
     _comparison_runs(result, scenario, controller_types, iterations, kind, work, planned,
                      progress)
     (work / 'history.json').write_text(json.dumps(result.history, indent=2))

@@ -40,15 +40,9 @@ class PlannedPath:
 
     def trajectory(self, blend_s: float = 0.5) -> Any:
         """The :class:`WaypointPath` through the recorded positions (start/stop blends)."""
-        from dobhsmic.core.trajectory import WaypointPath
+        from dobhsmic.core.path_file import waypoint_path
 
-        poses = []
-        for p in self.positions_m:
-            pose = np.eye(4)
-            pose[:3, :3] = self.rotation
-            pose[:3, 3] = p
-            poses.append(pose)
-        return WaypointPath(poses, speed_m_s=self.speed_m_s, blend_s=blend_s)
+        return waypoint_path(self.positions_m, self.rotation, self.speed_m_s, blend_s)
 
     def lifted(self, lift_m: float) -> PlannedPath:
         """The same path ``lift_m`` higher along base Z (the free-space calibration run)."""

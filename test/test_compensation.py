@@ -30,7 +30,11 @@ class _Run:
                         'observer_compensation': kind}
         q = np.zeros((501, 6))
         q[:, 0] = np.linspace(0.0, 0.1, 501)
-        self.series = {'q': q}
+        tool = np.zeros((501, 3))
+        tool[:, 0] = np.linspace(0.3, 0.35, 501)
+        self.series = {'t_s': np.linspace(0.0, 5.0, 501), 'q': q, 'dq': np.zeros((501, 6)),
+                       'tau': np.zeros((501, 6)), 'observer_wrench': np.zeros((501, 6)),
+                       'sensor_tool0': np.zeros((501, 6)), 'tool_position_m': tool}
 
 
 class _Planned:

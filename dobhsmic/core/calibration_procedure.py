@@ -159,7 +159,8 @@ def run_free_space_calibration(robot: JointRobot, dynamics: RobotDynamics, path:
         safety: Run-time checks.
 
     Returns:
-        The table, figures and the recording.
+        The table, figures (``pass_rows``: the recording rows of the lifted pass) and the
+        recording.
 
     Raises:
         PlanningError: A plan outside the limits (nothing moved).
@@ -205,7 +206,8 @@ def run_free_space_calibration(robot: JointRobot, dynamics: RobotDynamics, path:
     info = {'samples': int(len(q_c)), 'max_force_estimate_n': peak[0],
             'table_mean_nm': tau.mean(axis=0).tolist(),
             'table_max_abs_nm': np.abs(tau).max(axis=0).tolist(),
-            'lift_m': settings.lift_m, 'observer_gain_per_s': settings.gain_per_s}
+            'lift_m': settings.lift_m, 'observer_gain_per_s': settings.gain_per_s,
+            'pass_rows': [first, first + lifted.samples]}
     return CalibrationResult(TorqueCompensation(q_c, tau), info, recording)
 
 

@@ -258,8 +258,8 @@ def compensation_increment(dynamics: RobotDynamics, q_samples_rad: ArrayLike,
     Args:
         dynamics: Nominal dynamics (the observer's).
         q_samples_rad: Joint samples (M, n), rad.
-        wrench_observer_tool0: Observer wrenches at those samples (M, n).
-        wrench_sensor_tool0: Reference wrenches in tool0 (M, n).
+        wrench_observer_tool0: Observer wrenches at those samples (M, 6).
+        wrench_sensor_tool0: Reference wrenches in tool0 (M, 6).
 
     Returns:
         Torque increments (M, n), N m.
@@ -267,6 +267,6 @@ def compensation_increment(dynamics: RobotDynamics, q_samples_rad: ArrayLike,
     qs = np.array(q_samples_rad, dtype=np.float64).reshape(-1, dynamics.n)
     diff = (np.array(wrench_observer_tool0, dtype=np.float64).reshape(-1, 6)
             - np.array(wrench_sensor_tool0, dtype=np.float64).reshape(-1, 6))
-    require(diff.shape == qs.shape, InputError,
-            f'wrenches: expected shape {qs.shape}, got {diff.shape}')
+    require(diff.shape == (qs.shape[0], 6), InputError,
+            f'wrenches: expected shape ({qs.shape[0]}, 6), got {diff.shape}')
     return np.array([dynamics.jacobian(q).T.dot(w) for q, w in zip(qs, diff)])

@@ -63,7 +63,10 @@ class CartesianReference(NamedTuple):
 class Trajectory(Protocol):
     """What the pipeline needs from a trajectory."""
 
-    duration_s: float
+    @property
+    def duration_s(self) -> float:
+        """Time of the end of the motion after its start, s."""
+        ...
 
     def sample(self, t_s: float) -> CartesianReference:
         """Return the reference at ``t_s`` after motion start."""

@@ -69,26 +69,6 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def _set_observer_table(node: Any, observer: str, path: str, timeout_s: float = 5.0) -> str:
-    """Set ``compensation_file`` of ``observer`` through its SetParameters service."""
-    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
-    from rcl_interfaces.srv import SetParameters
-    import rclpy
-
-    client = node.create_client(SetParameters, f'{observer.rstrip("/")}/set_parameters')
-    if not client.wait_for_service(timeout_sec=timeout_s):
-        return f'{observer}: no set_parameters service (table written, not loaded)'
-    value = ParameterValue(type=ParameterType.PARAMETER_STRING, string_value=path)
-    future = client.call_async(SetParameters.Request(
-        parameters=[Parameter(name='compensation_file', value=value)]))
-    rclpy.spin_until_future_complete(node, future, timeout_sec=timeout_s)
-    result = future.result()
-    if result is None or not result.results or not result.results[0].successful:
-        reason = '' if result is None or not result.results else result.results[0].reason
-        return f'{observer}: compensation_file rejected ({reason or "no answer"})'
-    return f'{observer}: compensation_file = {path} (loaded)'
-
-
 def calibrate(args: argparse.Namespace, node: Any) -> dict[str, Any]:
     """Run the procedure with the parsed arguments on ``node``; return its figures."""
     from pathlib import Path
@@ -137,8 +117,15 @@ def calibrate(args: argparse.Namespace, node: Any) -> dict[str, Any]:
     node.get_logger().info(f'calibration table written to {out}: {info["samples"]} samples, '
                            f'largest force estimate {info["max_force_estimate_n"]:.2f} N')
     if args.observer:
-        info['observer'] = _set_observer_table(node, args.observer, str(Path(out).resolve()))
-        node.get_logger().info(info['observer'])
+        from dobhsmic.tools.ros_force_feed import TableLoadError, set_observer_table
+
+        try:
+            info['observer'] = set_observer_table(node, None, args.observer,
+                                                  str(Path(out).resolve()))
+            node.get_logger().info(info['observer'])
+        except TableLoadError as exc:
+            info['observer'] = str(exc)
+            node.get_logger().error(info['observer'])
     return info
 
 

@@ -23,7 +23,7 @@ procedure, in lockstep simulation and in real time alike. Nothing here knows the
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 import time
 
 import numpy as np
@@ -108,6 +108,20 @@ class RosJointRobot:
             return
         self._latest = JointSample(stamp, q, dq, tau)
         self._fresh = True
+
+    def spin_until(self, done: Callable[[], bool], timeout_s: float, what: str) -> None:
+        """Spin the node (its other subscriptions and clients too) until ``done()``.
+
+        Raises:
+            SampleTimeoutError: When ``done()`` is still false after ``timeout_s`` of wall time.
+        """
+        deadline = time.monotonic() + timeout_s
+        while not done():
+            left = deadline - time.monotonic()
+            if left <= 0.0:
+                raise SampleTimeoutError(f'{what}: expected within {timeout_s:g} s, got '
+                                         'nothing')
+            self._executor.spin_once(timeout_sec=min(left, 0.05))
 
     def _wait(self, what: str) -> JointSample:
         deadline = time.monotonic() + self._timeout_s
