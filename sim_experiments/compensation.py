@@ -156,9 +156,13 @@ def run_compensation(scenario: Any, iterations: int, out_file: Path, *,
                                           out_dir=work / 'calibration', progress=progress)
         kind = 'calibrated_iterative_ft'
     runner = HarnessRunner(scenario, work, planned, kind, progress)
+
+    def save_table(new: TorqueCompensation, _iteration: int) -> None:
+        new.save(out_file)
+
     outcome = run_iterative_compensation(
         runner, runner.dynamics, compensation_settings(scenario, iterations), initial=table,
-        on_table=lambda new, _it: new.save(out_file))
+        on_table=save_table)
     for rec in outcome.passes:
         run = rec.result
         result.runs.append(run)
