@@ -21,7 +21,6 @@ import importlib
 import json
 from pathlib import Path
 import sys
-from typing import Any
 
 from dobhsmic.core.errors import DobhsmicError
 
@@ -105,6 +104,9 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument('--gain-sets', default=None,
                      help='comma-separated gain sets to report (default: paper and, when it '
                      'exists, sim_tuned)')
+    rep.add_argument('--no-robots', action='store_true',
+                     help='leave out the table of robots (exp3 on three arms through the ROS '
+                     'nodes, one job per arm)')
 
     from sim_experiments import identify_cli
 
@@ -138,7 +140,9 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario, _scenario_overrides(args))
     out = Path(args.out)
     if args.ros:
-        metrics = _run_through_ros(scenario, out)
+        from sim_experiments.ros_run import run_through_ros
+
+        metrics = run_through_ros(scenario, out)
     else:
         result = run_experiment(scenario, out, progress=True, plots=not args.no_plots,
                                 bag=not args.no_bag)
@@ -151,28 +155,6 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
     for plot in sorted(out.glob('*.png')):
         print(f'plot: {plot}')
     return 0
-
-
-def _run_through_ros(scenario: Any, out: Path) -> dict[str, Any]:
-    """Run ``scenario`` through the three node processes in lockstep, record and analyse.
-
-    A free-space calibration (sensor-free, in-process) is computed first when the scenario
-    asks for one and handed to the observer node as its compensation file. The run itself is
-    :func:`sim_experiments.ros_run.run_scenario`: bridge, observer and controller as
-    separate processes, the bag recorded by a ``dobhsmic record`` process, then analysed.
-    """
-    from sim_experiments.calibration_run import free_space_calibration
-    from sim_experiments.ros_run import run_scenario
-
-    out.mkdir(parents=True, exist_ok=True)
-    if scenario.observer.free_space_calibration:
-        table, _ = free_space_calibration(scenario, out_dir=out / 'calibration')
-        table_file = table.save(out / 'calibration' / 'calibration_table.npz')
-        scenario = scenario.replace(observer__free_space_calibration=False,
-                                    observer__compensation_file=str(table_file.resolve()))
-    print(f'running {scenario.name} through servo_bridge, disturbance_observer and '
-          'hsmic_controller (lockstep) ...', flush=True)
-    return dict(run_scenario(scenario, out))
 
 
 def _cmd_compensate(args: argparse.Namespace) -> int:
@@ -240,7 +222,7 @@ def _cmd_report(args: argparse.Namespace) -> int:
     path = run_report(seeds=seeds, quick=args.quick, workers=args.workers,
                       out_file=Path(args.out) if args.out else None,
                       work_dir=Path(args.work_dir) if args.work_dir else None,
-                      gain_sets=gain_sets, progress=True)
+                      gain_sets=gain_sets, progress=True, robots=not args.no_robots)
     print(f'wrote {path}')
     return 0
 

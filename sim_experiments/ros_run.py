@@ -271,3 +271,35 @@ def run_scenario(scenario: Scenario, out_dir: str | Path, *, timeout_s: float = 
     metrics['ros'] = True
     (out / 'metrics.json').write_text(json.dumps(metrics, indent=2, allow_nan=True) + '\n')
     return metrics
+
+
+def run_through_ros(scenario: Scenario, out: Path, *, plots: bool = True,
+                    output: Any = None) -> dict[str, Any]:
+    """Run ``scenario`` through the three node processes in lockstep, record and analyse.
+
+    A free-space calibration (sensor-free, in-process) is computed first when the scenario
+    asks for one and handed to the observer node as its compensation file. The run itself is
+    :func:`run_scenario`: bridge, observer and controller as separate processes, the bag
+    recorded by a ``dobhsmic record`` process, then analysed.
+
+    Args:
+        scenario: The scenario (overrides included).
+        out: Output directory.
+        plots: Write the plots.
+        output: Where node logs go (default: stderr).
+
+    Returns:
+        The metrics dictionary.
+    """
+    from sim_experiments.calibration_run import free_space_calibration
+
+    out.mkdir(parents=True, exist_ok=True)
+    if scenario.observer.free_space_calibration:
+        table, _ = free_space_calibration(scenario, out_dir=out / 'calibration')
+        table_file = table.save(out / 'calibration' / 'calibration_table.npz')
+        scenario = scenario.replace(observer__free_space_calibration=False,
+                                    observer__compensation_file=str(table_file.resolve()))
+    print(f'running {scenario.name} through servo_bridge, disturbance_observer and '
+          'hsmic_controller (lockstep) ...', file=sys.stdout if output is None else output,
+          flush=True)
+    return dict(run_scenario(scenario, out, plots=plots, output=output))

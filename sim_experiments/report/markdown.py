@@ -8,6 +8,7 @@ from typing import Any
 
 from sim_experiments.report.exp1 import exp1_section
 from sim_experiments.report.identification import identification_section
+from sim_experiments.report.robots import robots_section
 from sim_experiments.report.rows import report_rows
 from sim_experiments.report.tables import exp2_sections, exp3_sections, exp4_sections
 from sim_experiments.report.targets import exp1_variant_matrix, targets_section
@@ -128,6 +129,7 @@ def build_markdown(results: Results, errors: dict[tuple[Any, ...], str], *, seed
     lines.extend(exp2_sections(results, rows['exp2'], forces2, first_seed, fig_dir, out_dir))
     lines.extend(exp3_sections(results, rows['exp3'], forces3, first_seed, fig_dir, out_dir))
     lines.extend(exp4_sections(results, rows['exp4'], first_seed, fig_dir, out_dir))
+    lines.extend(robots_section(results, errors, fig_dir, out_dir))
     lines.extend(_notes(notes))
     lines.extend(_reproduce(seeds, quick))
     return '\n'.join(lines) + '\n'

@@ -21,6 +21,7 @@ from sim_experiments.report.jobs import (
     job_single,
 )
 from sim_experiments.report.markdown import NOTES_FILE, build_markdown
+from sim_experiments.report.robots import robot_jobs
 from sim_experiments.report.rows import available_gain_sets, exp1_variants, report_rows
 
 Job = tuple[tuple[Any, ...], Callable[..., dict[str, Any]], tuple[Any, ...]]
@@ -63,6 +64,8 @@ def _job_cost(key: tuple[Any, ...], quick: bool, variants: dict[str, list[str]])
         return float(len(variants) + (1 if calibrated else 0))
     if key[0] == 'exp4':
         return float((QUICK_ITERATIONS if quick else 8) + 4)
+    if key[0] == 'robot':
+        return 4.0                     # calibration + a lockstep run through three processes
     return 1.0
 
 
@@ -139,7 +142,8 @@ def _write_raw(work: Path, results: Results) -> None:
 
 def run_report(seeds: Sequence[int] = (0, 1, 2, 3, 4), quick: bool = False, workers: int = 2,
                out_file: Path | None = None, work_dir: Path | None = None,
-               gain_sets: Sequence[str] | None = None, progress: bool = True) -> Path:
+               gain_sets: Sequence[str] | None = None, progress: bool = True,
+               robots: bool = True) -> Path:
     """Run every experiment for ``seeds`` and write RESULTS.md (:mod:`sim_experiments.report`).
 
     Args:
@@ -150,6 +154,8 @@ def run_report(seeds: Sequence[int] = (0, 1, 2, 3, 4), quick: bool = False, work
         work_dir: Directory of the individual runs (default ``results/report``).
         gain_sets: Gain sets to report (default :func:`available_gain_sets`).
         progress: Show a progress line on a terminal.
+        robots: Add the table of robots (:mod:`sim_experiments.report.robots`: one job per
+            arm through the ROS nodes, first seed).
 
     Returns:
         The results file.
@@ -167,6 +173,8 @@ def run_report(seeds: Sequence[int] = (0, 1, 2, 3, 4), quick: bool = False, work
     variants = exp1_variants(sets)
     rows = {exp: report_rows(sets, exp) for exp in ('exp2', 'exp3', 'exp4')}
     jobs = _build_jobs(seeds, quick, work, variants, rows, forces2, forces3)
+    if robots:
+        jobs = robot_jobs(min(seeds), quick, work) + jobs   # long jobs first
     # Cost of each job in contact-run equivalents, for the progress estimate.
     cost = {job[0]: _job_cost(job[0], quick, variants) for job in jobs}
     banner = (f'on {workers} workers, seeds {",".join(map(str, seeds))}, gain sets '
