@@ -4,7 +4,9 @@
 ``disturbance_observer`` and ``hsmic_controller`` reproduce the in-process run
 (:func:`sim_experiments.runner.run_experiment`) of the same scenario; :func:`run_scenario`
 starts them (:class:`dobhsmic.tools.bringup.BringUp`) with a ``dobhsmic record`` process
-beside them, then analyses the bag (:func:`dobhsmic.tools.analyze.analyze`).
+beside them, then analyses the bag (:func:`dobhsmic.tools.analyze.analyze`). A scenario
+with a planned path (experiment 4) records it in process first and sends it to the
+controller as a ``nav_msgs/Path`` (:mod:`sim_experiments.ros_path`).
 """
 
 from __future__ import annotations
@@ -48,7 +50,8 @@ BAG_POLL_S = 0.25
 """How often the bag is looked at while the run waits for it to hold every message."""
 
 
-def scenario_node_parameters(scenario: Scenario) -> dict[str, dict[str, Any]]:
+def scenario_node_parameters(scenario: Scenario, path_file: Path | None = None,
+                             ) -> dict[str, dict[str, Any]]:
     """Parameters of the three nodes that reproduce ``run_experiment(scenario)`` over ROS.
 
     The observer and the controller get every field of the settings the in-process runner
@@ -59,6 +62,8 @@ def scenario_node_parameters(scenario: Scenario) -> dict[str, dict[str, Any]]:
 
     Args:
         scenario: The scenario.
+        path_file: A path the controller gets from ``~/path`` (its line then rests at the
+            start pose until the path takes over; the run lasts the path).
 
     Returns:
         ``{node: {parameter: value}}`` (the bridge's ``scenario`` is set by the caller).
@@ -66,13 +71,21 @@ def scenario_node_parameters(scenario: Scenario) -> dict[str, dict[str, Any]]:
     profile = scenario_profile(scenario)
     _, q0 = build_world(scenario, profile)
     ctrl = controller_settings(scenario, q0)
-    t_end = (float(build_trajectory(ctrl.trajectory, np.eye(4)).duration_s)
-             + float(scenario.motion.hold_after_s))
+    if path_file is None:
+        motion_s = float(build_trajectory(ctrl.trajectory, np.eye(4)).duration_s)
+    else:
+        from sim_experiments.ros_path import path_duration_s
+
+        motion_s = path_duration_s(path_file, scenario.motion.blend_s)
+    controller = flatten(ctrl)
+    if path_file is not None:
+        controller['trajectory.length_m'] = 0.0
     return {
         'servo_bridge': {'profile': scenario.profile, 'seed': int(scenario.seed),
-                         'duration_s': t_end, 'on_finish': 'exit'},
+                         'duration_s': motion_s + float(scenario.motion.hold_after_s),
+                         'on_finish': 'exit'},
         'disturbance_observer': flatten(observer_settings(scenario, profile)),
-        'hsmic_controller': flatten(ctrl),
+        'hsmic_controller': controller,
     }
 
 
@@ -90,6 +103,7 @@ class _Attempt:
     counts: dict[str, int] = field(default_factory=dict)
     exited: dict[str, int] = field(default_factory=dict)
     recorder_output: str = ''
+    path_verdicts: list[str] = field(default_factory=list)
 
 
 def _recorder_command(bag: Path) -> list[str]:
@@ -150,9 +164,23 @@ def _wait_for_bag(processes: dict[str, Any], bag: Path, expected: int,
     return False
 
 
+def _stop_process(proc: subprocess.Popen[str] | None) -> str:
+    """SIGINT, wait, kill if needed; the process's output ('' without a process)."""
+    if proc is None:
+        return ''
+    proc.send_signal(signal.SIGINT)
+    try:
+        text, _ = proc.communicate(timeout=30.0)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        text, _ = proc.communicate()
+    return text or ''
+
+
 def _run_once(scenario: Scenario, params: dict[str, dict[str, Any]], bag: Path,
-              expected: int, timeout_s: float, output: Any) -> _Attempt:
-    """Start the recorder and the nodes, wait until the bag is complete, stop everything."""
+              expected: int, timeout_s: float, output: Any,
+              sender: list[str] | None = None) -> _Attempt:
+    """Start the recorder, the nodes (and the path sender), wait for the bag, stop all."""
     from dobhsmic.tools.bringup import BringUp
 
     if bag.exists():
@@ -167,30 +195,34 @@ def _run_once(scenario: Scenario, params: dict[str, dict[str, Any]], bag: Path,
                       # The recorder is a third /joint_states subscriber; it subscribes
                       # /joint_states only once its other subscriptions are matched. The
                       # bridge never starts without it, however long it takes to come up.
-                      min_subscribers=3, startup_timeout_s=min(timeout_s, 3600.0),
+                      # The path sender is a fourth once the controller has the path queued.
+                      min_subscribers=3 if sender is None else 4,
+                      startup_timeout_s=min(timeout_s, 3600.0),
                       on_finish='idle')
         up = BringUp(mode='lockstep', overrides=dict(params, servo_bridge=bridge),
                      output=output)
+        env = dict(os.environ, PYTHONUNBUFFERED='1')
         rec = subprocess.Popen(_recorder_command(bag), stdout=subprocess.PIPE,
-                               stderr=subprocess.STDOUT, text=True,
-                               env=dict(os.environ, PYTHONUNBUFFERED='1'))
+                               stderr=subprocess.STDOUT, text=True, env=env)
+        send = (None if sender is None else subprocess.Popen(
+            sender, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env))
         wall0 = time.perf_counter()
         try:
             up.start()
-            processes = dict(up.processes, recorder=rec)
+            processes: dict[str, Any] = dict(up.processes, recorder=rec)
+            if send is not None:
+                processes['path_sender'] = send
             attempt.complete = _wait_for_bag(processes, bag, expected, timeout_s)
             attempt.wall_s = time.perf_counter() - wall0
             attempt.exited = {n: rc for n, p in processes.items() if (rc := p.poll()) is not None}
         finally:
             attempt.codes = up.stop()
-            rec.send_signal(signal.SIGINT)
-            try:
-                rec_out, _ = rec.communicate(timeout=30.0)
-            except subprocess.TimeoutExpired:
-                rec.kill()
-                rec_out, _ = rec.communicate()
+            rec_out = _stop_process(rec)
+            send_out = _stop_process(send)
     attempt.counts = _message_counts(rec_out)
     attempt.recorder_output = rec_out
+    attempt.path_verdicts = [line for line in send_out.splitlines()
+                             if line.startswith(('path ', 'stop'))]
     return attempt
 
 
@@ -212,7 +244,8 @@ def _run_info(scenario: Scenario, params: dict[str, dict[str, Any]],
 
 
 def run_scenario(scenario: Scenario, out_dir: str | Path, *, timeout_s: float = 3600.0,
-                 output: Any = None, plots: bool = True, attempts: int = 3) -> dict[str, Any]:
+                 output: Any = None, plots: bool = True, attempts: int = 3,
+                 path_file: Path | None = None) -> dict[str, Any]:
     """Run a scenario through the three node processes in lockstep, record and analyse it.
 
     Writes ``out_dir/run.mcap`` (bag folder with ``run_info.json``), ``metrics.json``,
@@ -230,9 +263,12 @@ def run_scenario(scenario: Scenario, out_dir: str | Path, *, timeout_s: float = 
         output: Where node logs go (default: stderr).
         plots: Write the plots.
         attempts: Runs tried before giving up on an incomplete bag.
+        path_file: A path sent to the controller as a ``nav_msgs/Path``
+            (:mod:`sim_experiments.ros_path`); the run fails when it is rejected.
 
     Returns:
-        The metrics dictionary (``wall_time_s`` is the ROS run's).
+        The metrics dictionary (``wall_time_s`` is the ROS run's; ``path_verdicts`` the
+        controller's verdicts on the sent path).
 
     Raises:
         ConfigError: When a node crashed, the run timed out or every bag was incomplete.
@@ -246,11 +282,18 @@ def run_scenario(scenario: Scenario, out_dir: str | Path, *, timeout_s: float = 
     log = sys.stderr if output is None else output
     # One ROS domain for the nodes AND the recorder process, chosen before either starts.
     ensure_ros_environment(announce=log)
-    params = scenario_node_parameters(scenario)
+    params = scenario_node_parameters(scenario, path_file)
     expected = int(round(params['servo_bridge']['duration_s'] * 1000.0)) + 1
+    sender = None
+    if path_file is not None:
+        from dobhsmic.core.path_settings import resolve_base_frame
+        from sim_experiments.ros_path import sender_command
+
+        sender = sender_command(path_file, scenario.motion.blend_s,
+                                resolve_base_frame('base_link', scenario.arm))
     attempt = _Attempt()
     for number in range(max(1, attempts)):
-        attempt = _run_once(scenario, params, bag, expected, timeout_s, log)
+        attempt = _run_once(scenario, params, bag, expected, timeout_s, log, sender)
         if attempt.exited:
             break
         short = {t: n for t, n in attempt.counts.items() if n < expected}
@@ -265,10 +308,17 @@ def run_scenario(scenario: Scenario, out_dir: str | Path, *, timeout_s: float = 
     if any(n < expected for n in attempt.counts.values()):
         raise ConfigError(f'ROS run of {scenario.name}: expected {expected} messages per '
                           f'topic in the bag, got {attempt.counts}')
+    if sender is not None and not any(v.startswith('path accepted')
+                                      for v in attempt.path_verdicts):
+        raise ConfigError(f'ROS run of {scenario.name}: expected the controller to accept '
+                          f'the planned path, got {attempt.path_verdicts or "no verdict"}')
     (bag / RUN_INFO).write_text(json.dumps(_run_info(scenario, params, attempt), indent=2)
                                 + '\n')
     metrics = analyze(bag, out, plots=plots)
     metrics['ros'] = True
+    if path_file is not None:
+        metrics['path_file'] = str(path_file)
+        metrics['path_verdicts'] = attempt.path_verdicts
     (out / 'metrics.json').write_text(json.dumps(metrics, indent=2, allow_nan=True) + '\n')
     return metrics
 
@@ -277,10 +327,13 @@ def run_through_ros(scenario: Scenario, out: Path, *, plots: bool = True,
                     output: Any = None) -> dict[str, Any]:
     """Run ``scenario`` through the three node processes in lockstep, record and analyse.
 
-    A free-space calibration (sensor-free, in-process) is computed first when the scenario
-    asks for one and handed to the observer node as its compensation file. The run itself is
-    :func:`run_scenario`: bridge, observer and controller as separate processes, the bag
-    recorded by a ``dobhsmic record`` process, then analysed.
+    A scenario with a planned path (experiment 4) records it in process first (the planning
+    run, ``out/planning/planned_path.npz``) and sends it to the controller over ``~/path``.
+    A free-space calibration (sensor-free, in-process, along the planned path if any) is
+    computed when the scenario asks for one and handed to the observer node as its
+    compensation file. The run itself is :func:`run_scenario`: bridge, observer and
+    controller as separate processes, the bag recorded by a ``dobhsmic record`` process,
+    then analysed.
 
     Args:
         scenario: The scenario (overrides included).
@@ -292,14 +345,20 @@ def run_through_ros(scenario: Scenario, out: Path, *, plots: bool = True,
         The metrics dictionary.
     """
     from sim_experiments.calibration_run import free_space_calibration
+    from sim_experiments.planned_path import record_planning_path
 
     out.mkdir(parents=True, exist_ok=True)
+    planned = None
+    if scenario.planning.enabled:
+        planned = record_planning_path(scenario, out / 'planning', progress=False)
     if scenario.observer.free_space_calibration:
-        table, _ = free_space_calibration(scenario, out_dir=out / 'calibration')
+        table, _ = free_space_calibration(scenario, planned=planned,
+                                          out_dir=out / 'calibration')
         table_file = table.save(out / 'calibration' / 'calibration_table.npz')
         scenario = scenario.replace(observer__free_space_calibration=False,
                                     observer__compensation_file=str(table_file.resolve()))
     print(f'running {scenario.name} through servo_bridge, disturbance_observer and '
           'hsmic_controller (lockstep) ...', file=sys.stdout if output is None else output,
           flush=True)
-    return dict(run_scenario(scenario, out, plots=plots, output=output))
+    return dict(run_scenario(scenario, out, plots=plots, output=output,
+                             path_file=None if planned is None else planned.file))

@@ -158,7 +158,7 @@ def test_package_xml_declares_the_dependencies() -> None:
     text = (ROOT / 'package.xml').read_text(encoding='utf-8')
     assert '<package format="3">' in text
     assert '<build_type>ament_python</build_type>' in text
-    for dep in ('rclpy', 'sensor_msgs', 'geometry_msgs', 'std_msgs', 'std_srvs',
+    for dep in ('rclpy', 'sensor_msgs', 'geometry_msgs', 'nav_msgs', 'std_msgs', 'std_srvs',
                 'rosgraph_msgs', 'python3-numpy', 'python3-scipy', 'pinocchio',
                 'python3-matplotlib'):
         assert f'<exec_depend>{dep}</exec_depend>' in text, dep

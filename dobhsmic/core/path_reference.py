@@ -9,19 +9,23 @@ path at a time, anchored in reference time:
   as :class:`dobhsmic.core.timed_path.TimedPath`, or the parameter-defined line) takes over
   at reference time ``tau0 = tau_now + delay_s`` (``delay_s`` > 0: a path stamped to start
   later holds its first pose until then); before its start and after its end it rests at
-  its first / last pose;
+  its first / last pose; the take-over is bumpless: over ``blend_s`` from ``tau_now`` the
+  reference blends from the one it replaces, pose and velocity continuous
+  (:class:`dobhsmic.core.path_blend.ReferenceBlend`);
 * **stream** (:meth:`PathReference.stream`): ``geometry_msgs/PoseStamped`` setpoints; the
   first starts a linear path from the current reference pose that reaches each setpoint at
-  its stamp (node clock, mapped to reference time at the stream's start), later ones extend
-  it; when the stream runs dry the reference rests at the last setpoint;
+  its stamp (node clock, mapped to reference time at the stream's start; blended in like a
+  start), later ones extend it; when the stream runs dry the reference rests at the last
+  setpoint;
 * **stop** (:meth:`PathReference.stop`): the running path decelerates along itself to rest
   over ``stop_s`` (the path time advances at a rate falling linearly from 1 to 0:
   ``sigma(u) = u - u^2 / (2 stop_s)``; pose and velocity continuous), then rests there.
 
 Since a hold freezes ``tau``, a path resumes where it was after a hold (a stream falls
-behind its stamps by the hold's length). Validation (frame, time, start offset, speed,
-workspace, reachability) is :mod:`dobhsmic.core.path_validation`'s; this module only plays
-what was accepted.
+behind its stamps by the hold's length); a path started during a hold blends from the
+reference the hold froze, so the pipeline's resume (continue or re-engage) sees no step.
+Validation (frame, time, start offset, speed, workspace, reachability) is
+:mod:`dobhsmic.core.path_validation`'s; this module only plays what was accepted.
 """
 
 from __future__ import annotations
@@ -33,6 +37,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from dobhsmic.core.errors import InputError, as_float, require
+from dobhsmic.core.path_blend import BLEND_S, ReferenceBlend
 from dobhsmic.core.reference_clock import scale_reference
 from dobhsmic.core.timed_path import TimedPath
 from dobhsmic.core.trajectory import CartesianReference, Trajectory
@@ -57,16 +62,19 @@ class PathReference:
     """One path at a time in reference time (module docstring)."""
 
     def __init__(self, initial: Trajectory, *, stop_s: float = STOP_S,
-                 label: str = 'parameter line') -> None:
+                 blend_s: float = BLEND_S, label: str = 'parameter line') -> None:
         """Play ``initial`` from reference time 0.
 
         Args:
             initial: The first path (e.g. the parameter line, or a rest at the start pose).
             stop_s: Deceleration time of :meth:`stop`, s.
+            blend_s: Length of the blend into a path that takes over, s.
             label: What ``initial`` is (for :meth:`describe`).
         """
         self.stop_s = as_float('stop_s', stop_s, positive=True)
+        self.blend_s = as_float('blend_s', blend_s, positive=True)
         self._playing = _Playing(initial, 0.0, label)
+        self._blend: ReferenceBlend | None = None
         self.generation = 0
 
     # ------------------------------------------------------------------ Trajectory
@@ -81,6 +89,11 @@ class PathReference:
 
     def sample(self, t_s: float) -> CartesianReference:
         """The reference at reference time ``t_s`` (module docstring)."""
+        ref = self._path_sample(float(t_s))
+        blend = self._blend
+        return ref if blend is None else blend.apply(ref, float(t_s))
+
+    def _path_sample(self, t_s: float) -> CartesianReference:
         p = self._playing
         u = float(t_s) - p.tau0_s
         if p.stop_at_s is None or u <= p.stop_at_s:
@@ -98,7 +111,15 @@ class PathReference:
         """Play ``path`` from ``tau_now_s + delay_s`` on (replaces what was playing)."""
         require(delay_s >= 0.0 and math.isfinite(delay_s), InputError,
                 f'delay_s: expected a finite value >= 0, got {delay_s}')
-        self._playing = _Playing(path, float(tau_now_s) + float(delay_s), label)
+        self._take_over(_Playing(path, float(tau_now_s) + float(delay_s), label), tau_now_s)
+
+    def _take_over(self, playing: _Playing, tau_now_s: float) -> None:
+        """Play ``playing`` from now on, blended in from the current reference."""
+        old = self.sample(tau_now_s)
+        self._playing = playing
+        self._blend = None
+        self._blend = ReferenceBlend.between(old, self._path_sample(float(tau_now_s)),
+                                             float(tau_now_s), self.blend_s)
         self.generation += 1
 
     def stop(self, tau_now_s: float) -> bool:
@@ -140,12 +161,19 @@ class PathReference:
                 f'stamp: expected a time after now ({t_now_s:.6f} s), got {stamp_s:.6f} s')
         path = TimedPath([0.0, float(stamp_s) - float(t_now_s)], [here, pose],
                          interpolation='linear')
-        self._playing = _Playing(path, float(tau_now_s), 'setpoint stream',
-                                 stream_t0_s=float(t_now_s))
-        self.generation += 1
+        self._take_over(_Playing(path, float(tau_now_s), 'setpoint stream',
+                                 stream_t0_s=float(t_now_s)), tau_now_s)
         return path
 
     # ------------------------------------------------------------------ state
+
+    def stream_end(self) -> tuple[float, Array] | None:
+        """``(stamp_s, pose)`` of the last setpoint while a stream plays (else None)."""
+        p = self._playing
+        if p.stream_t0_s is None or p.stop_at_s is not None or not isinstance(p.path, TimedPath):
+            return None
+        path = p.path
+        return p.stream_t0_s + float(path.times_s[-1]), path.poses[-1].copy()
 
     @property
     def label(self) -> str:

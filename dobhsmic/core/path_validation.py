@@ -42,8 +42,15 @@ class PathRejectedError(InputError):
 class IKResultLike(Protocol):
     """What :func:`validate_path` reads of an IK result."""
 
-    q: Array
-    converged: bool
+    @property
+    def q(self) -> Array:
+        """The solution, rad."""
+        ...
+
+    @property
+    def converged(self) -> bool:
+        """True when the solution reaches the target inside the joint limits."""
+        ...
 
 
 class IKLike(Protocol):
@@ -118,6 +125,60 @@ def _check_workspace(path: TimedPath, limits: PathLimits) -> None:
             f'at {np.round(pos[i], 4).tolist()} m')
 
 
+class ReachCheck:
+    """IK along a path from a start configuration, a few samples at a time (check 6).
+
+    A real-time caller spreads the check over its cycles (:meth:`advance` with a budget of
+    samples per cycle); :func:`check_reachable` runs it to the end at once.
+
+    Args:
+        path: The path.
+        ik: IK solver.
+        q_start: Joint configuration the path starts from (the IK seed), rad.
+        step_s: Time between two samples, s.
+        max_solves: IK iterations allowed per sample.
+    """
+
+    def __init__(self, path: TimedPath, ik: IKLike, q_start: ArrayLike, step_s: float,
+                 max_solves: int = 40) -> None:
+        self.path = path
+        self.ik = ik
+        self.q = np.array(q_start, dtype=np.float64)
+        self.step_s = as_float('reach_check_step_s', step_s, positive=True)
+        self.max_solves = int(max_solves)
+        self.count = max(1, int(math.ceil(path.duration_s / self.step_s))) + 1
+        self.next = 0
+
+    @property
+    def done(self) -> bool:
+        """True once every sample converged."""
+        return self.next >= self.count
+
+    def advance(self, samples: int | None = None) -> bool:
+        """Check up to ``samples`` more samples (None: all); True when the path is done.
+
+        Raises:
+            PathRejectedError: When a sample does not converge (unreachable, or outside the
+                limits).
+        """
+        stop = self.count if samples is None else min(self.count, self.next + max(1, samples))
+        while self.next < stop:
+            t = min(self.path.duration_s, self.next * self.step_s)
+            target = self.path.sample(t).pose
+            for _ in range(self.max_solves):
+                result = self.ik.solve(target, self.q)
+                self.q = np.asarray(result.q, dtype=np.float64)
+                if result.converged:
+                    break
+            else:
+                p = np.round(target[:3, 3], 4).tolist()
+                raise PathRejectedError(
+                    'reachable: expected IK to converge inside the joint limits along the '
+                    f'path, got none at t = {t:.3f} s (position {p} m)')
+            self.next += 1
+        return self.done
+
+
 def check_reachable(path: TimedPath, ik: IKLike, q_start: Array, step_s: float,
                     max_solves: int = 40) -> Array:
     """IK along the path from ``q_start``; return the joint configuration at its end.
@@ -125,21 +186,9 @@ def check_reachable(path: TimedPath, ik: IKLike, q_start: Array, step_s: float,
     Raises:
         PathRejectedError: When a sample does not converge (unreachable, or outside the limits).
     """
-    q = np.array(q_start, dtype=np.float64)
-    count = max(1, int(math.ceil(path.duration_s / step_s)))
-    for k in range(count + 1):
-        t = min(path.duration_s, k * step_s)
-        target = path.sample(t).pose
-        for _ in range(max_solves):
-            result = ik.solve(target, q)
-            q = np.asarray(result.q, dtype=np.float64)
-            if result.converged:
-                break
-        else:
-            p = np.round(target[:3, 3], 4).tolist()
-            raise PathRejectedError(f'reachable: expected IK to converge inside the joint limits '
-                               f'along the path, got none at t = {t:.3f} s (position {p} m)')
-    return q
+    check = ReachCheck(path, ik, q_start, step_s, max_solves)
+    check.advance()
+    return check.q
 
 
 def validate_path(frame_id: str, times_s: ArrayLike, poses: Sequence[ArrayLike] | ArrayLike,

@@ -70,6 +70,9 @@ class ControllerDiagnostics:
                 **{f'entries_{m}': n for m, n in pipe.supervisor.entries.items() if n},
             })
         values.update({f'cycles_{f}': n for f, n in self.flag_cycles.items()})
+        paths = getattr(node, 'paths', None)
+        if paths is not None:
+            values.update(paths.describe())
         mode = values['mode']
         if mode in ('backoff', 'ik_failed'):
             level = ERROR

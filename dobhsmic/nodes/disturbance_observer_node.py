@@ -68,6 +68,7 @@ from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
 from dobhsmic.core.builder import ObserverSettings, build_dynamics, build_observer
+from dobhsmic.core.errors import ConfigError, require
 from dobhsmic.core.observer import MomentumObserver, TorqueCompensation
 from dobhsmic.core.settings import defaults, parse
 from dobhsmic.nodes.common import (
@@ -119,8 +120,11 @@ def build_config(values: dict[str, Any], n_joints: int | None = None) -> Observe
         n_joints = len(settings.joint_names)
     settings.observer_config(n_joints)  # K_I, friction validated now
     path = settings.compensation_path()
-    if path is not None:
-        TorqueCompensation.load(path)  # validate now, reason reported to the caller
+    if path is not None:  # validate now, the reason reported to the caller
+        table = TorqueCompensation.load(path)
+        require(n_joints is None or table.n == n_joints, ConfigError,
+                f'compensation_file: expected a table of {n_joints} joints, got {table.n} '
+                f'({path})')
     return ObserverNodeConfig(settings, values['publish_naive'], values['input_sync'])
 
 

@@ -25,6 +25,10 @@ Publications:
     ``/diagnostics`` (diagnostic_msgs/DiagnosticArray, 1 Hz): mode, input rates and ages,
     dropped and missed samples, holds, re-engages, latch state.
 
+Paths at run time (:mod:`dobhsmic.nodes.path_input`): ``~/path`` (nav_msgs/Path),
+``~/setpoint`` (geometry_msgs/PoseStamped), ``~/stop_path`` (std_srvs/Trigger),
+``~/path_state`` (std_msgs/String, the last verdict); settings ``path.*``.
+
 Services: ``~/enable`` (std_srvs/SetBool; disabled = the last command is held, the reference
 stops; enabling again resumes from the measured pose), ``~/reset`` (std_srvs/Trigger;
 clears the back-off latch and the controller state and re-engages from where the tool is;
@@ -43,7 +47,9 @@ stalled observer) lets the loop resume only after ``supervision.wrench_settle_s`
 
 The planned trajectory: a straight line from the tool0 pose at the first accepted joint state
 (nominal FK), along ``trajectory.direction`` (base frame) for ``trajectory.length_m`` at
-``trajectory.speed_m_s``, orientation kept; ``t`` = stamp - ``motion_start_s``.
+``trajectory.speed_m_s``, orientation kept; ``t`` = stamp - ``motion_start_s``; until a path
+from ``~/path`` or ``~/setpoint`` takes over (blended in; ``trajectory.length_m: 0`` rests at
+the start pose until then).
 
 Parameters: ``dobhsmic/nodes/hsmic_controller_parameters.yaml`` (names, types, defaults,
 units, constraints; the README's table is generated from it); the pipeline is built by
@@ -70,9 +76,19 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from std_srvs.srv import SetBool, Trigger
 
-from dobhsmic.core.builder import ControllerSettings, build_dynamics, build_pipeline
+from dobhsmic.core.builder import (
+    ControllerSettings,
+    build_dynamics,
+    build_pipeline,
+    build_trajectory,
+)
 from dobhsmic.core.config import ControllerConfig
 from dobhsmic.core.ft_sensor import FtSensorAdapter
+from dobhsmic.core.path_settings import (
+    PathInputSettings,
+    path_parameter_defaults,
+    resolve_base_frame,
+)
 from dobhsmic.core.pipeline import ForceControlPipeline, PipelineOutput
 from dobhsmic.core.sample_timing import SampleTimeline
 from dobhsmic.core.settings import defaults, parse
@@ -88,11 +104,13 @@ from dobhsmic.nodes.common import (
 from dobhsmic.nodes.controller_diagnostics import ControllerDiagnostics
 from dobhsmic.nodes.parameter_table import ParameterTable
 from dobhsmic.nodes.parameters import load_schema, settings_values
+from dobhsmic.nodes.path_input import PathInput
 
 Array = NDArray[np.float64]
 NODE_NAME = 'hsmic_controller'
 SETTINGS_DEFAULTS = defaults(ControllerSettings)
-SCHEMA = load_schema(f'{NODE_NAME}_parameters.yaml', SETTINGS_DEFAULTS)
+PATH_DEFAULTS = path_parameter_defaults()
+SCHEMA = load_schema(f'{NODE_NAME}_parameters.yaml', {**SETTINGS_DEFAULTS, **PATH_DEFAULTS})
 SENSOR_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 # Real time: the newest sample only, best effort (a lost sample is a missed sample, judged by
 # its stamps; a reliable reader would stall ~100 ms for the retransmission of a lost one).
@@ -113,18 +131,22 @@ class ControllerNodeConfig:
         settings: The core controller settings.
         controller: Their controller configuration (the gain set loaded).
         ft: The F/T conversion with ``wrench_source: sensor``, else None.
+        path: Paths from topics (``path.*``).
     """
 
     values: dict[str, Any]
     settings: ControllerSettings
     controller: ControllerConfig
     ft: FtSensorAdapter | None
+    path: PathInputSettings
 
 
 def _build(values: dict[str, Any]) -> ControllerNodeConfig:
     settings = parse(ControllerSettings, settings_values(values, list(SETTINGS_DEFAULTS)))
+    path = parse(PathInputSettings, {k[len('path.'):]: values[k] for k in PATH_DEFAULTS},
+                 'path')
     return ControllerNodeConfig(dict(values), settings, settings.controller_config(),
-                                settings.ft_adapter())
+                                settings.ft_adapter(), path)
 
 
 class HsmicControllerNode(Node):
@@ -191,6 +213,9 @@ class HsmicControllerNode(Node):
         self._state.layout.dim = [MultiArrayDimension(label=','.join(STATE_LABELS),
                                                       size=len(STATE_LABELS),
                                                       stride=len(STATE_LABELS))]
+        base_frame = resolve_base_frame(cfg.path.base_frame, settings.arm)
+        self.paths = PathInput(self, cfg.path, base_frame, spread=not self.exact,
+                               motion_start_ns=int(round(v['motion_start_s'] * 1e9)))
         self.diagnostics = ControllerDiagnostics(self)
         self.get_logger().info(
             f'{cfg.controller.type} with gain set {cfg.controller.gain_set.name!r}, '
@@ -213,6 +238,14 @@ class HsmicControllerNode(Node):
     # ------------------------------------------------------------------ parameters/services
 
     def _on_config(self, cfg: ControllerNodeConfig, changed: set[str]) -> None:
+        path_keys = {k for k in changed if k.startswith('path.')}
+        if path_keys:
+            self.paths.configure(cfg.path)
+            self.get_logger().info(f'parameters {sorted(path_keys)} changed: path checks '
+                                   'updated')
+            changed = changed - path_keys
+            if not changed:
+                return
         if changed <= RUNTIME_PARAMS:
             if self.pipeline is not None and 'desired_force_n' in changed:
                 self.pipeline.set_desired_wrench(cfg.controller.desired_wrench_tool0)
@@ -226,7 +259,9 @@ class HsmicControllerNode(Node):
         self.get_logger().info(f'parameters {sorted(changed)} changed: controller rebuilt')
 
     def _build_pipeline(self, cfg: ControllerNodeConfig, q0: Array) -> ForceControlPipeline:
-        return build_pipeline(cfg.settings, self.dynamics, q0, config=cfg.controller)
+        line = build_trajectory(cfg.settings.trajectory, self.dynamics.frame_pose(q0))
+        return build_pipeline(cfg.settings, self.dynamics, q0, config=cfg.controller,
+                              trajectory=self.paths.make_reference(line))
 
     def _on_enable(self, request: SetBool.Request, response: SetBool.Response,
                    ) -> SetBool.Response:
@@ -351,6 +386,7 @@ class HsmicControllerNode(Node):
             if self.last_command is None:
                 self.last_command = q0.copy()
         t_s = self.time_since_start(s.stamp_ns)
+        self.paths.cycle(self.pipeline, t_s)  # path requests take effect between two steps
         reason, detail = self._hold_reason(s)
         if self._wrench_restart_pending and reason != 'no_wrench':
             self._wrench_restart_pending = False

@@ -290,6 +290,82 @@ hsmic_controller:
     default_value: true
     description: start enabled (see ~/enable)
     read_only: true
+  path:
+    enabled:
+      type: bool
+      description: take paths from ~/path (nav_msgs/Path) and ~/setpoint
+        (geometry_msgs/PoseStamped), serve ~/stop_path; verdicts on ~/path_state
+      read_only: true
+    base_frame:
+      type: string
+      description: required frame_id of paths and setpoints (with an arm, the default means
+        the arm's base frame)
+      read_only: true
+      validation: {not_empty<>: []}
+    max_speed_m_s:
+      type: double
+      unit: m/s
+      description: a path faster than this anywhere is rejected
+      validation: {gt<>: 0.0}
+    max_angular_speed_rad_s:
+      type: double
+      unit: rad/s
+      description: a path turning faster than this anywhere is rejected
+      validation: {gt<>: 0.0}
+    max_start_offset_m:
+      type: double
+      unit: m
+      description: a path whose first pose is further from the current reference is rejected
+      validation: {gt<>: 0.0}
+    max_start_angle_rad:
+      type: double
+      unit: rad
+      description: a path whose first pose is turned further from the current reference is
+        rejected
+      validation: {gt<>: 0.0}
+    workspace_min_m:
+      type: double_array
+      unit: m
+      description: lower corner of the allowed box in the base frame ([] = no box)
+      validation: {size_one_of<>: [0, 3]}
+    workspace_max_m:
+      type: double_array
+      unit: m
+      description: upper corner of the allowed box in the base frame ([] = no box)
+      validation: {size_one_of<>: [0, 3]}
+    check_reachable:
+      type: bool
+      description: check IK along a path (inside the joint limits) before following it
+    reach_check_step_s:
+      type: double
+      unit: s
+      description: time between two reachability samples along a path
+      validation: {gt<>: 0.0}
+    reach_checks_per_cycle:
+      type: int
+      description: reachability samples per cycle with input_sync latest (0 = the whole check
+        in one cycle); lockstep checks in the receiving cycle
+      validation: {gt_eq<>: 0}
+    max_poses:
+      type: int
+      description: largest number of poses in one path
+      validation: {gt_eq<>: 2}
+    max_lateness_s:
+      type: double
+      unit: s
+      description: a path whose first stamp is older than this on arrival is rejected
+      validation: {gt_eq<>: 0.0}
+    stop_s:
+      type: double
+      unit: s
+      description: deceleration time of ~/stop_path
+      validation: {gt<>: 0.0}
+    blend_s:
+      type: double
+      unit: s
+      description: blend from the current reference into a new path (pose and velocity
+        continuous)
+      validation: {gt<>: 0.0}
   supervision:
     reengage_after_s:
       type: double
