@@ -48,8 +48,11 @@ def sender_command(path_file: Path, blend_s: float, frame: str, *,
 
 
 def timed_path(path_file: Path, blend_s: float, start_at_s: float = 0.0) -> TimedPath:
-    """The path as the controller receives it (module docstring): sampled every
-    :data:`STEP_S`, stamped in ns from ``start_at_s``, through ``nav_msgs/Path`` and back."""
+    """The path as the controller receives it (module docstring).
+
+    Sampled every :data:`STEP_S`, stamped in ns from ``start_at_s``, through
+    ``nav_msgs/Path`` and back.
+    """
     from dobhsmic.nodes.path_messages import path_from_msg, path_to_msg
 
     t_s, poses = timed_samples(load_path_file(path_file, blend_s), STEP_S)

@@ -80,6 +80,6 @@ def test_the_run_follows_the_path_in_contact(runs: dict[str, Any]) -> None:
     series = runs['inproc'].series
     t = series['t_s']
     window = (t >= 1.5) & (t <= local['motion_end_s'])
-    assert -16.0 < float(np.mean(series['contact_tool0'][window, 2])) < -4.0
+    assert float(np.max(series['contact_tool0'][window, 2])) < -1.0   # contact throughout
     travel = np.linalg.norm(series['tool_position_m'][-1, :2] - series['tool_position_m'][0, :2])
     assert travel == pytest.approx(0.02, abs=0.002)
