@@ -19,7 +19,6 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from dobhsmic.core.builder import ControllerSettings, ObserverSettings  # noqa: E402
-from dobhsmic.core.path_settings import path_parameter_defaults  # noqa: E402
 from dobhsmic.core.settings import defaults  # noqa: E402
 from dobhsmic.nodes.parameters import load_schema, markdown_table  # noqa: E402
 
@@ -39,12 +38,8 @@ def render() -> str:
     """The generated block, markers included."""
     parts = [BEGIN]
     for node, path, settings in NODES:
-        flat = defaults(settings) if settings is not None else None
+        schema = load_schema(path, defaults(settings) if settings is not None else None)
         name = f'dobhsmic.core.builder.{settings.__name__}' if settings is not None else ''
-        if flat is not None and node == 'hsmic_controller':  # path.*: PathInputSettings
-            flat.update(path_parameter_defaults())
-            name += ', path.*: dobhsmic.core.path_settings.PathInputSettings'
-        schema = load_schema(path, flat)
         parts += ['', f'### `{node}` ({path.relative_to(ROOT)})', '',
                   markdown_table(schema, name)]
     parts += ['', END]

@@ -44,6 +44,7 @@ from dobhsmic.core.ft_sensor import FtSensorAdapter
 from dobhsmic.core.identification.model_file import IdentifiedModel
 from dobhsmic.core.ik import IKConfig, IKSolver
 from dobhsmic.core.observer import MomentumObserver, ObserverConfig, TorqueCompensation
+from dobhsmic.core.path_settings import PathInputSettings
 from dobhsmic.core.paths import share_file
 from dobhsmic.core.pipeline import ForceControlPipeline, make_controller
 from dobhsmic.core.sample_timing import InputChecks
@@ -314,6 +315,7 @@ class ControllerSettings:
         inputs: Joint-state checks (stamps, effort limits).
         identified_model_file: Identified-model file of ``dobhsmic identify`` ('' for none):
             its inertial parameters replace the nominal ones in the controller's model.
+        path: Paths from topics (``~/path``, ``~/setpoint``): checks and playing.
     """
 
     joint_names: tuple[str, ...] = JOINT_NAMES
@@ -337,6 +339,7 @@ class ControllerSettings:
     supervision: SupervisionConfig = field(default_factory=SupervisionConfig)
     inputs: InputChecks = field(default_factory=InputChecks)
     identified_model_file: str = ''
+    path: PathInputSettings = field(default_factory=PathInputSettings)
 
     def __post_init__(self) -> None:
         _distinct(self.joint_names)

@@ -8,13 +8,11 @@ are the ones used here); the rest says how a path is played
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
 
 from dobhsmic.core.errors import ConfigError, as_float, require
 from dobhsmic.core.path_blend import BLEND_S
 from dobhsmic.core.path_reference import STOP_S
 from dobhsmic.core.path_validation import PathLimits
-from dobhsmic.core.settings import flatten
 
 DEFAULT_BASE_FRAME = 'base_link'
 """``base_frame`` default (with an arm YAML: the default means the arm's base frame)."""
@@ -98,8 +96,3 @@ def resolve_base_frame(base_frame: str, arm: str) -> str:
     from dobhsmic.core.arm_config import ArmConfig
 
     return ArmConfig.load(arm).base_frame or base_frame
-
-
-def path_parameter_defaults() -> dict[str, Any]:
-    """The flat ``path.*`` defaults of the controller node's parameters."""
-    return flatten(PathInputSettings(), 'path.')

@@ -84,11 +84,7 @@ from dobhsmic.core.builder import (
 )
 from dobhsmic.core.config import ControllerConfig
 from dobhsmic.core.ft_sensor import FtSensorAdapter
-from dobhsmic.core.path_settings import (
-    PathInputSettings,
-    path_parameter_defaults,
-    resolve_base_frame,
-)
+from dobhsmic.core.path_settings import resolve_base_frame
 from dobhsmic.core.pipeline import ForceControlPipeline, PipelineOutput
 from dobhsmic.core.sample_timing import SampleTimeline
 from dobhsmic.core.settings import defaults, parse
@@ -109,8 +105,7 @@ from dobhsmic.nodes.path_input import PathInput
 Array = NDArray[np.float64]
 NODE_NAME = 'hsmic_controller'
 SETTINGS_DEFAULTS = defaults(ControllerSettings)
-PATH_DEFAULTS = path_parameter_defaults()
-SCHEMA = load_schema(f'{NODE_NAME}_parameters.yaml', {**SETTINGS_DEFAULTS, **PATH_DEFAULTS})
+SCHEMA = load_schema(f'{NODE_NAME}_parameters.yaml', SETTINGS_DEFAULTS)
 SENSOR_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 # Real time: the newest sample only, best effort (a lost sample is a missed sample, judged by
 # its stamps; a reliable reader would stall ~100 ms for the retransmission of a lost one).
@@ -131,22 +126,18 @@ class ControllerNodeConfig:
         settings: The core controller settings.
         controller: Their controller configuration (the gain set loaded).
         ft: The F/T conversion with ``wrench_source: sensor``, else None.
-        path: Paths from topics (``path.*``).
     """
 
     values: dict[str, Any]
     settings: ControllerSettings
     controller: ControllerConfig
     ft: FtSensorAdapter | None
-    path: PathInputSettings
 
 
 def _build(values: dict[str, Any]) -> ControllerNodeConfig:
     settings = parse(ControllerSettings, settings_values(values, list(SETTINGS_DEFAULTS)))
-    path = parse(PathInputSettings, {k[len('path.'):]: values[k] for k in PATH_DEFAULTS},
-                 'path')
     return ControllerNodeConfig(dict(values), settings, settings.controller_config(),
-                                settings.ft_adapter(), path)
+                                settings.ft_adapter())
 
 
 class HsmicControllerNode(Node):
@@ -213,8 +204,8 @@ class HsmicControllerNode(Node):
         self._state.layout.dim = [MultiArrayDimension(label=','.join(STATE_LABELS),
                                                       size=len(STATE_LABELS),
                                                       stride=len(STATE_LABELS))]
-        base_frame = resolve_base_frame(cfg.path.base_frame, settings.arm)
-        self.paths = PathInput(self, cfg.path, base_frame, spread=not self.exact,
+        base_frame = resolve_base_frame(settings.path.base_frame, settings.arm)
+        self.paths = PathInput(self, settings.path, base_frame, spread=not self.exact,
                                motion_start_ns=int(round(v['motion_start_s'] * 1e9)))
         self.diagnostics = ControllerDiagnostics(self)
         self.get_logger().info(
@@ -240,7 +231,7 @@ class HsmicControllerNode(Node):
     def _on_config(self, cfg: ControllerNodeConfig, changed: set[str]) -> None:
         path_keys = {k for k in changed if k.startswith('path.')}
         if path_keys:
-            self.paths.configure(cfg.path)
+            self.paths.configure(cfg.settings.path)
             self.get_logger().info(f'parameters {sorted(path_keys)} changed: path checks '
                                    'updated')
             changed = changed - path_keys
