@@ -5,7 +5,7 @@ running ``disturbance_observer`` node and an F/T sensor mounted for the procedur
 tool at the start of the contact path, stop the force controller (this tool commands the
 robot), then run::
 
-    python -m dobhsmic.tools.compensate --controller-params config/hsmic_controller.yaml \\
+    python -m dobhsmic.tools.compensate --controller-params config/controller.yaml \\
         --path planned_path.npz --iterations 8 --out exp4_compensation.npz \\
         --workspace 0.2 -0.3 0.1 0.6 0.3 0.5 --force-limit 50
 
