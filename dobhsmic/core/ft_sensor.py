@@ -13,8 +13,8 @@ plane) besides the contact wrench. :meth:`FtSensorAdapter.to_tool0`:
    transfer over D') to obtain the external wrench about the ``tool0`` origin in ``tool0``.
 
 Static, with no contact, the result is zero; pressing the tool onto a workpiece gives
-``fz < 0``. Pure numpy: used by the controller node (experiment 2), the bag analyser and the
-in-process runner alike.
+``fz < 0``. Used by the controller node (experiment 2), the bag analyser and the in-process
+runner alike; the per-reading conversion is a compiled kernel (:mod:`dobhsmic.core.jit`).
 """
 
 from __future__ import annotations
@@ -25,7 +25,15 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from dobhsmic.core.errors import ConfigError, InputError, as_matrix, as_vector, require
+from dobhsmic.core.errors import (
+    ConfigError,
+    InputError,
+    as_matrix,
+    as_vector,
+    check_vector,
+    require,
+)
+from dobhsmic.core.jit import njit
 from dobhsmic.core.wrench import EQ12_DISTANCE_M, EQ12_THETA_RAD, eq12_matrix
 
 Array = NDArray[np.float64]
@@ -54,6 +62,7 @@ class FtSensorAdapter:
     payload_com_sensor_m: tuple[float, float, float] = DEFAULT_PAYLOAD_COM_SENSOR_M
     gravity_m_s2: float = STANDARD_GRAVITY_M_S2
     _eq12: Array = field(init=False, repr=False, compare=False)
+    _com: Array = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         for name in ('theta_rad', 'distance_m', 'payload_mass_kg', 'gravity_m_s2'):
@@ -70,8 +79,9 @@ class FtSensorAdapter:
         com = as_vector('payload_com_sensor_m', self.payload_com_sensor_m, 3)
         object.__setattr__(self, 'payload_com_sensor_m',
                            (float(com[0]), float(com[1]), float(com[2])))
-        object.__setattr__(self, '_eq12', np.asarray(
+        object.__setattr__(self, '_eq12', np.ascontiguousarray(
             eq12_matrix(theta_rad=self.theta_rad, distance_m=self.distance_m), dtype=float))
+        object.__setattr__(self, '_com', np.array(self.payload_com_sensor_m, dtype=float))
 
     @property
     def eq12(self) -> Array:
@@ -96,6 +106,9 @@ class FtSensorAdapter:
     def to_tool0(self, wrench_sensor_raw: ArrayLike, base_R_sensor: ArrayLike) -> Array:
         """Return the external wrench in ``tool0`` from one raw reading.
 
+        One compiled kernel (:func:`ft_to_tool0_into`, the arithmetic of
+        :meth:`payload_wrench_sensor` and eq. 12; it runs every control cycle).
+
         Args:
             wrench_sensor_raw: Raw ``[fx, fy, fz, mx, my, mz]`` in ``ft_sensor``.
             base_R_sensor: 3x3 rotation of the sensor frame in ``base_link`` (from FK).
@@ -106,8 +119,14 @@ class FtSensorAdapter:
         Raises:
             InputError: On a wrong size or non-finite values.
         """
-        raw = as_vector('wrench_sensor_raw', wrench_sensor_raw, 6, error=InputError)
-        return self._eq12 @ (raw - self.payload_wrench_sensor(base_R_sensor))
+        raw = check_vector('wrench_sensor_raw', wrench_sensor_raw, 6)
+        rot = base_R_sensor
+        if type(rot) is not np.ndarray or rot.shape != (3, 3) or rot.dtype != np.float64:
+            rot = as_matrix('base_R_sensor', base_R_sensor, (3, 3), error=InputError)
+        out = np.empty(6)
+        ft_to_tool0_into(self._eq12, raw, rot, self.payload_mass_kg, self.gravity_m_s2,
+                         self._com, out)
+        return out
 
     def to_tool0_series(self, wrench_sensor_raw: ArrayLike, base_R_sensor: ArrayLike) -> Array:
         """Vectorised :meth:`to_tool0` over N samples.
@@ -131,3 +150,33 @@ class FtSensorAdapter:
         ext = raw - np.concatenate([force, moment], axis=1)
         out: Array = ext @ self._eq12.T
         return out
+
+
+@njit('void(float64[:, ::1], float64[:], float64[:, :], float64, float64, float64[::1], '
+      'float64[::1])')
+def ft_to_tool0_into(eq12: Array, raw: Array, rot: Array, mass_kg: float, gravity_m_s2: float,
+                     com_m: Array, out: Array) -> None:
+    """``eq12 (raw - [m g_s, c x m g_s])`` with ``g_s = R^T [0, 0, -g]`` into ``out`` (6,).
+
+    Args:
+        eq12: The eq. 12 matrix (6, 6).
+        raw: Raw reading (6,), ``ft_sensor`` frame.
+        rot: ``base_R_sensor`` (3, 3).
+        mass_kg: Payload mass.
+        gravity_m_s2: Gravity magnitude.
+        com_m: Payload centre of mass in the sensor frame (3,).
+        out: Written: the wrench in ``tool0`` (6,).
+    """
+    g = -gravity_m_s2
+    f0 = mass_kg * (rot[2, 0] * g)
+    f1 = mass_kg * (rot[2, 1] * g)
+    f2 = mass_kg * (rot[2, 2] * g)
+    c0, c1, c2 = com_m[0], com_m[1], com_m[2]
+    ext = (raw[0] - f0, raw[1] - f1, raw[2] - f2, raw[3] - (c1 * f2 - c2 * f1),
+           raw[4] - (c2 * f0 - c0 * f2), raw[5] - (c0 * f1 - c1 * f0))
+    for i in range(6):
+        v = 0.0
+        for j in range(6):
+            v += eq12[i, j] * ext[j]
+        out[i] = v
+
