@@ -5,7 +5,9 @@ Subcommands::
     dobhsmic experiment SCENARIO.yaml [--set k=v ...] [--profile NAME] [--seed N] [--ros] --out DIR
     dobhsmic compensate SCENARIO.yaml [--set k=v ...] --iterations N --out FILE.npz
     dobhsmic calibrate SCENARIO.yaml [--set k=v ...] --out FILE.npz
-    dobhsmic report [--seeds 0-4] [--quick] [--workers 2]
+    dobhsmic report [--seeds 0-4] [--quick] [--workers 2] [--scheduler ADDRESS]
+    dobhsmic sweep SCENARIO.yaml --vary KEY=V1,V2 [--vary ...] [--seeds 0-4] [--set k=v ...]
+        [--workers 2] [--scheduler ADDRESS] --out DIR
     dobhsmic describe [--profile NAME]
     dobhsmic identify [SCENARIO] [--seed N] [--set k=v ...] [--short] [--truth] --out FILE.yaml
     dobhsmic echo|record|analyze|bag|run ...      (dispatched to dobhsmic.tools.<name>.main)
@@ -44,6 +46,14 @@ def _add_scenario_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--profile', help='simulation profile name or YAML path '
                         '(same as --set profile=NAME)')
     parser.add_argument('--seed', type=int, help='random seed (same as --set seed=N)')
+
+
+def _add_executor_args(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument('--workers', type=int, default=2,
+                        help='local worker processes (default 2; 0 = serial, in this process)')
+    parser.add_argument('--scheduler', default=None, metavar='ADDRESS',
+                        help='run the jobs on a Dask distributed cluster (e.g. '
+                        'tcp://host:8786) instead of local processes')
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -96,7 +106,6 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument('--seeds', default='0-4', help='seeds, e.g. 0-4 or 0,2,3 (default 0-4)')
     rep.add_argument('--quick', action='store_true',
                      help='short runs and fewer iterations (smoke test, not the contract)')
-    rep.add_argument('--workers', type=int, default=2, help='process pool size (default 2)')
     rep.add_argument('--out', default=None, metavar='FILE',
                      help='results file (default docs/RESULTS.md of the source tree)')
     rep.add_argument('--work-dir', default=None, metavar='DIR',
@@ -107,6 +116,21 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument('--no-robots', action='store_true',
                      help='leave out the table of robots (exp3 on three arms through the ROS '
                      'nodes, one job per arm)')
+    _add_executor_args(rep)
+
+    swp = sub.add_parser(
+        'sweep', help='run one scenario over a grid of values (e.g. gains x seeds)',
+        description='Run a scenario in-process for every point of the product of the --vary '
+        'axes (first axis slowest) on local worker processes or a Dask cluster; writes '
+        'DIR/sweep.json, DIR/sweep.csv and each run under DIR/runs/.')
+    _add_scenario_args(swp)
+    swp.add_argument('--vary', action='append', default=[], metavar='KEY=VALUES',
+                     help='an axis: a scenario key and its values, comma-separated '
+                     '(controller.desired_force_n=-30,-40) or a YAML list '
+                     "('observer.k_i=[[1,10,5,0.5,1,0.01],[5,5,5,5,5,5]]'); repeatable")
+    swp.add_argument('--seeds', default=None, help='add a seed axis, e.g. 0-4 or 0,2,3')
+    swp.add_argument('--out', required=True, metavar='DIR', help='output directory')
+    _add_executor_args(swp)
 
     from sim_experiments import identify_cli
 
@@ -222,7 +246,8 @@ def _cmd_report(args: argparse.Namespace) -> int:
     path = run_report(seeds=seeds, quick=args.quick, workers=args.workers,
                       out_file=Path(args.out) if args.out else None,
                       work_dir=Path(args.work_dir) if args.work_dir else None,
-                      gain_sets=gain_sets, progress=True, robots=not args.no_robots)
+                      gain_sets=gain_sets, progress=True, robots=not args.no_robots,
+                      scheduler=args.scheduler)
     print(f'wrote {path}')
     return 0
 
@@ -231,6 +256,23 @@ def _cmd_identify(args: argparse.Namespace) -> int:
     from sim_experiments.identify_cli import run
 
     return run(args)
+
+
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from sim_experiments.sweep import Axis, parse_axis, run_sweep
+
+    axes = [parse_axis(text) for text in args.vary]
+    if args.seeds:
+        axes.append(Axis('seed', tuple(_parse_seeds(args.seeds))))
+    if not axes:
+        raise DobhsmicError('sweep: expected at least one --vary KEY=VALUES or --seeds')
+    out = Path(args.out)
+    result = run_sweep(args.scenario, axes, _scenario_overrides(args), out,
+                       workers=args.workers, scheduler=args.scheduler, progress=True)
+    failed = sum('error' in p for p in result['points'])
+    print(f'wrote {out / "sweep.json"} and {out / "sweep.csv"}: {len(result["points"])} '
+          f'points, {failed} failed')
+    return 1 if failed else 0
 
 
 def _cmd_describe(args: argparse.Namespace) -> int:
@@ -272,7 +314,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return USAGE_ERROR
     handlers = {'experiment': _cmd_experiment, 'compensate': _cmd_compensate,
                 'calibrate': _cmd_calibrate,
-                'report': _cmd_report, 'describe': _cmd_describe,
+                'report': _cmd_report, 'sweep': _cmd_sweep, 'describe': _cmd_describe,
                 'identify': _cmd_identify}
     try:
         return handlers[args.command](args)

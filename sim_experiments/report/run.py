@@ -3,15 +3,14 @@
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-import concurrent.futures as cf
 import json
-import multiprocessing
 from pathlib import Path
 import sys
 import time
 from typing import Any
 
 from dobhsmic.core.paths import share_dir
+from sim_experiments.executors import Job as BatchJob, Progress, executor, run_jobs
 from sim_experiments.loading import load_scenario
 from sim_experiments.report.jobs import (
     QUICK_ITERATIONS,
@@ -70,49 +69,26 @@ def _job_cost(key: tuple[Any, ...], quick: bool, variants: dict[str, list[str]])
 
 
 def _run_jobs(jobs: list[Job], workers: int, cost: dict[tuple[Any, ...], float],
-              progress: bool, banner: str) -> tuple[Results, dict[tuple[Any, ...], str]]:
-    """Run the jobs in a spawn pool of ``workers`` processes; a failed job is an error entry."""
-    results: Results = {}
-    errors: dict[tuple[Any, ...], str] = {}
-    wall0 = time.perf_counter()
-    isatty = progress and sys.stderr.isatty()
-    ctx = multiprocessing.get_context('spawn')
-    total_cost = sum(cost.values())
+              progress: bool, banner: str, scheduler: str | None = None,
+              ) -> tuple[Results, dict[tuple[Any, ...], str]]:
+    """Run the jobs on :mod:`sim_experiments.executors` (a failed job is an error entry)."""
+    batch = [BatchJob(key, fn, args, cost[key]) for key, fn, args in jobs]
     if progress:
-        sys.stderr.write(f'report: {len(jobs)} jobs ({total_cost:.0f} runs) {banner}\n')
+        sys.stderr.write(f'report: {len(jobs)} jobs ({sum(cost.values()):.0f} runs) {banner}\n')
         sys.stderr.flush()
-    with cf.ProcessPoolExecutor(max_workers=max(1, workers), mp_context=ctx) as pool:
-        futures = {pool.submit(fn, *args): key for key, fn, args in jobs}
-        done = 0
-        done_cost = 0.0
-        for fut in cf.as_completed(futures):
-            key = futures[fut]
-            try:
-                results[key] = fut.result()
-            except Exception as exc:  # noqa: BLE001 - reported in RESULTS.md
-                errors[key] = f'{type(exc).__name__}: {exc}'
-            done += 1
-            done_cost += cost[key]
-            if progress:
-                el = time.perf_counter() - wall0
-                eta = el * (total_cost - done_cost) / max(done_cost, 1e-9)
-                text = (f'report: {done}/{len(jobs)} jobs, {el:5.0f} s elapsed, ~{eta:5.0f} s '
-                        f'left, last {"/".join(map(str, key))}')
-                sys.stderr.write(f'\r{text:100s}' if isatty else text + '\n')
-                sys.stderr.flush()
-    if isatty:
-        sys.stderr.write('\n')
-    return results, errors
+    with executor(workers, scheduler) as pool:
+        results, errors = run_jobs(batch, pool, Progress('report', batch, progress))
+    return dict(results), dict(errors)  # type: ignore[arg-type]
 
 
 def _identify_first(jobs: list[Job], seeds: Sequence[int], workers: int,
-                    progress: bool) -> None:
+                    progress: bool, scheduler: str | None = None) -> None:
     """Identify every seed's robot before the jobs that load it (no two workers race)."""
     if not any('identified_model=auto' in repr(args) for _, _, args in jobs):
         return
     ident = [(('identify', seed), job_identify, (seed,)) for seed in seeds]
     _, errors = _run_jobs(ident, workers, {j[0]: 6.0 for j in ident}, progress,
-                          "identification of every seed's robot")
+                          "identification of every seed's robot", scheduler)
     for key, message in errors.items():
         sys.stderr.write(f'report: {"/".join(map(str, key))} failed: {message}\n')
 
@@ -143,19 +119,21 @@ def _write_raw(work: Path, results: Results) -> None:
 def run_report(seeds: Sequence[int] = (0, 1, 2, 3, 4), quick: bool = False, workers: int = 2,
                out_file: Path | None = None, work_dir: Path | None = None,
                gain_sets: Sequence[str] | None = None, progress: bool = True,
-               robots: bool = True) -> Path:
+               robots: bool = True, scheduler: str | None = None) -> Path:
     """Run every experiment for ``seeds`` and write RESULTS.md (:mod:`sim_experiments.report`).
 
     Args:
         seeds: Seeds to run.
         quick: Short smoke-test runs (not the contract).
-        workers: Process pool size.
+        workers: Process pool size (0: every job in this process, one after the other).
         out_file: Results file (default ``docs/RESULTS.md`` of the share directory).
         work_dir: Directory of the individual runs (default ``results/report``).
         gain_sets: Gain sets to report (default :func:`available_gain_sets`).
         progress: Show a progress line on a terminal.
         robots: Add the table of robots (:mod:`sim_experiments.report.robots`: one job per
             arm through the ROS nodes, first seed).
+        scheduler: Address of a Dask distributed scheduler to run the jobs on instead of
+            local processes (:mod:`sim_experiments.executors`).
 
     Returns:
         The results file.
@@ -177,11 +155,12 @@ def run_report(seeds: Sequence[int] = (0, 1, 2, 3, 4), quick: bool = False, work
         jobs = robot_jobs(min(seeds), quick, work) + jobs   # long jobs first
     # Cost of each job in contact-run equivalents, for the progress estimate.
     cost = {job[0]: _job_cost(job[0], quick, variants) for job in jobs}
-    banner = (f'on {workers} workers, seeds {",".join(map(str, seeds))}, gain sets '
+    where = scheduler or f'{workers} workers'
+    banner = (f'on {where}, seeds {",".join(map(str, seeds))}, gain sets '
               f'{",".join(sets)}, exp1 variants {",".join(variants)}')
     wall0 = time.perf_counter()
-    _identify_first(jobs, seeds, workers, progress)
-    results, errors = _run_jobs(jobs, workers, cost, progress, banner)
+    _identify_first(jobs, seeds, workers, progress, scheduler)
+    results, errors = _run_jobs(jobs, workers, cost, progress, banner, scheduler)
     wall = time.perf_counter() - wall0
     results = _flatten_exp1(results)
     errors = {(k if k[0] != 'exp1' else ('exp1', 'all variants') + k[1:]): v
