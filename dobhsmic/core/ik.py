@@ -23,11 +23,15 @@ which leaves the tool pose unchanged to first order (the iterations then remove 
 order rest), so the posture task never competes with the tool target. Six joints: no null
 space, no posture step (the results are those of the plain solver).
 
-Speed: the kinematics of the last evaluated ``q`` (joint Jacobians and the tool placement in
-the solver's own :class:`dobhsmic.core.dynamics.ToolKinematics`) are remembered. In the 1 ms
-loop the seed is the previous solution, at which the previous solve ended with its convergence
-check, so the first iteration of a warm start needs no kinematic pass at all: one pass per
-converged one-iteration solve. The results are bit-identical to recomputing.
+Speed: for a serial chain of revolute joints the whole loop is one compiled call
+(:func:`dobhsmic.core.ik_kernel.ik_solve`, with its own forward kinematics and Jacobian,
+:mod:`dobhsmic.core.chain_kinematics`), used whenever the seed is within the limits, no
+posture step applies and every error stays below the small-error bound; otherwise (and for
+other models) the loop below runs in Python on Pinocchio. The two agree to rounding
+(``test/test_ik_kernel.py``). The Python loop remembers the kinematics of the last evaluated
+``q`` (joint Jacobians and the tool placement in the solver's own
+:class:`dobhsmic.core.dynamics.ToolKinematics`), so a warm start from the previous solution
+needs one kinematic pass per converged one-iteration solve.
 """
 
 from __future__ import annotations
@@ -43,6 +47,8 @@ from numpy.typing import ArrayLike, NDArray
 import pinocchio as pin
 from scipy.linalg import lapack
 
+from dobhsmic.core import ik_kernel
+from dobhsmic.core.chain_kinematics import serial_chain
 from dobhsmic.core.dynamics import RobotDynamics
 from dobhsmic.core.errors import (
     ConfigError,
@@ -57,7 +63,7 @@ from dobhsmic.core.settings import parse
 
 Array = NDArray[np.float64]
 
-_SMALL_ERROR = 1e-3
+_SMALL_ERROR = ik_kernel.SMALL_ERROR
 
 
 @dataclass(frozen=True)
@@ -111,6 +117,12 @@ class IKStatus(enum.Enum):
     SINGULAR = 'singular'
 
 
+_KERNEL_STATUS = {ik_kernel.CONVERGED: IKStatus.CONVERGED,
+                  ik_kernel.MAX_ITERATIONS: IKStatus.MAX_ITERATIONS,
+                  ik_kernel.STEP_LIMITED: IKStatus.STEP_LIMITED,
+                  ik_kernel.SINGULAR: IKStatus.SINGULAR}
+
+
 class IKResult(NamedTuple):
     """Result of one solve.
 
@@ -134,12 +146,15 @@ class IKResult(NamedTuple):
 class IKSolver:
     """Damped-least-squares IK of the tool frame (see the module docstring)."""
 
-    def __init__(self, dynamics: RobotDynamics, config: IKConfig | None = None) -> None:
+    def __init__(self, dynamics: RobotDynamics, config: IKConfig | None = None, *,
+                 compiled: bool = True) -> None:
         """Create a solver with its own kinematics workspace on the model of ``dynamics``.
 
         Args:
             dynamics: Robot model; its tool frame is solved for.
             config: Settings (defaults if None).
+            compiled: Use the compiled loop where it applies (False: always the Python
+                loop, the reference of the tests).
         """
         self.config = IKConfig() if config is None else config
         if not isinstance(self.config, IKConfig):
@@ -157,6 +172,15 @@ class IKSolver:
         self._lower_list: list[float] = self.lower_rad.tolist()
         self._upper_list: list[float] = self.upper_rad.tolist()
         self._posture: Array | None = None
+        model = dynamics.model
+        self._chain = (serial_chain(model, int(model.getFrameId(dynamics.tool_frame)))
+                       if compiled else None)
+        cfg = self.config
+        self._params = np.array([cfg.max_step_rad, cfg.tolerance_m, cfg.tolerance_rad,
+                                 cfg.damping])
+        self._work = np.zeros(ik_kernel.work_size(dynamics.n))
+        self._lower_c = np.ascontiguousarray(self.lower_rad)
+        self._upper_c = np.ascontiguousarray(self.upper_rad)
 
     def set_posture(self, q_posture: ArrayLike | None) -> None:
         """The configuration the null-space task pulls towards (None: no posture task).
@@ -207,6 +231,12 @@ class IKSolver:
         else:
             seed = check_vector('q_seed', q_seed, n)
             seed_list = seed.tolist()
+        posture = (self._posture is not None and self.config.posture_gain > 0.0 and n > 6)
+        if (self._chain is not None and not posture
+                and _within(seed_list, self._lower_list, self._upper_list)):
+            result = self._solve_compiled(target_arr, seed)
+            if result is not None:
+                return result
         target = pin.SE3(target_arr)
         cfg = self.config
         kin = self._kin
@@ -275,6 +305,24 @@ class IKSolver:
         if status is IKStatus.MAX_ITERATIONS and self._near_singular(q):
             status = IKStatus.SINGULAR
         return IKResult(q, status is IKStatus.CONVERGED, status, pos_err, rot_err, iterations)
+
+    def _solve_compiled(self, target: Array, seed: Array) -> IKResult | None:
+        """The loop as one compiled call; None when it hands the solve back (large error)."""
+        ch = self._chain
+        assert ch is not None  # noqa: S101 - checked by the caller
+        n = ch.n
+        out = np.empty(n + 3)
+        code = ik_kernel.ik_solve(ch.placements, ch.axes, ch.axis_index, ch.tool, ch.support,
+                                  target, seed, self._lower_c, self._upper_c, self._params,
+                                  self.config.max_iterations, self._work, out)
+        if code == ik_kernel.FALLBACK:
+            return None
+        q = out[:n]
+        status = _KERNEL_STATUS[code]
+        if status is IKStatus.MAX_ITERATIONS and self._near_singular(q):
+            status = IKStatus.SINGULAR
+        return IKResult(q, status is IKStatus.CONVERGED, status, float(out[n]),
+                        float(out[n + 1]), int(out[n + 2]))
 
     def _near_singular(self, q: Array) -> bool:
         jac = self._kin.jacobian_at(q)

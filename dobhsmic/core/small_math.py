@@ -12,6 +12,9 @@ floating-point operations differs.
   antisymmetric part vanishes, from the symmetric part ``(R + R^T) / 2 - cos theta I =
   (1 - cos theta) a a^T`` with the sign of the antisymmetric part.
 * :func:`exp3_into`: Rodrigues' formula (series below 1e-4 rad).
+* :func:`log6_into`: the twist ``[v; w]`` of an SE(3) element, ``w = log3(R)``,
+  ``v = alpha p - w x p / 2 + beta (w . p) w`` with ``alpha = (theta/2) cot(theta/2)`` and
+  ``beta = (1 - alpha) / theta^2`` (series below 0.02 rad, where the closed form cancels).
 * :func:`spd_solve_into`: ``A X = B`` for a symmetric positive definite ``A`` by Cholesky,
   reading the upper triangle of ``A`` (as ``dposv`` does).
 """
@@ -28,6 +31,7 @@ from dobhsmic.core.jit import njit
 Array = NDArray[np.float64]
 _SMALL_ANGLE = 1e-4
 _NEAR_PI = 1e-2
+_SERIES_LOG6 = 0.02
 
 
 @njit('void(float64[:, :], float64[:])')
@@ -65,6 +69,32 @@ def log3_into(r: Array, out: Array) -> None:
     sign = -theta if dot < 0.0 else theta
     for i in range(3):
         out[i] *= sign
+
+
+@njit('void(float64[:, :], float64[:], float64[:])')
+def log6_into(r: Array, p: Array, out: Array) -> None:
+    """Twist ``[v; w]`` (6,) of the rigid transform ``(r, p)`` (module docstring).
+
+    Args:
+        r: Rotation (3, 3).
+        p: Translation (3,).
+        out: Written: ``[v; w]`` (6,).
+    """
+    w = out[3:6]
+    log3_into(r, w)
+    t2 = w[0] * w[0] + w[1] * w[1] + w[2] * w[2]
+    t = math.sqrt(t2)
+    if t < _SERIES_LOG6:           # the closed form cancels badly for small angles
+        alpha = 1.0 - t2 / 12.0 - t2 * t2 / 720.0 - t2 * t2 * t2 / 30240.0
+        beta = 1.0 / 12.0 + t2 / 720.0 + t2 * t2 / 30240.0
+    else:
+        st, ct = math.sin(t), math.cos(t)
+        alpha = t * st / (2.0 * (1.0 - ct))
+        beta = 1.0 / t2 - st / (2.0 * t * (1.0 - ct))
+    wp = w[0] * p[0] + w[1] * p[1] + w[2] * p[2]
+    out[0] = alpha * p[0] - 0.5 * (w[1] * p[2] - w[2] * p[1]) + beta * wp * w[0]
+    out[1] = alpha * p[1] - 0.5 * (w[2] * p[0] - w[0] * p[2]) + beta * wp * w[1]
+    out[2] = alpha * p[2] - 0.5 * (w[0] * p[1] - w[1] * p[0]) + beta * wp * w[2]
 
 
 @njit('void(float64[:], float64[:, :])')
