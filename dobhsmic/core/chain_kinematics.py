@@ -11,7 +11,7 @@ chain once from a Pinocchio model (joint placements, axes, the tool frame's plac
 
 (zero columns for joints after the tool frame's parent). It agrees with Pinocchio's
 ``framesForwardKinematics`` and ``computeFrameJacobian(..., LOCAL)`` to rounding
-(``test/test_chain_kinematics.py``). Only serial chains of revolute joints (``RX``, ``RY``,
+(``test/test_ik_kernel.py``). Only serial chains of revolute joints (``RX``, ``RY``,
 ``RZ``, ``RevoluteUnaligned``) are read; :func:`serial_chain` returns None for any other
 model, and the caller keeps Pinocchio.
 """
