@@ -35,7 +35,7 @@ def _panda() -> RobotDynamics:
 
 
 def test_chain_kinematics_match_pinocchio(dyn: RobotDynamics) -> None:
-    m = dyn.model
+    m = pin.buildModelFromUrdf(URDF)       # an independent raw Pinocchio reference
     fid = m.getFrameId('tool0')
     chain = serial_chain(m, fid)
     assert chain is not None and chain.n == 6

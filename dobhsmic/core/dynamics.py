@@ -37,6 +37,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 import pinocchio as pin
 
+from dobhsmic.core.chain_kinematics import SerialChain, serial_chain
 from dobhsmic.core.description import JOINT_NAMES
 from dobhsmic.core.errors import InputError, ModelError, check_vector
 from dobhsmic.core.friction import FrictionModel
@@ -377,6 +378,14 @@ class RobotDynamics:
         """
         inverse = self.invert_jacobian(self.jacobian(q), damping)
         return np.asarray(inverse.J_inv_T.dot(friction.for_joints(self.n).torque(self._dq(dq))))
+
+    def serial_chain(self) -> SerialChain | None:
+        """The tool frame's joint chain for compiled kinematics (:mod:`chain_kinematics`).
+
+        Returns:
+            The chain, or None when the model is not a serial chain of revolute joints.
+        """
+        return serial_chain(self._model, self._tool_id)
 
     def tool_kinematics(self) -> ToolKinematics:
         """A :class:`ToolKinematics` of the tool frame with its own ``pin.Data``."""

@@ -48,7 +48,6 @@ import pinocchio as pin
 from scipy.linalg import lapack
 
 from dobhsmic.core import ik_kernel
-from dobhsmic.core.chain_kinematics import serial_chain
 from dobhsmic.core.dynamics import RobotDynamics
 from dobhsmic.core.errors import (
     ConfigError,
@@ -172,9 +171,7 @@ class IKSolver:
         self._lower_list: list[float] = self.lower_rad.tolist()
         self._upper_list: list[float] = self.upper_rad.tolist()
         self._posture: Array | None = None
-        model = dynamics.model
-        self._chain = (serial_chain(model, int(model.getFrameId(dynamics.tool_frame)))
-                       if compiled else None)
+        self._chain = dynamics.serial_chain() if compiled else None
         cfg = self.config
         self._params = np.array([cfg.max_step_rad, cfg.tolerance_m, cfg.tolerance_rad,
                                  cfg.damping])
