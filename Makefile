@@ -6,6 +6,7 @@ BIN := $(VENV)/bin
 OUT ?= results/exp3_-40N
 GAIN_SET ?= sim_tuned
 CALIBRATE ?= true
+COMPOSED ?= false
 BENCH_ARGS ?=
 
 .PHONY: setup run test test-fast bench report description clean
@@ -16,7 +17,7 @@ setup:
 run: setup
 	@$(BIN)/dobhsmic experiment config/scenarios/exp3.yaml --set controller.desired_force_n=-40 \
 		--set controller.gain_set=$(GAIN_SET) --set observer.free_space_calibration=$(CALIBRATE) \
-		--ros --out $(OUT)
+		--ros $(if $(filter true,$(COMPOSED)),--composed) --out $(OUT)
 
 test: setup
 	@$(BIN)/python -m pytest -q

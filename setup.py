@@ -45,6 +45,7 @@ setup(
             'servo_bridge = sim_bridge.entry:servo_bridge',
             'disturbance_observer = dobhsmic.nodes.entry:disturbance_observer',
             'hsmic_controller = dobhsmic.nodes.entry:hsmic_controller',
+            'dobhsmic_container = dobhsmic.nodes.entry:container',
             'dobhsmic = sim_experiments.entry:main',
         ],
     },

@@ -3,7 +3,7 @@
 Usage::
 
     python -m benchmarks [--repeat 3] [--hogs N] [--only SECTIONS] [--skip SECTIONS]
-        [--cycles 3000] [--sim-s 3] [--realtime-s 5]
+        [--cycles 3000] [--sim-s 3] [--realtime-s 5] [--rt-priority N]
 
 Sections (``--only``/``--skip``, comma-separated): ``hot_path``, ``sim``, ``inprocess``,
 ``report``, ``ros``. Each runs ``--repeat`` times and prints ``median [min-max] (runs)``.
@@ -111,6 +111,20 @@ def _ros(args: argparse.Namespace, hogs: int) -> list[tuple[Figure, str, str]]:
     lat = Figure('joint state -> command latency p99, real time', 'ms', '<= 1 idle',
                  meets=_le(1.0) if hogs == 0 else None, judged_on='value')
     lock_lat = Figure('  lockstep latency p99', 'ms', 'reported', judged_on='value')
+    comp = Figure('ROS lockstep composed, sim/wall', 'x', '>= 2 idle, >= 1 with 1 hog',
+                  meets=_ge(2.0 if hogs == 0 else 1.0) if hogs <= 1 else None,
+                  judged_on='value')
+    comp_ring = Figure('ROS lockstep composed / bare 3-process ring', 'x', '> 1',
+                       meets=_ge(1.0), baseline_name='bare ring, no compute (sim/wall)')
+    comp_sep = Figure('  composed / separate processes, lockstep', 'x', 'reported',
+                      baseline_name='separate processes (sim/wall)')
+    comp_late = Figure('real time composed, late cycles', '%', '<= 0.1 idle, <= 1 with 1 hog',
+                       meets=_le(0.1 if hogs == 0 else 1.0) if hogs <= 1 else None,
+                       judged_on='value')
+    fifo_late = Figure(f'real time composed + SCHED_FIFO {args.rt_priority}, late cycles', '%',
+                       '<= 0.1 idle, <= 1 with 1 hog',
+                       meets=_le(0.1 if hogs == 0 else 1.0) if hogs <= 1 else None,
+                       judged_on='value')
     for _ in range(args.repeat):
         base = ros_loop.ring(int(args.sim_s * 1000))
         ros_loop.settle_between_runs()
@@ -118,6 +132,21 @@ def _ros(args: argparse.Namespace, hogs: int) -> list[tuple[Figure, str, str]]:
         ros_loop.settle_between_runs()
         rt = ros_loop.loop('realtime', args.realtime_s)
         ros_loop.settle_between_runs()
+        crun = ros_loop.loop('lockstep', args.sim_s, composed=True)
+        ros_loop.settle_between_runs()
+        crt = ros_loop.loop('realtime', args.realtime_s, composed=True)
+        ros_loop.settle_between_runs()
+        comp.values.append(crun.get('sim_over_wall', float('nan')))
+        comp_ring.values.append(crun.get('sim_over_wall', float('nan')))
+        comp_ring.baselines.append(base['sim_over_wall'])
+        comp_sep.values.append(crun.get('sim_over_wall', float('nan')))
+        comp_sep.baselines.append(run.get('sim_over_wall', float('nan')))
+        comp_late.values.append(100.0 * crt.get('late_fraction', float('nan')))
+        if args.rt_priority:
+            frt = ros_loop.loop('realtime', args.realtime_s, composed=True,
+                                rt_priority=args.rt_priority)
+            ros_loop.settle_between_runs()
+            fifo_late.values.append(100.0 * frt.get('late_fraction', float('nan')))
         lock.values.append(run.get('sim_over_wall', float('nan')))
         ring_fig.values.append(run.get('sim_over_wall', float('nan')))
         ring_fig.baselines.append(base['sim_over_wall'])
@@ -127,7 +156,11 @@ def _ros(args: argparse.Namespace, hogs: int) -> list[tuple[Figure, str, str]]:
     return [(lock, 'lockstep', ''), (ring_fig, 'ring', ''), (late, 'late', ''),
             (lat, 'latency', '' if any(v == v for v in lat.values)
              else 'the bridge does not report it in real time'),
-            (lock_lat, 'lock_latency', '')]
+            (lock_lat, 'lock_latency', ''), (comp, 'composed', ''),
+            (comp_ring, 'composed_ring', ''), (comp_sep, 'composed_separate', ''),
+            (comp_late, 'composed_late', '')] + (
+        [(fifo_late, 'fifo_late', 'where SCHED_FIFO is refused the nodes log it and run '
+          'normally')] if args.rt_priority else [])
 
 
 RUNNERS: dict[str, Callable[[argparse.Namespace, int], list[tuple[Figure, str, str]]]] = {
@@ -161,6 +194,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--cycles', type=int, default=3000, help='timed cycles (hot path, sim)')
     parser.add_argument('--sim-s', type=float, default=3.0, help='ROS lockstep sim time, s')
     parser.add_argument('--realtime-s', type=float, default=5.0, help='real-time run, s')
+    parser.add_argument('--rt-priority', type=int, default=0,
+                        help='also run real time composed with SCHED_FIFO at this priority')
     args = parser.parse_args(sys.argv[1:] if argv is None else argv)
     args.repeat = max(1, args.repeat)
     chosen = [s for s in (args.only.split(',') if args.only else SECTIONS) if s]

@@ -9,8 +9,10 @@ command received. No extra subscriber perturbs the loop.
 Real time: the bridge paced at 1 kHz; its late-cycle count from its ``finished`` line, and,
 when it reports one, the joint state -> command latency.
 
+Composed: the same nodes in one ``dobhsmic_container`` process on one executor.
+
 Baseline, same run: the bare ring of :mod:`benchmarks.ring` (same topology and messages,
-no compute).
+no compute), as three processes.
 """
 
 from __future__ import annotations
@@ -68,7 +70,8 @@ def ring(cycles: int = 3000, timeout_s: float = 120.0) -> dict[str, float]:
 
 
 def loop(mode: str, sim_s: float, profile: str = 'paper_like',
-         extra: dict[str, dict[str, Any]] | None = None) -> dict[str, float]:
+         extra: dict[str, dict[str, Any]] | None = None, *, composed: bool = False,
+         rt_priority: int = 0) -> dict[str, float]:
     """Run the three nodes once in ``mode`` for ``sim_s`` of sim time; return the figures.
 
     Args:
@@ -76,6 +79,8 @@ def loop(mode: str, sim_s: float, profile: str = 'paper_like',
         sim_s: Sim time of the run.
         profile: Simulation profile.
         extra: More parameter overrides per node.
+        composed: The three nodes in one process on one executor.
+        rt_priority: ``SCHED_FIFO`` priority of the bridge and the controller (0: none).
 
     Returns:
         Lockstep: ``sim_over_wall``, ``latency_ms_median``, ``latency_ms_p99``. Real time:
@@ -89,10 +94,13 @@ def loop(mode: str, sim_s: float, profile: str = 'paper_like',
     overrides: dict[str, dict[str, Any]] = {
         'servo_bridge': {'duration_s': sim_s, 'scenario': 'exp3', 'profile': profile},
         'hsmic_controller': {'startup.engage_delay_s': 0.5, 'startup.ramp_s': 0.5}}
+    if rt_priority:
+        for node in ('servo_bridge', 'hsmic_controller'):
+            overrides.setdefault(node, {})['realtime.priority'] = int(rt_priority)
     for node, values in (extra or {}).items():
         overrides.setdefault(node, {}).update(values)
     os.environ.update({k: v for k, v in _env().items() if k.startswith('ROS_')})
-    up = BringUp(mode=mode, overrides=overrides, output=None)
+    up = BringUp(mode=mode, overrides=overrides, output=None, composed=composed)
     up.start()
     try:
         ok = up.wait(timeout_s=600.0)

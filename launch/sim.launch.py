@@ -5,6 +5,7 @@ Usage on a Jazzy install (``colcon build`` then ``source install/setup.bash``)::
     ros2 launch dobhsmic sim.launch.py
     ros2 launch dobhsmic sim.launch.py mode:=realtime scenario:=exp3 wrench_source:=sensor
     ros2 launch dobhsmic sim.launch.py managed:=true
+    ros2 launch dobhsmic sim.launch.py composed:=true   # the three nodes in one process
 
 Each node loads ``config/<node>.yaml`` from the package share directory, as ``dobhsmic run``
 does. The controller runs on the bridge's ``/clock`` (``use_sim_time``: its input-age checks
@@ -19,6 +20,9 @@ With ``managed:=true`` the observer and the controller start as lifecycle nodes
 it is inactive (``ros2 lifecycle get /hsmic_controller`` shows the state; ``ros2 lifecycle set
 /hsmic_controller deactivate`` holds the arm, ``activate`` resumes). On Ctrl-C each runs its
 shutdown transition.
+``composed:=true`` runs the nodes in one ``dobhsmic_container`` process on one executor
+(:mod:`dobhsmic.nodes.container`, as ``dobhsmic run --composed``) with the same parameter
+files and settings, each targeted at its node (``-p NODE:PARAM:=VALUE``).
 
 Each node gets ``DOBHSMIC_PARENT_PID`` (this launch process): it stops with SIGTERM from the
 kernel when ``ros2 launch`` dies. (``ros2 launch`` answers SIGTERM by exiting at once and
@@ -34,6 +38,16 @@ import os
 from typing import Any
 
 PACKAGE = 'dobhsmic'
+EXECUTABLES = {
+    'servo_bridge': 'servo_bridge',
+    'disturbance_observer': 'disturbance_observer',
+    'hsmic_controller': 'hsmic_controller',
+}
+"""Each node's executable (separate processes, the default)."""
+CONTAINER_EXECUTABLE = 'dobhsmic_container'
+"""The composed process's executable (``composed:=true``)."""
+MANAGED_NODES = ('disturbance_observer', 'hsmic_controller')
+"""Nodes started as lifecycle nodes with ``managed:=true``."""
 PARAM_FILES = {
     'servo_bridge': 'servo_bridge.yaml',
     'disturbance_observer': 'observer.yaml',
@@ -41,25 +55,27 @@ PARAM_FILES = {
 }
 
 
-def generate_launch_description() -> Any:
-    """Return the LaunchDescription of the three nodes."""
-    from ament_index_python.packages import get_package_share_directory
-    from launch.actions import DeclareLaunchArgument
-    from launch.substitutions import LaunchConfiguration, PythonExpression
-    from launch_ros.actions import Node
+def node_settings(mode: str, scenario: str, wrench_source: str) -> dict[str, dict[str, Any]]:
+    """The launch arguments as parameters of each node (on top of its parameter file).
 
-    from dobhsmic.stop import PARENT_PID_ENV
+    The bridge stamps sim time and publishes ``/clock`` in both modes; only the controller
+    reads the clock (``dobhsmic.tools.bringup.SIM_TIME_NODES``).
+    """
+    input_sync = 'exact' if mode == 'lockstep' else 'latest'
+    return {
+        'servo_bridge': {'mode': mode, 'scenario': scenario},
+        'disturbance_observer': {'input_sync': input_sync},
+        'hsmic_controller': {'use_sim_time': True, 'input_sync': input_sync,
+                             'wrench_source': wrench_source},
+    }
+
+
+def generate_launch_description() -> Any:
+    """Return the LaunchDescription of the three nodes (separate or composed)."""
+    from launch.actions import DeclareLaunchArgument, OpaqueFunction
+
     from launch import LaunchDescription  # type: ignore[attr-defined]
 
-    share = get_package_share_directory(PACKAGE)
-    config = {name: os.path.join(share, 'config', f) for name, f in PARAM_FILES.items()}
-    mode = LaunchConfiguration('mode')
-    input_sync = PythonExpression(["'exact' if '", mode, "' == 'lockstep' else 'latest'"])
-    wrench_source = LaunchConfiguration('wrench_source')
-    # The bridge stamps sim time and publishes /clock in both modes; only the controller
-    # reads the clock (dobhsmic.tools.bringup.SIM_TIME_NODES).
-    sim_time = {'use_sim_time': True}
-    env = {PARENT_PID_ENV: str(os.getpid())}  # dobhsmic.stop.exit_with_parent
     return LaunchDescription([
         DeclareLaunchArgument('mode', default_value='lockstep',
                               description='servo bridge mode: lockstep or realtime'),
@@ -72,50 +88,79 @@ def generate_launch_description() -> Any:
         DeclareLaunchArgument('managed', default_value='false',
                               description='observer and controller as lifecycle nodes, '
                               'configured and activated by launch'),
-        Node(package=PACKAGE, executable='servo_bridge', name='servo_bridge',
-             output='screen', emulate_tty=True, additional_env=env,
-             parameters=[config['servo_bridge'],
-                         {'mode': mode, 'scenario': LaunchConfiguration('scenario')}]),
-        *_managed_or_not(executable='disturbance_observer', env=env,
-                         condition=LaunchConfiguration('start_observer'),
-                         parameters=[config['disturbance_observer']]),
-        *_managed_or_not(executable='hsmic_controller', env=env, condition=None,
-                         parameters=[config['hsmic_controller'], sim_time,
-                                     {'input_sync': input_sync,
-                                      'wrench_source': wrench_source}]),
+        DeclareLaunchArgument('composed', default_value='false',
+                              description='run the nodes in one process on one executor'),
+        OpaqueFunction(function=_node_actions),
     ])
 
 
-def _managed_or_not(*, executable: str, env: dict[str, str], condition: Any,
-                    parameters: list[Any]) -> list[Any]:
-    """The node twice: plain unless ``managed``, lifecycle (driven to active) if it is."""
+def _node_actions(context: Any) -> list[Any]:
+    """The node processes for the launch arguments' values."""
+    from ament_index_python.packages import get_package_share_directory
+    from launch_ros.actions import Node
+
+    from dobhsmic.stop import PARENT_PID_ENV
+    from dobhsmic.tools.bringup import COMPONENTS
+
+    def arg(name: str) -> str:
+        return str(context.launch_configurations[name])
+
+    share = get_package_share_directory(PACKAGE)
+    config = {name: os.path.join(share, 'config', f) for name, f in PARAM_FILES.items()}
+    settings = node_settings(arg('mode'), arg('scenario'), arg('wrench_source'))
+    names = [n for n in PARAM_FILES
+             if n != 'disturbance_observer' or arg('start_observer').lower() == 'true']
+    env = {PARENT_PID_ENV: str(os.getpid())}  # dobhsmic.stop.exit_with_parent
+    managed = arg('managed').lower() in ('true', '1')
+    if arg('composed').lower() in ('true', '1'):
+        if managed:
+            raise RuntimeError('managed:=true: expected separate processes, got composed:=true '
+                               '(a composed process runs its nodes unmanaged)')
+        ros_arguments: list[str] = []
+        for name in names:
+            ros_arguments += ['--params-file', config[name]]
+        for name in names:
+            for key, value in settings[name].items():
+                ros_arguments += ['-p', f'{name}:{key}:={_param_text(value)}']
+        return [Node(package=PACKAGE, executable=CONTAINER_EXECUTABLE, output='screen',
+                     emulate_tty=True, additional_env=env,
+                     arguments=[f'{n}={COMPONENTS[n]}' for n in names],
+                     ros_arguments=ros_arguments)]
+    actions: list[Any] = []
+    for name in names:
+        common = {'package': PACKAGE, 'executable': EXECUTABLES[name], 'name': name,
+                  'output': 'screen', 'emulate_tty': True, 'additional_env': env,
+                  'parameters': [config[name], settings[name]]}
+        if managed and name in MANAGED_NODES:
+            actions += _managed(common)
+        else:
+            actions.append(Node(**common))
+    return actions
+
+
+def _managed(common: dict[str, Any]) -> list[Any]:
+    """A lifecycle node, configured by launch and activated once it is inactive."""
     from launch.actions import EmitEvent, RegisterEventHandler
-    from launch.conditions import IfCondition
     from launch.events import matches_action
-    from launch.substitutions import LaunchConfiguration, PythonExpression
-    from launch_ros.actions import LifecycleNode, Node
+    from launch_ros.actions import LifecycleNode
     from launch_ros.event_handlers import OnStateTransition
     from launch_ros.events.lifecycle import ChangeState
     from lifecycle_msgs.msg import Transition
 
-    managed = LaunchConfiguration('managed')
-    start = 'true' if condition is None else condition
-    yes = ".lower() in ('true', '1')"
-    plain_if = PythonExpression(["'", start, "'", yes, " and not '", managed, "'", yes])
-    managed_if = PythonExpression(["'", start, "'", yes, " and '", managed, "'", yes])
-    common = {'package': PACKAGE, 'executable': executable, 'name': executable,
-              'output': 'screen', 'emulate_tty': True, 'additional_env': env,
-              'parameters': parameters}
-    plain = Node(condition=IfCondition(plain_if), **common)
-    node = LifecycleNode(namespace='', arguments=['--managed'],
-                         condition=IfCondition(managed_if), **common)
+    node = LifecycleNode(namespace='', arguments=['--managed'], **common)
 
     def change(transition: int) -> Any:
         return EmitEvent(event=ChangeState(lifecycle_node_matcher=matches_action(node),
-                                           transition_id=transition),
-                         condition=IfCondition(managed_if))
+                                           transition_id=transition))
 
     activate = RegisterEventHandler(OnStateTransition(
         target_lifecycle_node=node, start_state='configuring', goal_state='inactive',
-        entities=[change(Transition.TRANSITION_ACTIVATE)]), condition=IfCondition(managed_if))
-    return [plain, node, activate, change(Transition.TRANSITION_CONFIGURE)]
+        entities=[change(Transition.TRANSITION_ACTIVATE)]))
+    return [node, activate, change(Transition.TRANSITION_CONFIGURE)]
+
+
+def _param_text(value: Any) -> str:
+    """A parameter value as ``-p`` text (YAML)."""
+    if isinstance(value, bool):
+        return 'true' if value else 'false'
+    return str(value)

@@ -70,6 +70,7 @@ from std_msgs.msg import Float64MultiArray
 
 from dobhsmic.core.description import JOINT_NAMES
 from dobhsmic.core.errors import ConfigError
+from dobhsmic.nodes import realtime
 from dobhsmic.nodes.common import (
     OUTPUT_HISTORY,
     THROTTLE_S,
@@ -111,6 +112,7 @@ def _scenario_world(values: dict[str, Any]) -> tuple[Any, Any, np.ndarray, int]:
 
 
 def _build(values: dict[str, Any]) -> dict[str, Any]:
+    realtime.request_from(values)  # validated now (priority range, CPUs available)
     return dict(values)
 
 
@@ -180,6 +182,7 @@ class ServoBridgeNode(Node):
             f'{self.mode} mode, scenario {cfg["scenario"]!r}, profile {profile.name!r}, '
             f'seed {seed}, dt {self.dt_s * 1e3:.3f} ms, duration '
             f'{cfg["duration_s"] or "unlimited"} s')
+        realtime.apply_and_log(realtime.request_from(cfg), self.get_logger())
 
     def _publish_description(self, profile: Any) -> None:
         """The nominal URDF on the latched ``/robot_description`` (as robot_state_publisher)."""
@@ -351,8 +354,13 @@ class ServoBridgeNode(Node):
                 matched, stable_since = now_matched, time.monotonic()
         self._fresh_command = False
 
-    def run(self, ex: Any, ok: Any) -> None:
-        """Main loop (called by :func:`main`); stops when ``ok()`` is False (stop request)."""
+    def run_loop(self, ex: Any, ok: Any) -> None:
+        """The process's loop (:func:`dobhsmic.nodes.process.run_nodes` calls it).
+
+        It spins ``ex`` while it waits (for peers, for a command, for the next period), so
+        in a composed process the other nodes' callbacks run inside it. Stops when ``ok()``
+        is False (stop request, or a node of the process asked to exit).
+        """
         self.wait_for_peers(ex, ok)
         if self.mode == 'lockstep':
             self._run_lockstep(ex, ok)
@@ -459,15 +467,11 @@ class ServoBridgeNode(Node):
 def main(args: list[str] | None = None) -> int:
     """Run the ``servo_bridge`` executable (the Jazzy main pattern of the other nodes).
 
-    :func:`dobhsmic.nodes.process.run_node` with the bridge's own timed loop
-    (:meth:`ServoBridgeNode.run`) in place of the ``spin_once`` loop; ``ok()`` turns False
-    on SIGINT/SIGTERM.
+    :func:`dobhsmic.nodes.process.run_node` runs the bridge's own timed loop
+    (:meth:`ServoBridgeNode.run_loop`) in place of the ``spin_once`` loop; ``ok()`` turns
+    False on SIGINT/SIGTERM.
     """
-    def spin(node: ServoBridgeNode, ex: Any, ok: Any) -> None:
-        node.run(ex, ok)
-
-    return run_node(ServoBridgeNode, args, spin=spin, logger_name=NODE_NAME,
-                    flush_timeout_s=5.0)
+    return run_node(ServoBridgeNode, args, logger_name=NODE_NAME, flush_timeout_s=5.0)
 
 
 if __name__ == '__main__':

@@ -71,6 +71,8 @@ def build_parser() -> argparse.ArgumentParser:
     exp.add_argument('--ros', action='store_true',
                      help='run through servo_bridge, disturbance_observer and hsmic_controller '
                      'in lockstep, record the bag and analyse it')
+    exp.add_argument('--composed', action='store_true',
+                     help='with --ros: the three nodes in one process on one executor')
     exp.add_argument('--out', required=True, metavar='DIR', help='output directory')
     exp.add_argument('--no-plots', action='store_true', help='skip the PNG plots')
     exp.add_argument('--no-bag', action='store_true', help='skip writing run.mcap')
@@ -166,7 +168,7 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
     if args.ros:
         from sim_experiments.ros_run import run_through_ros
 
-        metrics = run_through_ros(scenario, out)
+        metrics = run_through_ros(scenario, out, composed=args.composed)
     else:
         result = run_experiment(scenario, out, progress=True, plots=not args.no_plots,
                                 bag=not args.no_bag)

@@ -212,11 +212,7 @@ def main(args: list[str] | None = None) -> int:
     """Run :class:`FaultInjectingBridge` like the ``servo_bridge`` executable."""
     from dobhsmic.nodes.process import run_node
 
-    def spin(node: FaultInjectingBridge, ex: Any, ok: Any) -> None:
-        node.run(ex, ok)
-
-    return run_node(FaultInjectingBridge, args, spin=spin, logger_name=NODE_NAME,
-                    flush_timeout_s=5.0)
+    return run_node(FaultInjectingBridge, args, logger_name=NODE_NAME, flush_timeout_s=5.0)
 
 
 if __name__ == '__main__':

@@ -179,7 +179,7 @@ def _stop_process(proc: subprocess.Popen[str] | None) -> str:
 
 def _run_once(scenario: Scenario, params: dict[str, dict[str, Any]], bag: Path,
               expected: int, timeout_s: float, output: Any,
-              sender: list[str] | None = None) -> _Attempt:
+              sender: list[str] | None = None, composed: bool = False) -> _Attempt:
     """Start the recorder, the nodes (and the path sender), wait for the bag, stop all."""
     from dobhsmic.tools.bringup import BringUp
 
@@ -200,7 +200,7 @@ def _run_once(scenario: Scenario, params: dict[str, dict[str, Any]], bag: Path,
                       startup_timeout_s=min(timeout_s, 3600.0),
                       on_finish='idle')
         up = BringUp(mode='lockstep', overrides=dict(params, servo_bridge=bridge),
-                     output=output)
+                     output=output, composed=composed)
         env = dict(os.environ, PYTHONUNBUFFERED='1')
         rec = subprocess.Popen(_recorder_command(bag), stdout=subprocess.PIPE,
                                stderr=subprocess.STDOUT, text=True, env=env)
@@ -245,7 +245,7 @@ def _run_info(scenario: Scenario, params: dict[str, dict[str, Any]],
 
 def run_scenario(scenario: Scenario, out_dir: str | Path, *, timeout_s: float = 3600.0,
                  output: Any = None, plots: bool = True, attempts: int = 3,
-                 path_file: Path | None = None) -> dict[str, Any]:
+                 path_file: Path | None = None, composed: bool = False) -> dict[str, Any]:
     """Run a scenario through the three node processes in lockstep, record and analyse it.
 
     Writes ``out_dir/run.mcap`` (bag folder with ``run_info.json``), ``metrics.json``,
@@ -265,6 +265,8 @@ def run_scenario(scenario: Scenario, out_dir: str | Path, *, timeout_s: float = 
         attempts: Runs tried before giving up on an incomplete bag.
         path_file: A path sent to the controller as a ``nav_msgs/Path``
             (:mod:`sim_experiments.ros_path`); the run fails when it is rejected.
+        composed: The three nodes in one process on one executor
+            (:mod:`dobhsmic.nodes.container`) instead of three processes.
 
     Returns:
         The metrics dictionary (``wall_time_s`` is the ROS run's; ``path_verdicts`` the
@@ -293,7 +295,7 @@ def run_scenario(scenario: Scenario, out_dir: str | Path, *, timeout_s: float = 
                                 resolve_base_frame('base_link', scenario.arm))
     attempt = _Attempt()
     for number in range(max(1, attempts)):
-        attempt = _run_once(scenario, params, bag, expected, timeout_s, log, sender)
+        attempt = _run_once(scenario, params, bag, expected, timeout_s, log, sender, composed)
         if attempt.exited:
             break
         short = {t: n for t, n in attempt.counts.items() if n < expected}
@@ -324,7 +326,7 @@ def run_scenario(scenario: Scenario, out_dir: str | Path, *, timeout_s: float = 
 
 
 def run_through_ros(scenario: Scenario, out: Path, *, plots: bool = True,
-                    output: Any = None) -> dict[str, Any]:
+                    output: Any = None, composed: bool = False) -> dict[str, Any]:
     """Run ``scenario`` through the three node processes in lockstep, record and analyse.
 
     A scenario with a planned path (experiment 4) records it in process first (the planning
@@ -340,6 +342,8 @@ def run_through_ros(scenario: Scenario, out: Path, *, plots: bool = True,
         out: Output directory.
         plots: Write the plots.
         output: Where node logs go (default: stderr).
+        composed: The three nodes in one process on one executor
+            (:mod:`dobhsmic.nodes.container`) instead of three processes.
 
     Returns:
         The metrics dictionary.
@@ -357,8 +361,10 @@ def run_through_ros(scenario: Scenario, out: Path, *, plots: bool = True,
         table_file = table.save(out / 'calibration' / 'calibration_table.npz')
         scenario = scenario.replace(observer__free_space_calibration=False,
                                     observer__compensation_file=str(table_file.resolve()))
+    how = 'composed in one process' if composed else 'separate processes'
     print(f'running {scenario.name} through servo_bridge, disturbance_observer and '
-          'hsmic_controller (lockstep) ...', file=sys.stdout if output is None else output,
-          flush=True)
+          f'hsmic_controller (lockstep, {how}) ...',
+          file=sys.stdout if output is None else output, flush=True)
     return dict(run_scenario(scenario, out, plots=plots, output=output,
-                             path_file=None if planned is None else planned.file))
+                             path_file=None if planned is None else planned.file,
+                             composed=composed))

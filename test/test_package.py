@@ -3,17 +3,21 @@
 from __future__ import annotations
 
 import ast
+import importlib
+import importlib.util
 import os
 from pathlib import Path
 import re
 import shutil
 import subprocess
 import sys
+from typing import Any
 
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-EXECUTABLES = ('servo_bridge', 'disturbance_observer', 'hsmic_controller', 'dobhsmic')
+EXECUTABLES = ('servo_bridge', 'disturbance_observer', 'hsmic_controller', 'dobhsmic_container',
+               'dobhsmic')
 LINTED = ['dobhsmic', 'sim_bridge', 'sim_experiments', 'test', 'scripts', 'benchmarks', 'launch',
           'setup.py']
 MAX_LINES = 600
@@ -139,13 +143,28 @@ def test_colcon_build_installs_what_ros2_run_and_launch_look_up(colcon_install: 
         assert len(installed) == 1, f'not installed next to its node: {schema}'
 
 
+def _launch_module() -> Any:
+    """``launch/sim.launch.py`` imported (it imports ``launch`` only when it runs)."""
+    spec = importlib.util.spec_from_file_location('sim_launch', ROOT / 'launch' / 'sim.launch.py')
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
 def test_launch_file_names_only_installed_things(colcon_install: Path) -> None:
     text = (ROOT / 'launch' / 'sim.launch.py').read_text(encoding='utf-8')
-    ast.parse(text)
-    executables = set(re.findall(r"executable\s*=\s*'([^']+)'", text))
-    assert executables == {'servo_bridge', 'disturbance_observer', 'hsmic_controller'}
+    launch = _launch_module()
+    executables = set(launch.EXECUTABLES.values()) | {launch.CONTAINER_EXECUTABLE}
+    assert executables == {'servo_bridge', 'disturbance_observer', 'hsmic_controller',
+                           'dobhsmic_container'}
     for exe in executables:
         assert (colcon_install / 'lib' / 'dobhsmic' / exe).is_file()
+    from dobhsmic.tools.bringup import COMPONENTS
+
+    for name, spec in COMPONENTS.items():  # what the composed process imports
+        module, factory = spec.split(':')
+        assert callable(getattr(importlib.import_module(module), factory)), name
     params = set(re.findall(r"'([\w/.-]+\.yaml)'", text))
     assert params, 'the launch file should load parameter files from config/'
     share = colcon_install / 'share' / 'dobhsmic'

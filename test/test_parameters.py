@@ -23,7 +23,8 @@ SCHEMAS = {
                              ObserverSettings),
 }
 NODE_ONLY = {'hsmic_controller': {'motion_start_s', 'wrench_topic', 'input_sync',
-                                  'max_input_age_s', 'enabled', 'robot_description_timeout_s'},
+                                  'max_input_age_s', 'enabled', 'robot_description_timeout_s',
+                                  'realtime.priority', 'realtime.cpus', 'realtime.lock_memory'},
              'disturbance_observer': {'publish_naive', 'robot_description_timeout_s',
                                       'input_sync'}}
 

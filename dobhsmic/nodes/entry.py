@@ -29,3 +29,18 @@ def hsmic_controller() -> int:
         return main()
     finally:
         stop.ignore_further()
+
+
+def container() -> int:
+    """The ``dobhsmic_container`` executable (:mod:`dobhsmic.nodes.container`).
+
+    The components' modules are imported while a signal still ends the process at once.
+    """
+    import sys
+
+    stop.install(immediate=True)
+    from dobhsmic.nodes.container import main
+    try:
+        return main(sys.argv[1:])
+    finally:
+        stop.ignore_further()

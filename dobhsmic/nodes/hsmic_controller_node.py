@@ -89,6 +89,7 @@ from dobhsmic.core.pipeline import ForceControlPipeline, PipelineOutput
 from dobhsmic.core.sample_timing import SampleTimeline
 from dobhsmic.core.settings import defaults, parse
 from dobhsmic.core.supervisor import PHASE_CODES, REASON_CODES, STATE_LABELS, Report
+from dobhsmic.nodes import realtime
 from dobhsmic.nodes.common import (
     OUTPUT_HISTORY,
     THROTTLE_S,
@@ -135,6 +136,7 @@ class ControllerNodeConfig:
 
 
 def _build(values: dict[str, Any]) -> ControllerNodeConfig:
+    realtime.request_from(values)  # validated now (priority range, CPUs available)
     settings = parse(ControllerSettings, settings_values(values, list(SETTINGS_DEFAULTS)))
     return ControllerNodeConfig(dict(values), settings, settings.controller_config(),
                                 settings.ft_adapter())
@@ -212,6 +214,7 @@ class HsmicControllerNode(Node):
             f'{cfg.controller.type} with gain set {cfg.controller.gain_set.name!r}, '
             f'desired fz {cfg.controller.desired_force_n} N, wrench from {topic} '
             f'({v["wrench_source"]}), input_sync {v["input_sync"]}')
+        realtime.apply_and_log(realtime.request_from(v), self.get_logger())
 
     def _description(self, settings: Any) -> str:
         """URDF text from the parameter or the latched ``/robot_description`` ('' if none)."""

@@ -454,3 +454,22 @@ hsmic_controller:
       description: joint states with an effort beyond this times the URDF effort limit are
         dropped
       validation: {gt_eq<>: 1.0}
+  realtime:
+    priority:
+      type: int
+      default_value: 0
+      description: SCHED_FIFO priority of the node's process, every thread (0 = normal
+        scheduling); where not permitted a warning and normal scheduling
+      read_only: true
+      validation: {bounds<>: [0, 99]}
+    cpus:
+      type: string
+      default_value: ''
+      description: "CPUs the node's process is confined to, e.g. '1' or '0,1' ('' = any)"
+      read_only: true
+    lock_memory:
+      type: bool
+      default_value: false
+      description: mlockall the process's memory (no page faults in the loop); where not
+        permitted a warning
+      read_only: true

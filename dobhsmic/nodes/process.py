@@ -10,8 +10,10 @@ composed process running several nodes on one executor):
 3. the nodes are built; a configuration error is one FATAL line named after the node that
    refused (exit code 2); a node with ``on_process_start()`` (the managed nodes'
    configure/activate when unmanaged) runs it;
-4. ``spin_once`` in a loop (or the node's own timed loop) while no stop is requested, the
-   context is valid and no node set ``exit_requested``;
+4. ``spin_once`` in a loop while no stop is requested, the context is valid and no node set
+   ``exit_requested``; or, when one node has its own loop (a ``run_loop(executor, ok)``
+   method: the servo bridge's timed loop), that loop on the shared executor (at most one
+   node may have one: in a composed process it spins the other nodes' callbacks too);
 5. on the way out, nodes with ``on_process_stop()`` run it (lifecycle shutdown), the
    executor is shut down, the publishers flushed (bounded), the nodes destroyed;
 6. the context is shut down, later signals are ignored (the process is exiting).
@@ -41,6 +43,8 @@ STOP_FLUSH_TIMEOUT_S = 1.0
 """Bound of the publisher flush when a signal stops the process (launch escalates at 5 s)."""
 
 Spin = Callable[[Sequence[Node], Any, Callable[[], bool]], None]
+LOOP_METHOD = 'run_loop'
+"""A node with this method (``run_loop(executor, ok)``) runs the process's loop itself."""
 
 
 def make_executor(kind: str = 'events') -> Any:
@@ -91,8 +95,9 @@ def run_nodes(factories: Sequence[tuple[str, Callable[[], Node]]],
         args: Command-line arguments (``--ros-args ...``); ``sys.argv`` when None.
         executor: ``events`` or ``single``.
         spin_timeout_s: Timeout of each ``spin_once``, s (bounds the reaction to a signal).
-        spin: Replaces the ``spin_once`` loop: ``spin(nodes, executor, ok)`` returns when
-            done or when ``ok()`` turns False (the servo bridge's timed loop).
+        spin: Replaces the loop: ``spin(nodes, executor, ok)`` returns when done or when
+            ``ok()`` turns False. None: the ``run_loop`` of the node that has one, else
+            ``spin_once`` in a loop.
         flush_timeout_s: Upper bound of the publisher flush on a normal exit, s.
 
     Returns:
@@ -108,7 +113,8 @@ def run_nodes(factories: Sequence[tuple[str, Callable[[], Node]]],
     ex: Any = None
 
     def ok() -> bool:
-        return context.ok() and not request.is_set()
+        return (context.ok() and not request.is_set()
+                and not any(getattr(n, 'exit_requested', False) for n in nodes))
 
     try:
         for name, factory in factories:
@@ -126,13 +132,21 @@ def run_nodes(factories: Sequence[tuple[str, Callable[[], Node]]],
             except START_ERRORS as exc:
                 node.get_logger().fatal(f'cannot start: {exc}')
                 return CONFIG_ERROR_EXIT
+        owners = [n for n in nodes if callable(getattr(n, LOOP_METHOD, None))]
+        if spin is None and len(owners) > 1:
+            nodes[0].get_logger().fatal(
+                f'cannot start: expected at most one node with its own loop ({LOOP_METHOD}), '
+                f'got {[n.get_name() for n in owners]}')
+            return CONFIG_ERROR_EXIT
         ex = make_executor(executor)
         for node in nodes:
             ex.add_node(node)
         if spin is not None:
             spin(nodes, ex, ok)
+        elif owners:
+            getattr(owners[0], LOOP_METHOD)(ex, ok)
         else:
-            while ok() and not any(getattr(n, 'exit_requested', False) for n in nodes):
+            while ok():
                 ex.spin_once(timeout_sec=spin_timeout_s)
         if request.is_set() and nodes:
             nodes[0].get_logger().info(f'{request.reason}: shutting down')

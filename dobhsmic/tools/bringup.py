@@ -21,6 +21,12 @@ subscription in each would add two deliveries and two callbacks to every 1 ms cy
 them on the critical path (the observer handles ``/clock`` before the joint state). Their
 outputs do not depend on it; ``overrides`` can still set ``use_sim_time`` per node.
 
+Composed (``composed`` / ``--composed``): the three nodes in one ``dobhsmic_container``
+process on one executor (:mod:`dobhsmic.nodes.container`), each with its parameter files,
+overrides and remaps (``-r NODE:FROM:=TO``); its log lines are attributed to the node that
+logged them (``lines``, the ``[node]`` prefix). ``returncodes`` and :meth:`BringUp.poll` are
+per process: the node names when separate, :data:`COMPOSED` when composed.
+
 CPU affinity (``cpus`` / ``--cpus``): the lockstep ring is a serial chain (bridge -> observer
 -> controller -> bridge), so confining the three processes to one core costs no parallelism;
 on a shared machine it keeps the Python interpreters' caches warm and their wake-ups cheap
@@ -49,6 +55,7 @@ from collections.abc import Callable, Mapping, Sequence
 import os
 from pathlib import Path
 import random
+import re
 import shutil
 import signal
 import subprocess
@@ -63,6 +70,7 @@ import yaml
 from dobhsmic import stop
 from dobhsmic.core.errors import ConfigError
 from dobhsmic.core.paths import share_dir
+from dobhsmic.nodes.realtime import parse_cpus
 from dobhsmic.tools import SignalStop
 
 PACKAGE = 'dobhsmic'
@@ -74,9 +82,24 @@ NODES: dict[str, tuple[str, str, str]] = {
     'hsmic_controller': ('hsmic_controller', 'dobhsmic.nodes.entry:hsmic_controller',
                          'controller.yaml'),
 }
+COMPONENTS: dict[str, str] = {
+    # node name: its class for the composed process (dobhsmic.nodes.container)
+    'servo_bridge': 'sim_bridge.component:ServoBridgeNode',
+    'disturbance_observer': 'dobhsmic.nodes.disturbance_observer_node:DisturbanceObserverNode',
+    'hsmic_controller': 'dobhsmic.nodes.hsmic_controller_node:HsmicControllerNode',
+}
+CONTAINER = ('dobhsmic_container', 'dobhsmic.nodes.entry:container')
+"""Executable and entry point of the composed process."""
+COMPOSED = 'composed'
+"""The composed process's name (in ``processes`` and ``returncodes``)."""
+FINISHING_NODE = 'servo_bridge'
+"""The node whose clean exit ends a run (the bridge at ``duration_s``)."""
+_LOG_NAME = re.compile(r'^\[[A-Z]+\] \[[0-9.]+\] \[([^\].]+)[^\]]*\]')
 MODES = ('lockstep', 'realtime')
 MANAGED_NODES = ('disturbance_observer', 'hsmic_controller')
 """Nodes that run as lifecycle nodes with ``managed`` (in activation order)."""
+REALTIME_NODES = ('servo_bridge', 'hsmic_controller')
+"""Nodes that ``--rt-priority``/``--rt-cpus``/``--rt-lock-memory`` place (``realtime.*``)."""
 SIM_TIME_NODES = ('hsmic_controller',)
 """Nodes started with ``use_sim_time: true`` (see the module docstring)."""
 _AFFINITY_TRAMPOLINE = ('import os, sys; os.sched_setaffinity(0, {cpus}); '
@@ -129,24 +152,37 @@ def resolve_command(executable: str, module: str) -> list[str]:
     return [sys.executable, '-m', module]
 
 
-def parse_cpus(text: str | Sequence[int] | None) -> tuple[int, ...] | None:
-    """Return a CPU list (``'1'``, ``'0,1'``, ``[1]``) as sorted CPU numbers, None for none.
+def node_targeted(node: str, ros_args: Sequence[str]) -> list[str]:
+    """A node's own ROS arguments as process-wide ones that target only it.
+
+    ``-r FROM:=TO`` becomes ``-r NODE:FROM:=TO`` (rcl's node-name prefix), as do
+    ``-p NAME:=VALUE`` and ``--log-level LEVEL`` (``NODE:=LEVEL``); ``--params-file`` files
+    apply by their node sections. A node of a composed process keeps its component name
+    (no ``__node``/``__ns`` remap).
 
     Raises:
-        ConfigError: When an entry is not an integer or the CPU is not available to this
-            process.
+        ConfigError: For an argument without a per-node form.
     """
-    if text is None or text == '':
-        return None
-    items: Sequence[Any] = text.split(',') if isinstance(text, str) else text
-    try:
-        cpus = tuple(sorted({int(c) for c in items}))
-    except (TypeError, ValueError) as exc:
-        raise ConfigError(f'cpus: expected integers like 1 or 0,1, got {text!r}') from exc
-    available = sorted(os.sched_getaffinity(0))
-    if not cpus or not set(cpus) <= set(available):
-        raise ConfigError(f'cpus: expected CPUs among {available}, got {list(cpus)}')
-    return cpus
+    out: list[str] = []
+    items = list(ros_args)
+    i = 0
+    while i < len(items):
+        flag = items[i]
+        value = items[i + 1] if i + 1 < len(items) else ''
+        if flag in ('-r', '--remap', '-p', '--param') and ':=' in value:
+            if value.startswith(('__node:=', '__name:=', '__ns:=')):
+                raise ConfigError(f'{node}: expected no node rename in a composed process, '
+                                  f'got {flag} {value}')
+            out += [flag, f'{node}:{value}']
+        elif flag == '--log-level' and value:
+            out += [flag, value if ':=' in value else f'{node}:={value}']
+        elif flag == '--params-file' and value:
+            out += [flag, value]
+        else:
+            raise ConfigError(f'{node}: expected -r/-p/--log-level/--params-file ROS arguments '
+                              f'in a composed process, got {items[i:i + 2]}')
+        i += 2
+    return out
 
 
 def _yaml_value(value: Any) -> Any:
@@ -177,6 +213,8 @@ class BringUp:
         cpus: CPU numbers every node process is confined to (None: no pinning).
         managed: Start the observer and the controller as lifecycle nodes and drive them
             to active (see the module docstring).
+        composed: Run the nodes in one process on one executor (module docstring).
+        executor: The composed process's executor, ``events`` or ``single``.
     """
 
     def __init__(self, *, mode: str = 'lockstep',
@@ -188,7 +226,8 @@ class BringUp:
                  log_filter: Callable[[str, str], bool] | None = None,
                  env: Mapping[str, str] | None = None,
                  ros_args: Mapping[str, Sequence[str]] | None = None,
-                 cpus: Sequence[int] | str | None = None, managed: bool = False) -> None:
+                 cpus: Sequence[int] | str | None = None, managed: bool = False,
+                 composed: bool = False, executor: str = 'events') -> None:
         if mode not in MODES:
             raise ConfigError(f'mode: expected one of {list(MODES)}, got {mode!r}')
         unknown = sorted(set(nodes) - set(NODES))
@@ -208,9 +247,16 @@ class BringUp:
         self.lifecycle_error: str | None = None
         self._lifecycle_stop = threading.Event()
         self._lifecycle_thread: threading.Thread | None = None
+        if managed and composed:
+            raise ConfigError('managed: expected separate processes, got composed=True (a '
+                              'composed process runs its nodes unmanaged)')
+        self.composed = bool(composed)
+        self.executor = executor
         self.processes: dict[str, subprocess.Popen[str]] = {}
         self.returncodes: dict[str, int | None] = {}
         self.lines: dict[str, list[str]] = {n: [] for n in self.nodes}
+        if self.composed:
+            self.lines[COMPOSED] = []  # lines of the container no node logged
         self._threads: list[threading.Thread] = []
         self._tmp: tempfile.TemporaryDirectory[str] | None = None
         self._stopping = False
@@ -241,10 +287,34 @@ class BringUp:
         argv = (resolve_command(exe, module) + flag
                 + ['--ros-args', '-r', f'__node:={node}', '--params-file', str(params_file),
                    '--params-file', str(overrides_file)] + self.ros_args.get(node, []))
-        if self.cpus is not None:  # set the affinity, then exec the node (threads inherit it)
-            argv = [sys.executable, '-S', '-c',
-                    _AFFINITY_TRAMPOLINE.format(cpus=set(self.cpus)), *argv]
-        return argv
+        return self._with_affinity(argv)
+
+    def composed_command(self, overrides_file: Path) -> list[str]:
+        """Return the argv of the composed process (every node, ``overrides_file`` shared)."""
+        argv = (resolve_command(*CONTAINER) + [f'--executor={self.executor}']
+                + [f'{n}={COMPONENTS[n]}' for n in self.nodes])
+        argv.append('--ros-args')
+        for node in self.nodes:
+            params_file = self.params_files.get(node, self.config_dir / NODES[node][2])
+            if not params_file.is_file():
+                raise ConfigError(f'{node}: expected a parameter file, got missing '
+                                  f'{params_file}')
+            argv += ['--params-file', str(params_file)]
+        argv += ['--params-file', str(overrides_file)]
+        for node in self.nodes:
+            argv += node_targeted(node, self.ros_args.get(node, []))
+        return self._with_affinity(argv)
+
+    def _with_affinity(self, argv: list[str]) -> list[str]:
+        if self.cpus is None:
+            return argv
+        # set the affinity, then exec the node (threads inherit it)
+        return [sys.executable, '-S', '-c', _AFFINITY_TRAMPOLINE.format(cpus=set(self.cpus)),
+                *argv]
+
+    def process_of(self, node: str) -> str:
+        """The name of the process that runs ``node``."""
+        return COMPOSED if self.composed else node
 
     # ------------------------------------------------------------------ processes
 
@@ -261,18 +331,19 @@ class BringUp:
         env[stop.PARENT_PID_ENV] = str(os.getpid())
         stop.prepare_children()
         self._tmp = tempfile.TemporaryDirectory(prefix='dobhsmic_run_')
+        tmp = Path(self._tmp.name)
+        if self.composed:
+            overrides_file = tmp / f'{COMPOSED}_overrides.yaml'
+            overrides_file.write_text(yaml.safe_dump(
+                {n: {'ros__parameters': self.node_parameters(n)} for n in self.nodes},
+                sort_keys=True))
+            self._spawn(COMPOSED, self.composed_command(overrides_file), env)
+            return
         for node in self.nodes:
-            overrides_file = Path(self._tmp.name) / f'{node}_overrides.yaml'
+            overrides_file = tmp / f'{node}_overrides.yaml'
             overrides_file.write_text(yaml.safe_dump(
                 {node: {'ros__parameters': self.node_parameters(node)}}, sort_keys=True))
-            argv = self.command(node, overrides_file)
-            proc = subprocess.Popen(argv, env=env, stdout=subprocess.PIPE,
-                                    stderr=subprocess.STDOUT, text=True, bufsize=1,
-                                    start_new_session=True, preexec_fn=stop.child_preexec)
-            self.processes[node] = proc
-            thread = threading.Thread(target=self._forward, args=(node, proc), daemon=True)
-            thread.start()
-            self._threads.append(thread)
+            self._spawn(node, self.command(node, overrides_file), env)
         if self.managed:
             self._lifecycle_thread = threading.Thread(target=self._drive_lifecycle, daemon=True)
             self._lifecycle_thread.start()
@@ -291,29 +362,48 @@ class BringUp:
             self.lifecycle_error = str(exc)
             log(f'error: {exc}')
 
+    def _spawn(self, name: str, argv: list[str], env: dict[str, str]) -> None:
+        proc = subprocess.Popen(argv, env=env, stdout=subprocess.PIPE,
+                                stderr=subprocess.STDOUT, text=True, bufsize=1,
+                                start_new_session=True, preexec_fn=stop.child_preexec)
+        self.processes[name] = proc
+        thread = threading.Thread(target=self._forward, args=(name, proc), daemon=True)
+        thread.start()
+        self._threads.append(thread)
+
     def _forward(self, node: str, proc: subprocess.Popen[str]) -> None:
         assert proc.stdout is not None  # noqa: S101 - set by Popen(stdout=PIPE)
         for line in proc.stdout:
             line = line.rstrip('\n')
+            who = self.line_node(node, line)
             with self._lock:
-                self.lines[node].append(line)
+                self.lines[who].append(line)
                 if self.output is not None and (self.log_filter is None
-                                                or self.log_filter(node, line)):
-                    print(f'[{node}] {line}', file=self.output, flush=True)
+                                                or self.log_filter(who, line)):
+                    print(f'[{who}] {line}', file=self.output, flush=True)
+
+    def line_node(self, process: str, line: str) -> str:
+        """The node a line of ``process`` belongs to (composed: the logger's node)."""
+        if process != COMPOSED:
+            return process
+        match = _LOG_NAME.match(line)
+        if match is not None and match.group(1) in self.nodes:
+            return match.group(1)
+        return COMPOSED
 
     def poll(self) -> dict[str, int | None]:
-        """Return each node's exit code (None while it runs)."""
+        """Return each process's exit code (None while it runs)."""
         for node, proc in self.processes.items():
             self.returncodes[node] = proc.poll()
         return dict(self.returncodes)
 
     def crashed(self) -> list[str]:
-        """Names of nodes that exited with a non-zero code before :meth:`stop` was called."""
+        """Processes that exited with a non-zero code before :meth:`stop` was called."""
         return [n for n, rc in self.poll().items() if rc not in (None, 0) and not self._stopping]
 
     def wait(self, timeout_s: float | None = None, *, node: str | None = 'servo_bridge',
              stop_on_crash: bool = True) -> bool:
-        """Wait until ``node`` exits (all nodes when None), a node crashes, or the timeout.
+        """Wait until ``node``'s process exits (all when None), one crashes, or the timeout.
 
         Returns:
             True when the awaited node(s) exited, False on a timeout or a crash.
@@ -323,7 +413,7 @@ class BringUp:
             codes = self.poll()
             if stop_on_crash and any(rc not in (None, 0) for rc in codes.values()):
                 return False
-            if node is not None and node in codes and codes[node] is not None:
+            if node is not None and codes.get(self.process_of(node)) is not None:
                 return True
             if node is None and all(rc is not None for rc in codes.values()):
                 return True
@@ -395,7 +485,7 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point of ``dobhsmic run``."""
     parser = argparse.ArgumentParser(
         prog='dobhsmic run', description='Start servo_bridge, disturbance_observer and '
-        'hsmic_controller as separate processes (Ctrl-C stops all).')
+        'hsmic_controller as separate processes, or composed in one (Ctrl-C stops all).')
     parser.add_argument('--config', help='directory with servo_bridge.yaml, observer.yaml and '
                         'controller.yaml (default: the package config/)')
     parser.add_argument('--scenario', help='scenario name or file for the servo bridge')
@@ -409,6 +499,15 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--managed', action='store_true',
                         help='observer and controller as lifecycle nodes, configured and '
                         'activated by this command')
+    parser.add_argument('--composed', action='store_true',
+                        help='run the three nodes in one process on one executor')
+    parser.add_argument('--rt-priority', type=int, default=None, metavar='N',
+                        help='SCHED_FIFO priority 1-99 of the bridge and the controller '
+                        '(where not permitted: a warning, normal scheduling)')
+    parser.add_argument('--rt-cpus', default=None, metavar='LIST',
+                        help='CPU affinity of the bridge and the controller, e.g. 1')
+    parser.add_argument('--rt-lock-memory', action='store_true',
+                        help='mlockall in the bridge and the controller')
     args = parser.parse_args(sys.argv[1:] if argv is None else argv)
     try:
         overrides = _parse_set(args.params)
@@ -416,8 +515,10 @@ def main(argv: list[str] | None = None) -> int:
             overrides.setdefault('servo_bridge', {})['scenario'] = args.scenario
         if args.duration is not None:
             overrides.setdefault('servo_bridge', {})['duration_s'] = args.duration
+        for node in REALTIME_NODES:
+            overrides.setdefault(node, {}).update(realtime_overrides(args))
         up = BringUp(mode=args.mode, overrides=overrides, config_dir=args.config,
-                     cpus=args.cpus, managed=args.managed)
+                     cpus=args.cpus, managed=args.managed, composed=args.composed)
     except ConfigError as exc:
         print(f'dobhsmic run: error: {exc}', file=sys.stderr)
         return 2
@@ -437,6 +538,18 @@ def main(argv: list[str] | None = None) -> int:
     for line in failed:
         print(f'dobhsmic run: {line}', file=sys.stderr, flush=True)
     return 1 if failed else 0
+
+
+def realtime_overrides(args: argparse.Namespace) -> dict[str, Any]:
+    """The ``realtime.*`` parameters the ``--rt-*`` options ask for (none when not given)."""
+    out: dict[str, Any] = {}
+    if args.rt_priority is not None:
+        out['realtime.priority'] = int(args.rt_priority)
+    if args.rt_cpus is not None:
+        out['realtime.cpus'] = str(args.rt_cpus)
+    if args.rt_lock_memory:
+        out['realtime.lock_memory'] = True
+    return out
 
 
 def describe_exit(code: int | None) -> str:
@@ -460,12 +573,13 @@ def run_failures(ended: Mapping[str, int | None],
         codes: Exit codes after :meth:`BringUp.stop`.
 
     Returns:
-        ``node 'X' died: ...`` for a node that ended on its own other than the bridge
-        finishing cleanly, ``node 'X' ... while stopping`` for one that did not stop with 0.
+        ``node 'X' died: ...`` for a node (or the composed process) that ended on its own
+        other than the bridge finishing cleanly, ``node 'X' ... while stopping`` for one that
+        did not stop with 0.
     """
     lines = []
     for node, rc in ended.items():
-        if not (node == 'servo_bridge' and rc == 0):
+        if not (node in (FINISHING_NODE, COMPOSED) and rc == 0):
             lines.append(f'node {node!r} died: it {describe_exit(rc)}')
     for node, rc in codes.items():
         if node not in ended and rc != 0:
