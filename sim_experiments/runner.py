@@ -180,12 +180,27 @@ def _record_controller(rec: dict[str, NDArray[Any]], k: int, output: Any,
     rec['flags'][k] = len(output.flags)
 
 
+MODEL_FIELDS = ('model_file', 'tool_frame', 'joint_names', 'arm', 'robot_description')
+"""The settings fields :func:`dobhsmic.core.builder.build_dynamics` builds the model from."""
+
+
+def same_model(obs_settings: Any, ctrl_settings: Any) -> bool:
+    """True when the observer and the controller settings build the same model."""
+    return all(getattr(obs_settings, f) == getattr(ctrl_settings, f) for f in MODEL_FIELDS)
+
+
 def _run_cycles(scenario: Scenario, settings: ControllerSettings, sim: Any, observer: Any,
                 pipeline: Any, n: int, bar: Progress, sensor_frame: str,
                 ) -> dict[str, NDArray[Any]]:
-    """The closed loop, cycle by cycle (module docstring); every signal recorded."""
+    """The closed loop, cycle by cycle (module docstring); every signal recorded.
+
+    When the observer and the controller run on the same model (the usual case), one
+    Pinocchio pass per cycle serves both and the F/T sensor frame
+    (:meth:`RobotDynamics.terms_and_poses`; the results are those of separate passes).
+    """
     adapter = settings.ft_sensor
     fk = observer.dynamics
+    shared = fk is pipeline.dynamics
     rec = _allocate_series(n, fk.n)
     frames = (None, sensor_frame)
     use_sensor = settings.ft_adapter() is not None
@@ -194,10 +209,17 @@ def _run_cycles(scenario: Scenario, settings: ControllerSettings, sim: Any, obse
     for k in range(n):
         t = k * CONTROL_DT_S
         q, dq, tau = signals.q_rad, signals.dq_rad_s, signals.tau_nm
-        est = observer.update(q, dq, tau)
-        tool_pose, sensor_pose = fk.frame_poses(q, frames)
+        if shared:
+            q_ok, dq_ok, tau_ok = observer.check_inputs(q, dq, tau)
+            terms, (tool_pose, sensor_pose) = fk.terms_and_poses(q_ok, dq_ok, frames)
+            est = observer.update_from_terms(terms, tau_ok)
+        else:
+            terms = None
+            est = observer.update(q, dq, tau)
+            tool_pose, sensor_pose = fk.frame_poses(q, frames)
         sensor_tool0 = adapter.to_tool0(signals.ft_wrench_sensor, sensor_pose[:3, :3])
-        output = pipeline.step(t, q, dq, sensor_tool0 if use_sensor else est.wrench_tool0)
+        output = pipeline.step(t, q, dq, sensor_tool0 if use_sensor else est.wrench_tool0,
+                               terms=terms)
         rec['t_s'][k] = t
         rec['q'][k] = q
         rec['dq'][k] = dq
@@ -339,8 +361,9 @@ def run_experiment(scenario: Scenario, out_dir: str | Path | None, progress: boo
     sim, q0 = _start_simulator(scenario, profile, lift_m, noise_seed)
     obs_settings = observer_settings(scenario, profile)
     ctrl_settings = controller_settings(scenario)
-    obs_dyn = build_dynamics(obs_settings)
     ctrl_dyn = build_dynamics(ctrl_settings)
+    obs_dyn = ctrl_dyn if same_model(obs_settings, ctrl_settings) else build_dynamics(
+        obs_settings)
     trajectory, planned = _reference_trajectory(scenario, ctrl_settings,
                                                 ctrl_dyn.frame_pose(q0), out, progress,
                                                 planned, trajectory, lift_m)

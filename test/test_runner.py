@@ -182,3 +182,27 @@ def test_free_space_calibration_improves_the_observer(exp1_run: RunResult,
     assert after['fz']['rmse'] < before['fz']['rmse']
     assert np.abs(exp1_calibrated.series['tau_compensation']).max() > 0.1
     assert np.abs(exp1_run.series['tau_compensation']).max() == 0.0
+
+
+def test_one_shared_pinocchio_pass_gives_the_results_of_separate_passes(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """One pass per cycle for observer, controller and sensor frame = separate passes.
+
+    The runner's default when both use one model; every series to 1e-12.
+    """
+    from sim_experiments import runner
+
+    scn = load_scenario('exp3', ('profile=ideal', 'motion.length_m=0.005',
+                                 'timing.engage_delay_s=0.2', 'timing.ramp_s=0.3',
+                                 'timing.window_start_s=0.4', 'controller.desired_force_n=-40'))
+    obs = observer_settings(scn, runner.scenario_profile(scn))
+    ctrl = runner.controller_settings(scn)
+    assert runner.same_model(obs, ctrl)
+    shared = run_experiment(scn, None, progress=False)
+    monkeypatch.setattr(runner, 'same_model', lambda a, b: False)
+    separate = run_experiment(scn, None, progress=False)
+    assert shared.series.keys() == separate.series.keys()
+    for key, values in separate.series.items():
+        np.testing.assert_allclose(shared.series[key], values, rtol=0.0, atol=1e-12,
+                                   err_msg=key)
+    assert shared.series['observer_wrench'][-1, 2] < -20.0  # the tool presses

@@ -314,6 +314,28 @@ class RobotDynamics:
         grav = pin.computeGeneralizedGravity(model, data, q)
         return JointTerms(q_arr, dq_arr, mass, coriolis, grav, jac, jac_dot, pose)
 
+    def terms_and_poses(self, q: Array, dq: Array, frames: Sequence[str | None],
+                        ) -> tuple[JointTerms, list[Array]]:
+        """:meth:`terms` (with kinematics) and the poses of ``frames`` from the same pass.
+
+        For a caller that needs both at one state (the in-process runner: observer,
+        controller and the F/T sensor frame of one sample); the poses equal
+        :meth:`frame_poses` without a second kinematic pass.
+
+        Args:
+            q: Joint positions (n,), rad, float64 (validated by the caller).
+            dq: Joint velocities (n,), rad/s, float64 (validated by the caller).
+            frames: Frame names (None: the tool frame).
+
+        Returns:
+            The terms and one ``base_T_frame`` (4, 4) per frame.
+        """
+        terms = self.terms(q, dq, validate=False)
+        # crba/computeCoriolisMatrix ran the forward pass at q: the placements are current.
+        poses = [np.asarray(pin.updateFramePlacement(self._model, self._data,
+                                                     self._fid(f)).homogeneous) for f in frames]
+        return terms, poses
+
     # ------------------------------------------------------------------ Cartesian
     def invert_jacobian(self, jacobian: Array,
                         damping: float = DEFAULT_JACOBIAN_DAMPING) -> JacobianInverse:

@@ -390,6 +390,17 @@ class MomentumObserver:
             comp = self._zero
         return comp, beta, quasi
 
+    def check_inputs(self, q: ArrayLike, dq: ArrayLike,
+                     tau: ArrayLike) -> tuple[Array, Array, Array]:
+        """The inputs of :meth:`update` validated, as float64 arrays.
+
+        For :meth:`update_from_terms` on a pass shared with the controller.
+
+        Raises:
+            InputError: On a wrong shape or a non-finite value.
+        """
+        return self._check_inputs(q, dq, tau)
+
     def _check_inputs(self, q: ArrayLike, dq: ArrayLike,
                       tau: ArrayLike) -> tuple[Array, Array, Array]:
         """Validate the three inputs with one finiteness test in the common case."""

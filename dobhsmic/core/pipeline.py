@@ -67,7 +67,7 @@ from dobhsmic.core.ik import IKSolver, IKStatus
 from dobhsmic.core.reference_clock import ClockSample, ReferenceClock, ResumeKind, scale_reference
 from dobhsmic.core.supervision import SupervisionConfig
 from dobhsmic.core.supervisor import Mode, Report, Supervisor
-from dobhsmic.core.terms import CartesianDynamics
+from dobhsmic.core.terms import CartesianDynamics, JointTerms
 from dobhsmic.core.trajectory import CartesianReference, Trajectory
 
 Array = NDArray[np.float64]
@@ -267,7 +267,7 @@ class ForceControlPipeline:
 
     def step(self, t_s: float, q: ArrayLike, dq: ArrayLike, wrench_tool0: ArrayLike, *,
              hold_reason: str = '', hold_detail: str = '',
-             dt_s: float | None = None) -> PipelineOutput:
+             dt_s: float | None = None, terms: JointTerms | None = None) -> PipelineOutput:
         """One control cycle (module docstring).
 
         Args:
@@ -278,6 +278,8 @@ class ForceControlPipeline:
             hold_reason: The caller's reason to hold this cycle (``''``: none).
             hold_detail: Its figures, for the report.
             dt_s: Stamp interval to the previous cycle (None: ``config.dt_s``), s.
+            terms: ``dynamics.terms(q, dq)`` (with kinematics) when the caller has them from
+                a pass of this pipeline's model at this ``q``, ``dq`` (None: computed here).
 
         Returns:
             The joint command and diagnostics.
@@ -320,7 +322,8 @@ class ForceControlPipeline:
                 dt >= self.supervision.reengage_after_s:
             self.clock.hold(t - dt)  # the drive held the last command over the stamp gap
         self._last_t = t
-        dyn = self.dynamics.cartesian(q_arr, dq_arr, validate=False)
+        dyn = (self.dynamics.cartesian(q_arr, dq_arr, validate=False) if terms is None
+               else self.dynamics.cartesian_from_terms(terms))
         if self.backoff:
             return self._backoff_cycle(t, dt, dyn)
         if self.clock.plain and not self._reengage_reason:  # no hold yet: tau = theta = t
