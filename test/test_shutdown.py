@@ -1,5 +1,7 @@
 """Clean shutdown at any moment: SIGINT/SIGTERM to each node and to ``dobhsmic run``.
 
+``dobhsmic run --managed`` (lifecycle nodes driven to active by the bring-up) too.
+
 Each trial sends a signal at a random moment of the run (start-up imports, discovery, the
 1 kHz loop; sometimes a second signal while the first shutdown runs, as ``ros2 launch`` and
 a double Ctrl-C do) and scans the target's output: exit code 0, no traceback, no FATAL line,
@@ -35,6 +37,8 @@ pytestmark = pytest.mark.ros
 
 REPEATS = 2
 """Trials per target and signal in the test command."""
+MANAGED_REPEATS = 1
+"""Trials per signal of ``dobhsmic run --managed`` in the test command."""
 LATEST_SIGNAL_S = 8.0
 """Signals fall uniformly in [0, this] s after the start (start-up takes 2-5 s here)."""
 EXIT_TIMEOUT_S = 10.0
@@ -144,11 +148,15 @@ def _start_run(*args: str) -> subprocess.Popen[str]:
                             start_new_session=True, cwd=ROOT)
 
 
-def run_trial(seed: int, sig: signal.Signals) -> Outcome:
-    """``dobhsmic run`` (lockstep, no end) signalled at a random moment; no node left."""
+def run_trial(seed: int, sig: signal.Signals, *, managed: bool = False) -> Outcome:
+    """``dobhsmic run`` (lockstep, no end) signalled at a random moment; no node left.
+
+    ``managed``: lifecycle nodes, the signal may come before, during or after their
+    configure/activate transitions.
+    """
     rng = random.Random(seed)
     at_s = rng.uniform(0.0, LATEST_SIGNAL_S)
-    proc = _start_run('--duration', '0')
+    proc = _start_run('--duration', '0', *(['--managed'] if managed else []))
     time.sleep(at_s)
     t_sig = time.monotonic()
     proc.send_signal(sig)
@@ -162,7 +170,8 @@ def run_trial(seed: int, sig: signal.Signals) -> Outcome:
         os.kill(pid, signal.SIGKILL)
     if left:
         bad.append(f'{len(left)} node processes left running')
-    return Outcome('dobhsmic run', sig.name, seed, at_s, code, exit_s, bad)
+    target = 'dobhsmic run --managed' if managed else 'dobhsmic run'
+    return Outcome(target, sig.name, seed, at_s, code, exit_s, bad)
 
 
 def _summary(outcomes: list[Outcome]) -> str:
@@ -174,19 +183,21 @@ def _summary(outcomes: list[Outcome]) -> str:
     return '\n'.join(f'{t:22s} {s:8s} clean {c[0]}/{c[1]}' for (t, s), c in sorted(counts.items()))
 
 
-def _run_all(repeats: int) -> list[Outcome]:
+def _run_all(repeats: int, managed_repeats: int) -> list[Outcome]:
     outcomes: list[Outcome] = []
     for k, seed in enumerate(_seeds(2 * repeats, salt=1)):
         outcomes += trio_trial(seed, SIGNALS[k % 2])
     for k, seed in enumerate(_seeds(2 * repeats, salt=2)):
         outcomes.append(run_trial(seed, SIGNALS[k % 2]))
+    for k, seed in enumerate(_seeds(2 * managed_repeats, salt=3)):
+        outcomes.append(run_trial(seed, SIGNALS[k % 2], managed=True))
     return outcomes
 
 
 def test_every_node_and_dobhsmic_run_stop_cleanly_at_random_moments() -> None:
-    outcomes = _run_all(REPEATS)
+    outcomes = _run_all(REPEATS, MANAGED_REPEATS)
     targets = {(o.target, o.signal) for o in outcomes}
-    assert len(targets) == 2 * (len(NODES) + 1)  # every target got both signals
+    assert len(targets) == 2 * (len(NODES) + 2)  # every target got both signals
     dirty = [str(o) for o in outcomes if not o.clean]
     assert not dirty, '\n'.join(dirty) + '\n' + _summary(outcomes)
 
@@ -234,7 +245,7 @@ def test_stress_shutdown_at_random_moments() -> None:
     repeats = int(os.environ.get('DOBHSMIC_STRESS', '0'))
     if repeats <= 0:
         pytest.skip('stress run: set DOBHSMIC_STRESS=N (trials per target and signal)')
-    outcomes = _run_all(repeats)
+    outcomes = _run_all(repeats, repeats)
     print('\n' + _summary(outcomes))
     dirty = [str(o) for o in outcomes if not o.clean]
     assert not dirty, '\n'.join(dirty)

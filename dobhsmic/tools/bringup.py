@@ -361,6 +361,10 @@ class BringUp:
         except LifecycleError as exc:
             self.lifecycle_error = str(exc)
             log(f'error: {exc}')
+        except Exception as exc:  # noqa: BLE001 - reported as a failed bring-up, or moot
+            if not self._lifecycle_stop.is_set():  # (while stopping: the nodes are going)
+                self.lifecycle_error = f'the transitions failed: {exc!r}'
+                log(f'error: {self.lifecycle_error}')
 
     def _spawn(self, name: str, argv: list[str], env: dict[str, str]) -> None:
         proc = subprocess.Popen(argv, env=env, stdout=subprocess.PIPE,
