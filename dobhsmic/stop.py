@@ -216,7 +216,9 @@ def exit_with_parent(env: dict[str, str] | Any = None) -> bool:
     """Stop when the process named by :data:`PARENT_PID_ENV` dies (SIGTERM from the kernel).
 
     The variable names the parent's pid so that a parent that died before this process got
-    here is noticed (the parent pid then differs) and stops it at once.
+    here is noticed (the parent pid then differs) and stops it at once: during the start-up
+    (:func:`install` with ``immediate``) the process exits with code 0 right here, before
+    its imports (``ros2 launch`` killed by SIGTERM while its nodes start).
 
     Args:
         env: The environment to read (``os.environ`` when None).
@@ -231,6 +233,8 @@ def exit_with_parent(env: dict[str, str] | Any = None) -> bool:
         return False
     if os.getppid() != int(text):
         REQUEST.set(f'parent process {text} is gone')
+        if REQUEST.immediate:  # still starting (an entry point): nothing to stop yet
+            _exit_now()
     return True
 
 

@@ -93,6 +93,19 @@ def test_exit_with_parent_notices_a_parent_already_gone() -> None:
     assert done.stdout.split() == ['True', 'False'], done.stderr
 
 
+def test_an_entry_point_whose_parent_is_gone_exits_at_once() -> None:
+    """``ros2 launch`` killed by SIGTERM while a node starts: the node leaves with 0 at once."""
+    done = _python(f"""
+        import os
+        os.environ['{stop.PARENT_PID_ENV}'] = '1'
+        from dobhsmic import stop
+        stop.install(immediate=True)
+        print('still running')
+    """)
+    assert done.returncode == 0 and 'still running' not in done.stdout, (done.stdout,
+                                                                          done.stderr)
+
+
 def test_the_parent_death_signal_stops_the_child() -> None:
     """The parent exits; the child (its pid in the environment) gets SIGTERM and stops."""
     if not sys.platform.startswith('linux'):
