@@ -141,6 +141,29 @@ def _children_of(pid: int) -> list[int]:
     return found
 
 
+def _wait_for_handlers(pid: int, timeout_s: float = 30.0) -> None:
+    """Wait until ``pid`` catches SIGINT and SIGTERM (``SigCgt`` in ``/proc/PID/status``).
+
+    Before that the interpreter is starting (and the ROS wheels re-exec it): no code of the
+    package has run, a signal gets the default action (``KeyboardInterrupt`` traceback /
+    exit -15, nothing started yet). That window (about 0.05-0.3 s after the exec here) is
+    outside the package's reach and is reported, not tested; from the first line of the
+    entry point on, every moment is.
+    """
+    want = (1 << (signal.SIGINT - 1)) | (1 << (signal.SIGTERM - 1))
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        try:
+            status = Path(f'/proc/{pid}/status').read_text()
+        except OSError:
+            return  # already gone: the trial reports it
+        caught = int(next(ln.split()[1] for ln in status.splitlines()
+                          if ln.startswith('SigCgt:')), 16)
+        if caught & want == want:
+            return
+        time.sleep(0.002)
+
+
 def _start_run(*args: str) -> subprocess.Popen[str]:
     cmd = [sys.executable, '-c', 'import sys; from sim_experiments.entry import main; '
            'sys.argv[0] = "dobhsmic"; sys.exit(main())', 'run', *args]
@@ -157,6 +180,7 @@ def run_trial(seed: int, sig: signal.Signals, *, managed: bool = False) -> Outco
     rng = random.Random(seed)
     at_s = rng.uniform(0.0, LATEST_SIGNAL_S)
     proc = _start_run('--duration', '0', *(['--managed'] if managed else []))
+    _wait_for_handlers(proc.pid)  # then: imports, node start-up, discovery, the loop
     time.sleep(at_s)
     t_sig = time.monotonic()
     proc.send_signal(sig)
