@@ -9,6 +9,7 @@ once, however late its command comes, and the bridge starts only once discovery 
 from __future__ import annotations
 
 from collections.abc import Iterator
+import gc
 import time
 from typing import Any
 
@@ -212,3 +213,43 @@ def test_lockstep_links_deliver_a_sample_published_before_they_matched(context: 
         ex.shutdown()
         controller.destroy_node()
         observer.destroy_node()
+class _RealtimePeer:
+    """``spin_once`` that waits out its timeout and answers every new joint state."""
+
+    def __init__(self, node: Any, clock: _Clock) -> None:
+        self.node, self.clock = node, clock
+        self.answered_cycle = -1
+
+    def spin_once(self, timeout_sec: float = 0.0) -> None:
+        self.clock.now_s += timeout_sec
+        if self.node.cycle != self.answered_cycle:
+            self.answered_cycle = self.node.cycle
+            msg = Float64MultiArray()
+            msg.data = [float(v) for v in self.node.command]
+            self.node._on_command(msg)
+
+
+def _tracked_objects() -> int:
+    gc.collect()
+    return len(gc.get_objects())
+
+
+def test_realtime_loop_keeps_no_per_cycle_objects(context: Any, clock: _Clock) -> None:
+    """Steady state allocates nothing that survives: the gc-tracked heap stays flat."""
+    node = _bridge(context, mode='realtime', duration_s=2.0, profile='')
+    counts: dict[int, int] = {}
+    step = node.step_once
+
+    def counted_step() -> None:
+        if node.cycle in (500, 1999):  # after the warm-up, and at the end
+            counts[node.cycle] = _tracked_objects()
+        step()
+
+    node.step_once = counted_step  # type: ignore[method-assign]
+    try:
+        node._run_realtime(_RealtimePeer(node, clock), lambda: True)
+        assert node.cycle == 2000 and node.commands_received >= 1999
+        # 1 500 cycles: a per-cycle list, dict or message kept would add >= 1 500 objects.
+        assert counts[1999] - counts[500] < 50, counts
+    finally:
+        node.destroy_node()

@@ -9,7 +9,9 @@ composed process running several nodes on one executor):
    and no callback ever sees "context is invalid";
 3. the nodes are built; a configuration error is one FATAL line named after the node that
    refused (exit code 2); a node with ``on_process_start()`` (the managed nodes'
-   configure/activate when unmanaged) runs it;
+   configure/activate when unmanaged) runs it; then the start-up heap is frozen and the
+   collector pauses watched (:func:`dobhsmic.nodes.gc_tuning.settle_gc`, one log line; the
+   pause summary is logged on the way out);
 4. ``spin_once`` in a loop while no stop is requested, the context is valid and no node set
    ``exit_requested``; or, when one node has its own loop (a ``run_loop(executor, ok)``
    method: the servo bridge's timed loop), that loop on the shared executor (at most one
@@ -35,12 +37,16 @@ from rclpy.signals import SignalHandlerOptions
 
 from dobhsmic import stop
 from dobhsmic.core.errors import DobhsmicError
+from dobhsmic.nodes.gc_tuning import GcPauses, settle_gc
 
 START_ERRORS = (DobhsmicError, ValueError, ParameterException)
 """Exceptions that mean "this configuration cannot start" (exit code 2, one FATAL line)."""
 CONFIG_ERROR_EXIT = 2
 STOP_FLUSH_TIMEOUT_S = 1.0
 """Bound of the publisher flush when a signal stops the process (launch escalates at 5 s)."""
+
+GC_WARN_THROTTLE_S = 5.0
+"""At most one collector-pause warning per this many seconds, s."""
 
 Spin = Callable[[Sequence[Node], Any, Callable[[], bool]], None]
 LOOP_METHOD = 'run_loop'
@@ -111,6 +117,7 @@ def run_nodes(factories: Sequence[tuple[str, Callable[[], Node]]],
     context = rclpy.get_default_context()
     nodes: list[Node] = []
     ex: Any = None
+    pauses: GcPauses | None = None
 
     def ok() -> bool:
         return (context.ok() and not request.is_set()
@@ -141,6 +148,7 @@ def run_nodes(factories: Sequence[tuple[str, Callable[[], Node]]],
         ex = make_executor(executor)
         for node in nodes:
             ex.add_node(node)
+        pauses = _settle_gc(nodes)
         if spin is not None:
             spin(nodes, ex, ok)
         elif owners:
@@ -154,8 +162,23 @@ def run_nodes(factories: Sequence[tuple[str, Callable[[], Node]]],
     except (KeyboardInterrupt, ExternalShutdownException):
         return 0  # another handler or another owner of the context stopped it
     finally:
+        if pauses is not None:
+            nodes[0].get_logger().info(pauses.summary())
+            pauses.release()
         _shut_down(nodes, ex, flush_timeout_s if not request.is_set() else
                    min(flush_timeout_s, STOP_FLUSH_TIMEOUT_S))
+
+
+def _settle_gc(nodes: Sequence[Node]) -> GcPauses | None:
+    """Start-up done: :func:`dobhsmic.nodes.gc_tuning.settle_gc`, logged by the first node."""
+    if not nodes:
+        return None
+    logger = nodes[0].get_logger()
+
+    def warn(text: str) -> None:
+        logger.warning(text, throttle_duration_sec=GC_WARN_THROTTLE_S)
+
+    return settle_gc(logger.info, warn)
 
 
 def _call(node: Node, method: str) -> None:
