@@ -30,7 +30,7 @@ def restored_gc() -> Iterator[None]:
 
 
 def test_pauses_counted_per_generation_and_a_long_one_reported() -> None:
-    clock, lines = _Clock(), []
+    clock, lines = _Clock(), list[str]()
     pauses = GcPauses(lines.append, warn_s=0.005, clock=clock)
     for gen, pause_s in [(0, 0.0002), (0, 0.001), (2, 0.030)]:
         pauses('start', {'generation': gen})
