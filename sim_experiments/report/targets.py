@@ -105,8 +105,9 @@ def _exp4_row_targets(tgt: list[str], results: Results, rows: Rows, gs: str) -> 
                      r['metrics']['uncompensated']) for r in exp4]
     imp = [r['metrics']['impedance'] for r in exp4]
     it = exp4[0]['iterations']
-    if it == 0:
-        _exp4_uncompensated_targets(tgt, gs, unc, imp)
+    if it == 0:  # a row that is its own uncompensated run (e.g. the identified model)
+        _exp4_uncompensated_targets(tgt, gs, [r['metrics']['uncompensated'] for r in exp4],
+                                    imp)
         return
     rm = stat(pair_values(comp, 'sensor_filtered_vs_desired', 'rmse_n'))[1]
     mx = stat(pair_values(comp, 'sensor_filtered_vs_desired', 'max_dev_n'))[1]
