@@ -36,6 +36,7 @@ from typing import Any, TextIO
 
 import numpy as np
 
+from dobhsmic.nodes.gc_tuning import FROZEN_LOG
 from dobhsmic.tools.bringup import BringUp
 
 FAULT_BRIDGE_MODULE = 'sim_experiments.fault_bridge'
@@ -435,8 +436,11 @@ class FaultSession:
         proc.wait(10.0)
         n_lines = len(self.up.lines[fault.target])
         self.up.restart(fault.target)
-        deadline = time.monotonic() + 60.0  # up again: its start-up line was logged
-        while len(self.up.lines[fault.target]) == n_lines and time.monotonic() < deadline:
+        # Up again once its nodes are built and spinning (the line run_nodes logs then), not
+        # at its first line: model loading under load would count as recovery time.
+        deadline = time.monotonic() + 60.0
+        while (not any(FROZEN_LOG in line for line in self.up.lines[fault.target][n_lines:])
+               and time.monotonic() < deadline):
             time.sleep(0.01)
         return start
 

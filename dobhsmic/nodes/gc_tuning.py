@@ -24,6 +24,9 @@ import gc
 import time
 from typing import Any
 
+FROZEN_LOG = 'start-up objects frozen'
+"""Part of the one line logged once the process's nodes are built and about to spin."""
+
 GC_THRESHOLDS = (10_000, 10, 10)
 """``gc.set_threshold`` after start-up: generation 0 at 10 000 (CPython: 700), then 10, 10."""
 GC_PAUSE_WARN_S = 0.005
@@ -100,6 +103,6 @@ def settle_gc(log: Callable[[str], None], warn: Callable[[str], None] | None = N
     gc.freeze()
     gc.set_threshold(*thresholds)
     gc.callbacks.append(pauses)
-    log(f'gc: {gc.get_freeze_count()} start-up objects frozen (the full collection before '
+    log(f'gc: {gc.get_freeze_count()} {FROZEN_LOG} (the full collection before '
         f'took {full_s * 1e3:.1f} ms; later ones skip them), thresholds {thresholds}')
     return pauses
