@@ -29,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from dobhsmic.core.errors import DobhsmicError
+from dobhsmic.tools.node_main import run_on_node
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -131,24 +131,13 @@ def calibrate(args: argparse.Namespace, node: Any) -> dict[str, Any]:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point: parse, run, exit 0 (done), 2 (refused or stopped by a check)."""
-    import rclpy
-    from rclpy.node import Node
-
     args = build_parser().parse_args(argv)
-    rclpy.init()
-    node = Node('dobhsmic_calibrate')
-    try:
+
+    def job(node: Any) -> int:
         calibrate(args, node)
         return 0
-    except DobhsmicError as exc:
-        node.get_logger().error(f'calibration not done: {exc}')
-        return 2
-    except KeyboardInterrupt:
-        return 130
-    finally:
-        node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
+
+    return run_on_node('dobhsmic_calibrate', job, 'calibration not done')
 
 
 if __name__ == '__main__':

@@ -44,7 +44,8 @@ from typing import Any
 import numpy as np
 import yaml
 
-from dobhsmic.core.errors import ConfigError, DobhsmicError, require
+from dobhsmic.core.errors import ConfigError, require
+from dobhsmic.tools.node_main import run_on_node
 
 START_TOLERANCE_M = 0.005
 """Largest distance of the tool from the path's first pose at the start, m."""
@@ -240,25 +241,14 @@ def parse_settings(args: argparse.Namespace) -> Any:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point: parse, run, exit 0 (done), 2 (refused or stopped by a check)."""
-    import rclpy
-    from rclpy.node import Node
-
     args = build_parser().parse_args(argv)
-    rclpy.init()
-    node = Node('dobhsmic_compensate')
-    try:
+
+    def job(node: Any) -> int:
         info = compensate(args, node)
         node.get_logger().info(f'compensation done: table {info["table"]}')
         return 0
-    except DobhsmicError as exc:
-        node.get_logger().error(f'compensation not done: {exc}')
-        return 2
-    except KeyboardInterrupt:
-        return 130
-    finally:
-        node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
+
+    return run_on_node('dobhsmic_compensate', job, 'compensation not done')
 
 
 if __name__ == '__main__':

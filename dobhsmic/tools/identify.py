@@ -35,7 +35,7 @@ from typing import Any
 
 import numpy as np
 
-from dobhsmic.core.errors import DobhsmicError
+from dobhsmic.tools.node_main import run_on_node
 
 DEFAULT_CLEARANCE_M = 0.13
 """How far below its start height the tool may go by default, m."""
@@ -196,24 +196,13 @@ def summary(model: Any) -> str:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point: parse, run, exit 0 (done), 2 (refused or stopped by a check)."""
-    import rclpy
-    from rclpy.node import Node
-
     args = build_parser().parse_args(argv)
-    rclpy.init()
-    node = Node('dobhsmic_identify')
-    try:
+
+    def job(node: Any) -> int:
         print(identify_over_ros(args, node)['summary'], flush=True)
         return 0
-    except DobhsmicError as exc:
-        node.get_logger().error(f'identification not done: {exc}')
-        return 2
-    except KeyboardInterrupt:
-        return 130
-    finally:
-        node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
+
+    return run_on_node('dobhsmic_identify', job, 'identification not done')
 
 
 if __name__ == '__main__':

@@ -31,8 +31,8 @@ from typing import Any
 
 import numpy as np
 
-from dobhsmic.core.errors import DobhsmicError
 from dobhsmic.core.path_file import DEFAULT_BLEND_S, load_path_file, timed_samples
+from dobhsmic.tools.node_main import run_on_node
 
 VERDICT_PREFIXES = ('path queued', 'path accepted', 'path rejected')
 
@@ -145,25 +145,9 @@ def send(args: argparse.Namespace, node: Any) -> int:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point (module docstring)."""
-    import rclpy
-    from rclpy.node import Node
-    from rclpy.parameter import Parameter
-
     args = build_parser().parse_args(argv)
-    rclpy.init()
-    node = Node('dobhsmic_send_path', parameter_overrides=[
-        Parameter('use_sim_time', value=bool(args.use_sim_time))])
-    try:
-        return send(args, node)
-    except DobhsmicError as exc:
-        print(f'path not sent: {exc}', file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        return 130
-    finally:
-        node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
+    return run_on_node('dobhsmic_send_path', lambda node: send(args, node), 'path not sent',
+                       use_sim_time=bool(args.use_sim_time), to_stderr=True)
 
 
 if __name__ == '__main__':
