@@ -27,6 +27,8 @@ OVERRIDES = ['profile=ideal', 'motion.length_m=0.005', 'timing.engage_delay_s=0.
 BAD = re.compile(r'Traceback|FATAL|KeyboardInterrupt|terminate called|Segmentation fault|'
                  r'context is invalid|Failed to publish|RCLError|Exception ignored')
 EXIT_TIMEOUT_S = 10.0
+LINE_TIMEOUT_S = 120.0
+"""Bound on the wait for the line a stop trial signals after (start-up under load)."""
 
 
 def test_components_parse_and_malformed_ones_are_named() -> None:
@@ -138,17 +140,29 @@ def test_the_composed_closed_loop_in_lockstep_is_the_in_process_run(
     assert np.abs(inproc['command'][-1] - inproc['command'][0]).max() > 1e-4
 
 
+def _seen(up: BringUp, text: str) -> bool:
+    return any(text in ln for lines in list(up.lines.values()) for ln in list(lines))
+
+
 def _stop_trial(sig: signal.Signals, after_line: str | None, delay_s: float) -> tuple[
         int | None, float, list[str]]:
-    """Start the composed nodes (real time, no end); signal them; exit code, time, bad lines."""
+    """Start the composed nodes (real time, no end); signal them; exit code, time, bad lines.
+
+    ``after_line``: the signal goes ``delay_s`` after the first output line containing it
+    (the trial fails if none does within :data:`LINE_TIMEOUT_S`: it would not be the moment
+    the case names).
+    """
     up = BringUp(mode='realtime', output=None, composed=True,
                  overrides={'servo_bridge': {'duration_s': 0.0}})
     up.start()
     try:
-        deadline = time.monotonic() + 120.0
-        while after_line is not None and time.monotonic() < deadline and not any(
-                after_line in ln for lines in list(up.lines.values()) for ln in lines):
+        deadline = time.monotonic() + LINE_TIMEOUT_S
+        while after_line is not None and time.monotonic() < deadline and not _seen(
+                up, after_line):
             time.sleep(0.05)
+        assert after_line is None or _seen(up, after_line), (
+            f'expected a line with {after_line!r} within {LINE_TIMEOUT_S} s, got '
+            f'{[ln for lines in up.lines.values() for ln in lines][-20:]}')
         time.sleep(delay_s)
         proc = up.processes[COMPOSED]
         t_sig = time.monotonic()
@@ -167,7 +181,7 @@ def _stop_trial(sig: signal.Signals, after_line: str | None, delay_s: float) -> 
 @pytest.mark.ros
 @pytest.mark.parametrize(('sig', 'after_line', 'delay_s'), [
     (signal.SIGINT, None, 0.5),                     # during the imports
-    (signal.SIGTERM, 'start -> waiting', 0.5),      # in the 1 kHz loop
+    (signal.SIGTERM, '-> waiting', 0.5),            # in the 1 kHz loop (controller up)
     (signal.SIGINT, 'realtime mode', 0.0),          # the bridge waits for its peers
 ])
 def test_the_composed_process_stops_cleanly(sig: signal.Signals, after_line: str | None,
