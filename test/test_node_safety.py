@@ -86,7 +86,7 @@ def test_bad_joint_states_from_a_publisher_are_dropped(context: Any, controller:
         for k in range(3):  # valid inputs first: three commands
             pub_w.publish(wrench(now + k * 10**6))
             stamp = now + k * 10**6
-            spin_until(ex, lambda s=stamp: controller.wrench_stamp_ns == s, 2.0)
+            spin_until(ex, lambda s=stamp: controller.wrench_input.stamp_ns == s, 2.0)
             pub_js.publish(joint_state(now + k * 10**6))
         assert spin_until(ex, lambda: len(commands) >= 3)
         good = list(commands)
@@ -139,8 +139,8 @@ def test_nonfinite_wrench_is_dropped(controller: Any) -> None:
     controller._on_joint_state(joint_state(now))
     bad = wrench(now + 10**6, float('nan'))
     controller._on_wrench(bad)
-    assert controller.wrench_rejected == 1
-    assert controller.wrench_stamp_ns == now  # the NaN sample did not replace the last one
+    assert controller.wrench_input.rejected == 1
+    assert controller.wrench_input.stamp_ns == now  # the NaN sample did not replace the last one
     assert all(np.all(np.isfinite(c)) for c in sent)
 
 
@@ -151,7 +151,7 @@ class VirtualClock:
         self.ns = start_ns
         node.get_clock = lambda: self
         node.filter._clock = lambda: self.ns * 1e-9
-        node.arrival_clock = lambda: self.ns * 1e-9
+        node.wrench_input._clock = lambda: self.ns * 1e-9
 
     def now(self) -> Any:
         return self

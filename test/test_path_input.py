@@ -34,7 +34,7 @@ class Rig:
         self.ns = START_NS
         node.get_clock = lambda: self
         node.filter._clock = lambda: self.ns * 1e-9
-        node.arrival_clock = lambda: self.ns * 1e-9
+        node.wrench_input._clock = lambda: self.ns * 1e-9
         self.sent: list[np.ndarray] = []
         self.states: list[str] = []
         node.pub_cmd.publish = lambda m: self.sent.append(np.array(m.data))

@@ -205,10 +205,11 @@ def test_lockstep_links_deliver_a_sample_published_before_they_matched(context: 
     ex.add_node(controller)
     try:
         deadline = time.monotonic() + 20.0
-        while controller.wrench_stamp_ns is None and time.monotonic() < deadline:
+        while controller.wrench_input.stamp_ns is None and time.monotonic() < deadline:
             ex.spin_once(timeout_sec=0.05)
-        assert controller.wrench_stamp_ns == 0
-        assert controller.wrench is not None and controller.wrench[2] == -30.0
+        assert controller.wrench_input.stamp_ns == 0
+        latest = controller.wrench_input.wrench
+        assert latest is not None and latest[2] == -30.0
     finally:
         ex.shutdown()
         controller.destroy_node()

@@ -187,16 +187,11 @@ class DisturbanceObserverNode(Node):
 
     def _description(self, settings: ObserverSettings) -> tuple[str, str]:
         """URDF text from the parameter or the latched topic (``''`` if neither), source."""
-        if settings.robot_description:
-            return settings.robot_description, 'parameter robot_description'
-        timeout = float(self.params.values.get('robot_description_timeout_s', 0.0))
-        if timeout > 0.0:
-            from dobhsmic.nodes.robot_description import TOPIC, wait_for_topic_description
-            text = wait_for_topic_description(self, timeout)
-            if text:
-                return text, f'topic {TOPIC}'
-            self.get_logger().warning(f'no {TOPIC} within {timeout:g} s: using the model file')
-        return '', settings.arm or settings.model_file
+        from dobhsmic.nodes.robot_description import parameter_or_topic_description
+        timeout_s = float(self.params.values.get('robot_description_timeout_s', 0.0))
+        text, source = parameter_or_topic_description(self, settings.robot_description,
+                                                      timeout_s)
+        return text, source or settings.arm or settings.model_file
 
     def _make_observer(self, cfg: ObserverNodeConfig) -> MomentumObserver:
         """A fresh observer (its compensation table read anew: no search state carried)."""

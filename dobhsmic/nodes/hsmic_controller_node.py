@@ -11,17 +11,12 @@ Subscriptions:
     ``/ft_sensor/wrench`` (``wrench_source: sensor``: raw ``ft_sensor`` reading, converted
     to tool0 by :class:`dobhsmic.core.ft_sensor.FtSensorAdapter`, eq. 12).
 
-Publications:
-    ``/forward_position_controller/commands`` (std_msgs/Float64MultiArray, 6 positions in
-    ``joint_names`` order, layout dim ``joints``);
-    ``~/state`` (std_msgs/Float64MultiArray, 17 values, labels in ``layout.dim[0].label``):
-    ``[force_error_n, s_0..s_5, z_0..z_5, phase, reason, tau_s, t_s]``, phase codes
-    :data:`dobhsmic.core.supervisor.PHASE_CODES` (``none -1, waiting 0, ramp 1, active 2,
-    backoff 3, hold 4, disabled 5, ik_failed 6``), reason codes
-    :data:`dobhsmic.core.supervisor.REASON_CODES` (why it holds, or what it re-engaged
-    from), ``tau_s`` the reference time (it stops while holding), ``t_s`` the time of the
-    joint state the cycle processed (since ``motion_start_s``; the message has no header).
-    ``force_error_n`` = desired minus estimated tool0 fz.
+Publications (layouts: :mod:`dobhsmic.nodes.controller_messages`):
+    ``/forward_position_controller/commands`` (std_msgs/Float64MultiArray, the joint
+    positions in ``joint_names`` order, rad);
+    ``~/state`` (std_msgs/Float64MultiArray, 17 values, labels in ``layout.dim[0].label``:
+    force error, sliding variable, compensator state, phase and reason codes, reference time,
+    joint-state time);
     ``/diagnostics`` (diagnostic_msgs/DiagnosticArray, 1 Hz): mode, input rates and ages,
     dropped and missed samples, holds, re-engages, latch state.
 
@@ -41,9 +36,10 @@ In both, when the joint state or the wrench is older than ``max_input_age_s`` in
 clock (sim time under ``use_sim_time``), the last command is held (never extrapolated).
 Holds, resumes, the estimate checks and the command bounds are the pipeline's
 (:mod:`dobhsmic.core.pipeline`, settings ``supervision.*``); the joint-state checks (stamp
-timing, effort limits) are :class:`dobhsmic.nodes.joint_state_filter.JointStateFilter`'s.
-A wrench stream interrupted for more than ``supervision.wrench_gap_s`` (a restarted or
-stalled observer) lets the loop resume only after ``supervision.wrench_settle_s``.
+timing, effort limits) are :class:`dobhsmic.nodes.joint_state_filter.JointStateFilter`'s,
+the wrench checks :class:`dobhsmic.nodes.wrench_input.WrenchInput`'s. A wrench stream
+interrupted for more than ``supervision.wrench_gap_s`` (a restarted or stalled observer)
+lets the loop resume only after ``supervision.wrench_settle_s``.
 
 The planned trajectory: a straight line from the tool0 pose at the first accepted joint state
 (nominal FK), along ``trajectory.direction`` (base frame) for ``trajectory.length_m`` at
@@ -62,9 +58,7 @@ commands only while active and holds while inactive (``~/state`` reason ``inacti
 from __future__ import annotations
 
 from dataclasses import dataclass
-import math
 import sys
-import time
 from typing import Any
 
 from geometry_msgs.msg import WrenchStamped
@@ -73,7 +67,7 @@ from numpy.typing import NDArray
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import SetBool, Trigger
 
 from dobhsmic.core.builder import (
@@ -86,22 +80,20 @@ from dobhsmic.core.config import ControllerConfig
 from dobhsmic.core.ft_sensor import FtSensorAdapter
 from dobhsmic.core.path_settings import resolve_base_frame
 from dobhsmic.core.pipeline import ForceControlPipeline, PipelineOutput
-from dobhsmic.core.sample_timing import SampleTimeline
 from dobhsmic.core.settings import defaults, parse
-from dobhsmic.core.supervisor import PHASE_CODES, REASON_CODES, STATE_LABELS, Report
+from dobhsmic.core.supervisor import Report
 from dobhsmic.nodes import realtime
 from dobhsmic.nodes.common import (
     OUTPUT_HISTORY,
-    THROTTLE_S,
     JointSample,
     JointStateFilter,
-    stamp_to_ns,
-    wrench_from_msg,
 )
 from dobhsmic.nodes.controller_diagnostics import ControllerDiagnostics
+from dobhsmic.nodes.controller_messages import command_message, state_message, state_values
 from dobhsmic.nodes.parameter_table import ParameterTable
 from dobhsmic.nodes.parameters import load_schema, settings_values
 from dobhsmic.nodes.path_input import PathInput
+from dobhsmic.nodes.wrench_input import WrenchInput
 
 Array = NDArray[np.float64]
 NODE_NAME = 'hsmic_controller'
@@ -168,9 +160,8 @@ class HsmicControllerNode(Node):
             checks=settings.inputs.check_config(settings.dt_s,
                                                 settings.supervision.reengage_after_s),
             effort_limit_nm=self.dynamics.effort_limit_nm)
-        self.arrival_clock = time.monotonic  # wall clock of the input arrivals
-        self.wrench_timeline = SampleTimeline(settings.inputs.check_config(
-            settings.dt_s, settings.supervision.wrench_gap_s))
+        self.wrench_input = WrenchInput(settings.inputs.check_config(
+            settings.dt_s, settings.supervision.wrench_gap_s), self.get_logger())
         self.pipeline: ForceControlPipeline | None = None
         self.enabled = bool(v['enabled'])
         self.exact = v['input_sync'] == 'exact'
@@ -178,11 +169,6 @@ class HsmicControllerNode(Node):
         self.last_output: PipelineOutput | None = None
         self.last_processed_ns: int | None = None
         self.pending: JointSample | None = None
-        self.wrench: Array | None = None
-        self.wrench_stamp_ns: int | None = None
-        self.wrench_rejected = 0
-        self.wrench_restarts = 0
-        self._wrench_restart_pending = False
         self.holds = 0
         self.commands_sent = 0
         topic = v['wrench_topic'] or WRENCH_TOPICS[v['wrench_source']]
@@ -199,13 +185,8 @@ class HsmicControllerNode(Node):
         self.create_subscription(WrenchStamped, topic, self._on_wrench, in_qos)
         self.create_service(SetBool, '~/enable', self._on_enable)
         self.create_service(Trigger, '~/reset', self._on_reset)
-        self._cmd = Float64MultiArray()
-        n = self.dynamics.n
-        self._cmd.layout.dim = [MultiArrayDimension(label='joints', size=n, stride=n)]
-        self._state = Float64MultiArray()
-        self._state.layout.dim = [MultiArrayDimension(label=','.join(STATE_LABELS),
-                                                      size=len(STATE_LABELS),
-                                                      stride=len(STATE_LABELS))]
+        self._cmd = command_message(self.dynamics.n)
+        self._state = state_message()
         base_frame = resolve_base_frame(settings.path.base_frame, settings.arm)
         self.paths = PathInput(self, settings.path, base_frame, spread=not self.exact,
                                motion_start_ns=int(round(v['motion_start_s'] * 1e9)))
@@ -216,18 +197,11 @@ class HsmicControllerNode(Node):
             f'({v["wrench_source"]}), input_sync {v["input_sync"]}')
         realtime.apply_and_log(realtime.request_from(v), self.get_logger())
 
-    def _description(self, settings: Any) -> str:
+    def _description(self, settings: ControllerSettings) -> str:
         """URDF text from the parameter or the latched ``/robot_description`` ('' if none)."""
-        if settings.robot_description:
-            return str(settings.robot_description)
-        timeout = float(self.params.values.get('robot_description_timeout_s', 0.0))
-        if timeout > 0.0:
-            from dobhsmic.nodes.robot_description import TOPIC, wait_for_topic_description
-            text = wait_for_topic_description(self, timeout)
-            if text:
-                return text
-            self.get_logger().warning(f'no {TOPIC} within {timeout:g} s: using the model file')
-        return ''
+        from dobhsmic.nodes.robot_description import parameter_or_topic_description
+        timeout_s = float(self.params.values.get('robot_description_timeout_s', 0.0))
+        return parameter_or_topic_description(self, settings.robot_description, timeout_s)[0]
 
     # ------------------------------------------------------------------ parameters/services
 
@@ -281,34 +255,9 @@ class HsmicControllerNode(Node):
     # ------------------------------------------------------------------ inputs
 
     def _on_wrench(self, msg: WrenchStamped) -> None:
-        w = wrench_from_msg(msg)
-        stamp = stamp_to_ns(msg.header.stamp)
-        values = w.tolist()
-        # A sum is finite iff every term is (unless it overflows: then check each).
-        if not math.isfinite(sum(values)) and not all(map(math.isfinite, values)):
-            self._reject_wrench('expected finite values, got NaN or Inf')
-            return
-        verdict = self.wrench_timeline.classify(stamp, self.arrival_clock())
-        if verdict.future:
-            self._reject_wrench(f'stamped in the future: {verdict.future_detail}')
-        if not verdict.accepted and verdict.reason not in ('duplicate', 'suspect'):
-            self._reject_wrench(verdict.detail)
-            return
-        if verdict.reason == 'suspect':
-            return  # the next wrench decides (SampleTimeline)
-        self.wrench_timeline.commit(verdict)
-        if verdict.gap or verdict.resync:  # the source was away: it restarted or stalled
-            self.wrench_restarts += 1
-            self._wrench_restart_pending = True
-        self.wrench = w  # raw sensor readings are converted in _process with that cycle's q
-        self.wrench_stamp_ns = stamp
-        if self.exact:
+        # Raw sensor readings are converted in _process with that cycle's q.
+        if self.wrench_input.accept(msg) and self.exact:
             self._try_exact()
-
-    def _reject_wrench(self, why: str) -> None:
-        self.wrench_rejected += 1
-        self.get_logger().error(f'dropped wrench: {why} ({self.wrench_rejected} so far)',
-                                throttle_duration_sec=THROTTLE_S)
 
     def _on_joint_state(self, msg: JointState) -> None:
         if not self.active and self.pipeline is None:
@@ -329,11 +278,11 @@ class HsmicControllerNode(Node):
         s = self.pending
         if s is None:
             return
-        if self.wrench_stamp_ns == s.stamp_ns:
+        stamp_ns = self.wrench_input.stamp_ns
+        if stamp_ns == s.stamp_ns:
             self.pending = None
             self._process(s)
-        elif self.wrench_stamp_ns is not None and self._age_s(self.wrench_stamp_ns,
-                                                              s.stamp_ns) > self._max_age:
+        elif stamp_ns is not None and self._age_s(stamp_ns, s.stamp_ns) > self._max_age:
             self.pending = None
             self._process(s)  # holds: the wrench is stale
 
@@ -359,9 +308,10 @@ class HsmicControllerNode(Node):
         if age > limit:
             return 'joint_state_stale', (f'joint state {age * 1e3:.1f} ms old > '
                                          f'max_input_age_s {limit * 1e3:.0f} ms')
-        if self.wrench_stamp_ns is None or self.wrench is None:
+        stamp_ns = self.wrench_input.stamp_ns
+        if stamp_ns is None:
             return 'no_wrench', 'no wrench received yet'
-        w_age = self._age_s(self.wrench_stamp_ns, s.stamp_ns)
+        w_age = self._age_s(stamp_ns, s.stamp_ns)
         if w_age > limit:
             return 'wrench_stale', (f'wrench {w_age * 1e3:.1f} ms old > max_input_age_s '
                                     f'{limit * 1e3:.0f} ms')
@@ -382,11 +332,11 @@ class HsmicControllerNode(Node):
         t_s = self.time_since_start(s.stamp_ns)
         self.paths.cycle(self.pipeline, t_s)  # path requests take effect between two steps
         reason, detail = self._hold_reason(s)
-        if self._wrench_restart_pending and reason != 'no_wrench':
-            self._wrench_restart_pending = False
+        if reason != 'no_wrench' and self.wrench_input.take_restart():
             self.pipeline.source_restarted(t_s)
-        wrench = self.wrench if self.wrench is not None else np.zeros(6)
-        if cfg.ft is not None and self.wrench is not None:  # exp. 2: raw F/T -> tool0 (eq. 12)
+        latest = self.wrench_input.wrench
+        wrench = latest if latest is not None else np.zeros(6)
+        if cfg.ft is not None and latest is not None:  # exp. 2: raw F/T -> tool0 (eq. 12)
             rot = self.dynamics.frame_pose(s.q_rad, 'ft_sensor')[:3, :3]
             wrench = cfg.ft.to_tool0(wrench, rot)
         timing = s.timing
@@ -435,18 +385,7 @@ class HsmicControllerNode(Node):
         """Publish ``~/state`` (built only when someone subscribes: volatile QoS)."""
         if not self.pub_state.get_subscription_count():
             return
-        values = np.zeros(len(STATE_LABELS))
-        if out.controller_step is not None:
-            step = out.controller_step
-            values[0] = float(np.asarray(step.force_error_n).reshape(-1)[2 if np.size(
-                step.force_error_n) == 6 else 0])
-            values[1:7] = step.s
-            values[7:13] = step.z
-        values[13] = PHASE_CODES.get(out.mode, -1)
-        values[14] = REASON_CODES.get(out.reason, 0)
-        values[15] = out.tau_s
-        values[16] = t_s
-        self._state.data = values.tolist()
+        self._state.data = state_values(out, t_s).tolist()
         self.pub_state.publish(self._state)
 
 

@@ -41,11 +41,14 @@ def wait_for_topic_description(node: Node, timeout_s: float, topic: str = TOPIC)
     ``node`` has an executor and inside one of its callbacks (a lifecycle configure).
     """
     received: list[str] = []
+
+    def on_description(msg: String) -> None:
+        received.append(msg.data)
+
     helper = Node(f'{node.get_name()}_description_wait', context=node.context,
                   namespace=node.get_namespace(), start_parameter_services=False,
                   enable_rosout=False)
-    helper.create_subscription(String, topic, lambda msg: received.append(msg.data),
-                               LATCHED_QOS)
+    helper.create_subscription(String, topic, on_description, LATCHED_QOS)
     executor = SingleThreadedExecutor(context=node.context)
     executor.add_node(helper)
     deadline = time.monotonic() + timeout_s
@@ -56,6 +59,29 @@ def wait_for_topic_description(node: Node, timeout_s: float, topic: str = TOPIC)
         executor.shutdown()
         helper.destroy_node()
     return received[-1] if received else None
+
+
+def parameter_or_topic_description(node: Node, parameter_text: str,
+                                   timeout_s: float) -> tuple[str, str]:
+    """The URDF of sources 1 and 2 (module docstring) and where it came from.
+
+    Args:
+        node: The node (its logger warns when the topic gave nothing).
+        parameter_text: Value of the ``robot_description`` parameter (``''``: none).
+        timeout_s: How long to wait for ``/robot_description``, s (0: do not wait).
+
+    Returns:
+        ``(text, source)``; ``('', '')`` when neither gave a URDF (the caller falls back to
+        its model file or arm YAML).
+    """
+    if parameter_text:
+        return parameter_text, 'parameter robot_description'
+    if timeout_s > 0.0:
+        text = wait_for_topic_description(node, timeout_s)
+        if text:
+            return text, f'topic {TOPIC}'
+        node.get_logger().warning(f'no {TOPIC} within {timeout_s:g} s: using the model file')
+    return '', ''
 
 
 def resolve_description(node: Node, *, parameter_text: str, model_file: str, arm: str,
