@@ -164,13 +164,13 @@ class CascadeServo:
     @property
     def ctrl(self) -> list[float]:
         """Actuator controls ``Kv (Kp q_c + v_ff) + T_I`` of the current cycle."""
-        return self._slot(3).tolist()  # type: ignore[no-any-return]
+        return self._slot(3).tolist()
 
     @property
     def ctrl_steps(self) -> list[list[float]]:
         """Actuator controls of each physics step of the current cycle (interpolated)."""
         n, m = self.n, self.substeps
-        return self.state[5 * n:(5 + m) * n].reshape(m, n).tolist()  # type: ignore
+        return self.state[5 * n:(5 + m) * n].reshape(m, n).tolist()
 
     @property
     def clamp_count(self) -> int:
@@ -290,8 +290,8 @@ def servo_update_ctrl(params: Array, state: Array, substeps: int) -> None:
 
 
 @njit('int64(float64[::1], float64[::1], int64[::1], float64[:], int64, int64)')
-def servo_command(params: Array, state: Array, counters: Array, q_command: Array,
-                  substeps: int, delay_cycles: int) -> int:
+def servo_command(params: Array, state: Array, counters: NDArray[np.int64],
+                  q_command: Array, substeps: int, delay_cycles: int) -> int:
     """Clamp, queue and apply one command; update ``v_ff`` and the controls (kernel).
 
     Args:

@@ -63,6 +63,7 @@ from geometry_msgs.msg import WrenchStamped
 import numpy as np
 from rclpy.duration import Duration
 from rclpy.node import Node
+from rclpy.publisher import Publisher
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -168,7 +169,7 @@ class ServoBridgeNode(Node):
         self.startup_wait_s: float | None = None  # lockstep: cycle 0 -> its command, wall s
         self._js = JointState()
         self._js.name = self.joint_names + self._extra_names
-        self._description_pub = None
+        self._description_pub: Publisher | None = None
         if cfg['publish_robot_description']:
             self._publish_description(profile)
         self._ft = WrenchStamped()
@@ -192,8 +193,9 @@ class ServoBridgeNode(Node):
         from sim_bridge.urdf_nominal import nominal_description
 
         text = nominal_description(self.sim.world.arm, profile)
-        self._description_pub = self.create_publisher(String, TOPIC, LATCHED_QOS)
-        self._description_pub.publish(String(data=text))
+        publisher = self.create_publisher(String, TOPIC, LATCHED_QOS)
+        publisher.publish(String(data=text))
+        self._description_pub = publisher
 
     # ------------------------------------------------------------------ commands
 

@@ -56,6 +56,7 @@ the joint signals); both wrenches come from the same instant, so comparing them 
 from __future__ import annotations
 
 from operator import itemgetter
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -85,13 +86,13 @@ __all__ = ['FT_SENSOR_SIGN', 'SimulatedRobot', 'StepSignals']
 
 def _vector(index: int, name: str, doc: str) -> property:
     def get(self: StepSignals) -> Array:
-        return self[1][self[2][index]]  # type: ignore[no-any-return]
+        return self[1][self[2][index]]
     get.__name__ = name
     get.__doc__ = doc
     return property(get)
 
 
-class StepSignals(tuple):  # type: ignore[type-arg]
+class StepSignals(tuple[Any, ...]):
     """What the simulated hardware reports after one control cycle (module docstring).
 
     Immutable (a tuple underneath). The ten vectors are views of the cycle's one output
@@ -347,7 +348,7 @@ class SimulatedRobot:
         return last
 
     @staticmethod
-    def _physics_steps(table: Array, m: mujoco.MjModel, d: mujoco.MjData,
+    def _physics_steps(table: NDArray[np.int64], m: mujoco.MjModel, d: mujoco.MjData,
                        opt: mujoco.MjOption, substeps: int) -> None:
         """Physics steps of a cycle, any count (sensors on in the last one only)."""
         flags = opt.disableflags

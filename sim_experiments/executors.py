@@ -22,6 +22,7 @@ from collections.abc import Callable, Hashable, Iterator, Sequence
 import concurrent.futures as cf
 import contextlib
 from dataclasses import dataclass
+import functools
 import multiprocessing
 import sys
 import time
@@ -151,7 +152,7 @@ def run_jobs(jobs: Sequence[Job], pool: cf.Executor | None, progress: Progress |
 
     if pool is None:
         for job in jobs:
-            finish(job, lambda job=job: job.fn(*job.args))
+            finish(job, functools.partial(job.fn, *job.args))
     else:
         futures = {pool.submit(job.fn, *job.args): job for job in jobs}
         for fut in cf.as_completed(futures):

@@ -27,6 +27,9 @@ import zlib
 from dobhsmic.tools import bag_metadata, mcap_records as rec
 from dobhsmic.tools.bag_writer import BagError
 
+View = bytes | mmap.mmap
+"""The bytes of an MCAP file: read-only memory-mapped while scanning, or in memory."""
+
 
 @dataclass
 class McapScan:
@@ -115,7 +118,7 @@ class RepairReport:
     problems: list[str]
 
 
-def _scan_chunk(scan: McapScan, view: bytes, pos: int, end: int) -> str | None:
+def _scan_chunk(scan: McapScan, view: View, pos: int, end: int) -> str | None:
     """Validate one chunk record and add it to ``scan``; an error text when it is bad."""
     try:
         start, stop, size, crc, compression, stored = rec.parse_chunk(view[pos + 9:end])
@@ -141,7 +144,7 @@ def _scan_chunk(scan: McapScan, view: bytes, pos: int, end: int) -> str | None:
     return None
 
 
-def _scan_record(scan: McapScan, view: bytes, opcode: int, pos: int, end: int) -> str | None:
+def _scan_record(scan: McapScan, view: View, opcode: int, pos: int, end: int) -> str | None:
     """Account for one whole record; an error text when it is bad."""
     content = view[pos + 9:end]
     try:
@@ -222,7 +225,7 @@ def scan_mcap(path: str | Path) -> McapScan:
     return scan
 
 
-def _has_footer(view: bytes, data_end: int, size: int) -> bool:
+def _has_footer(view: View, data_end: int, size: int) -> bool:
     if size - data_end < rec.FOOTER_SIZE or view[size - 8:size] != rec.MAGIC:
         return False
     opcode, length = rec.PREFIX.unpack_from(view, size - rec.FOOTER_SIZE)

@@ -45,9 +45,9 @@ _CHUNK_HEAD = struct.Struct('<QQQI')
 
 def _zstd() -> Any:
     try:
-        from compression import zstd  # type: ignore[import-not-found]
+        from compression import zstd
     except ImportError:
-        from backports import zstd  # type: ignore[import-not-found,no-redef]
+        from backports import zstd
     return zstd
 
 
