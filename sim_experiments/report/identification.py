@@ -18,15 +18,18 @@ from typing import Any
 import numpy as np
 
 from sim_experiments.report.figures import figure_stop_transient
+from sim_experiments.report.paper import (
+    ISSUE14_EXP1_MAX_N,
+    ISSUE14_EXP2_MAX_N,
+    ISSUE14_EXP3_TARGETS_N,
+    ISSUE14_EXP4_TARGETS_N,
+    ISSUE14_RATIO_TARGET,
+)
 from sim_experiments.report.rows import FAST_SUFFIX, IDENTIFIED_SUFFIX
 from sim_experiments.report.stats import fmt, matching, pair_values, stat
 
 Results = dict[tuple[Any, ...], dict[str, Any]]
 
-TARGETS = {'exp1': {'fz': 1.0, 'fy': 1.0, 'fx': 2.0}, 'exp2': 0.2, 'exp3': (1.0, 0.25),
-           'exp4': (0.7, 0.2), 'ratio': 0.8}
-"""The issue's targets (exp1 max per axis, exp2 max, exp3 max / RMSE, exp4 max / RMSE
-without iterative compensation, HSMIC / impedance RMSE on exp4)."""
 
 
 def _exp1(results: Results, variant: str, axis: str, key: str = 'max_dev') -> float:
@@ -79,7 +82,7 @@ def issue14_table(results: Results, gain_set: str, forces3: Sequence[float]) -> 
         lines.append(f'| {name} | ' + ' | '.join(_cells(values, limit)) + f' | {target} |')
 
     for axis in ('fz', 'fy', 'fx'):
-        limit = TARGETS['exp1'][axis]
+        limit = ISSUE14_EXP1_MAX_N[axis]
         row(f'exp1 observer vs filtered sensor {axis.upper()} max, N',
             [_exp1(results, v, axis) for v in ('paper', 'identified', 'identified_fast')],
             limit, f'<= {limit:g} N')
@@ -87,14 +90,15 @@ def issue14_table(results: Results, gain_set: str, forces3: Sequence[float]) -> 
     lines.append('| exp1 observer Fz noise above 10 Hz (RMS), N | '
                  + ' | '.join(fmt(v, 3) for v in noise) + ' | not more than now |')
     row('exp2 sensor-fed fluctuation (max, whole window), N',
-        [_exp2(results, r) for r in (gain_set, ident, fast)], TARGETS['exp2'], '<= 0.2 N')
-    mx, rm = TARGETS['exp3']
+        [_exp2(results, r) for r in (gain_set, ident, fast)], ISSUE14_EXP2_MAX_N,
+        f'<= {ISSUE14_EXP2_MAX_N:g} N')
+    mx, rm = ISSUE14_EXP3_TARGETS_N
     for f in forces3:
         row(f'exp3 {f:g} N max, N', [_exp3(results, r, f, 'max_dev_n')
                                       for r in (gain_set, ident, fast)], mx, f'<= {mx:g} N')
         row(f'exp3 {f:g} N RMSE, N', [_exp3(results, r, f, 'rmse_n')
                                        for r in (gain_set, ident, fast)], rm, f'<= {rm:g} N')
-    mx, rm = TARGETS['exp4']
+    mx, rm = ISSUE14_EXP4_TARGETS_N
     for key, limit in (('max_dev_n', mx), ('rmse_n', rm)):
         row(f'exp4 {"max" if key == "max_dev_n" else "RMSE"} without iterative compensation, '
             'N', [_exp4(results, r, 'uncompensated', key) for r in (gain_set, ident, fast)],
@@ -102,7 +106,8 @@ def issue14_table(results: Results, gain_set: str, forces3: Sequence[float]) -> 
     row('HSMIC / impedance RMSE, exp4 (now: after the iterative compensation)',
         [_exp4_ratio(results, gain_set, 'compensated'),
          _exp4_ratio(results, ident, 'uncompensated'),
-         _exp4_ratio(results, fast, 'uncompensated')], TARGETS['ratio'], '<= 0.8')
+         _exp4_ratio(results, fast, 'uncompensated')], ISSUE14_RATIO_TARGET,
+        f'<= {ISSUE14_RATIO_TARGET:g}')
     return lines
 
 

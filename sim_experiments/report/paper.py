@@ -5,6 +5,26 @@ from __future__ import annotations
 EXP1_TARGETS = (('fz', 1.5), ('fy', 1.5), ('fx', 3.0))
 EXP1_SETTLE_TARGET_S = 1.0
 EXP1_NAIVE_RATIO_TARGET = 1.0 / 3.0
+EXP2_BAND_TARGET_N = 0.2
+"""Experiment 2: the filtered sensor stays within this of the desired force, N."""
+EXP3_TARGETS_N = (1.5, 0.5)
+"""Experiment 3: filtered sensor vs desired (max deviation, RMSE), N."""
+EXP4_TARGETS_N = (1.5, 0.5)
+"""Experiment 4 after the iterative compensation: (max deviation, RMSE), N."""
+EXP4_HALVING_TARGET = 0.5
+"""Experiment 4: compensated / uncompensated RMSE at most this."""
+
+# Issue 14 (identify once, track any path): worst over seeds.
+ISSUE14_EXP1_MAX_N = {'fz': 1.0, 'fy': 1.0, 'fx': 2.0}
+"""Experiment 1: observer vs filtered sensor, max per axis, N."""
+ISSUE14_EXP2_MAX_N = 0.2
+"""Experiment 2 (sensor-fed): max fluctuation over the whole window, N."""
+ISSUE14_EXP3_TARGETS_N = (1.0, 0.25)
+"""Experiment 3: (max deviation, RMSE), N."""
+ISSUE14_EXP4_TARGETS_N = (0.7, 0.2)
+"""Experiment 4 without iterative compensation: (max deviation, RMSE), N."""
+ISSUE14_RATIO_TARGET = 0.8
+"""HSMIC / impedance RMSE on experiment 4 at most this."""
 
 # The paper's numbers (section 6.2; Tables 3-6).
 PAPER_EXP1 = {'fx': 7.0, 'fy': 2.5, 'fz': 3.0, 'mx': 2.5, 'my': 3.0, 'mz': 0.1}

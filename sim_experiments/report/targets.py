@@ -15,13 +15,28 @@ from sim_experiments.report.paper import (
     EXP1_NAIVE_RATIO_TARGET,
     EXP1_SETTLE_TARGET_S,
     EXP1_TARGETS,
+    EXP2_BAND_TARGET_N,
+    EXP3_TARGETS_N,
+    EXP4_HALVING_TARGET,
+    EXP4_TARGETS_N,
+    ISSUE14_EXP4_TARGETS_N,
     PAPER_EXP1,
     PAPER_TABLE3,
+    PAPER_TABLE4,
+    PAPER_TABLE5,
+    PAPER_TABLE6,
 )
 from sim_experiments.report.stats import matching, pair_values, settle_worst, stat
 
 Results = dict[tuple[Any, ...], dict[str, Any]]
 Rows = dict[str, dict[str, Any]]
+_PAPER_UNCOMPENSATED = PAPER_TABLE4['sensor_filtered_vs_desired']  # (max, RMSE), N
+_PAPER_COMPENSATED = PAPER_TABLE5['sensor_filtered_vs_desired']
+_PAPER_IMPEDANCE = PAPER_TABLE6['sensor_filtered_vs_desired']
+_PAPER_EXP4_MAX = f'{_PAPER_COMPENSATED[0]:.2f} N'
+_PAPER_EXP4_RMSE = f'{_PAPER_COMPENSATED[1]:.2f} N'
+_PAPER_EXP4_HALVING = f'{_PAPER_COMPENSATED[1] / _PAPER_UNCOMPENSATED[1]:.2f}'
+_PAPER_EXP4_VS_IMPEDANCE = f'{_PAPER_COMPENSATED[1] / _PAPER_IMPEDANCE[1]:.2f}'
 
 
 def target_row(rows: list[str], name: str, measured: str, ok: bool | None, paper: str) -> None:
@@ -67,8 +82,9 @@ def _exp2_targets(tgt: list[str], results: Results, rows: Rows) -> None:
         exp2 = [r['metrics'] for r in matching(results, 'exp2', gs)]
         if exp2:
             worst = stat(pair_values(exp2, 'sensor_filtered_vs_desired', 'max_dev_n'))[1]
-            target_row(tgt, f'exp2 [{gs}] filtered sensor within +/-0.2 N of desired '
-                       '(all forces)', f'{worst:.2f} N', worst <= 0.2, '0.2 N')
+            band = EXP2_BAND_TARGET_N
+            target_row(tgt, f'exp2 [{gs}] filtered sensor within +/-{band:g} N of desired '
+                       '(all forces)', f'{worst:.2f} N', worst <= band, f'{band:g} N')
 
 
 def _exp3_targets(tgt: list[str], results: Results, rows: Rows, forces3: list[float]) -> None:
@@ -81,10 +97,11 @@ def _exp3_targets(tgt: list[str], results: Results, rows: Rows, forces3: list[fl
             mx = stat(pair_values(runs, 'sensor_filtered_vs_desired', 'max_dev_n'))[1]
             rm = stat(pair_values(runs, 'sensor_filtered_vs_desired', 'rmse_n'))[1]
             p = PAPER_TABLE3.get(f, (math.nan,) * 6)
-            target_row(tgt, f'exp3 [{gs}] {f:g} N: filtered sensor max dev <= 1.5 N',
-                       f'{mx:.2f} N', mx <= 1.5, f'{p[0]} N')
-            target_row(tgt, f'exp3 [{gs}] {f:g} N: filtered sensor RMSE <= 0.5 N',
-                       f'{rm:.2f} N', rm <= 0.5, f'{p[1]} N')
+            max_n, rmse_n = EXP3_TARGETS_N
+            target_row(tgt, f'exp3 [{gs}] {f:g} N: filtered sensor max dev <= {max_n:g} N',
+                       f'{mx:.2f} N', mx <= max_n, f'{p[0]} N')
+            target_row(tgt, f'exp3 [{gs}] {f:g} N: filtered sensor RMSE <= {rmse_n:g} N',
+                       f'{rm:.2f} N', rm <= rmse_n, f'{p[1]} N')
 
 
 def _rmse(m: dict[str, Any]) -> float:
@@ -111,30 +128,36 @@ def _exp4_row_targets(tgt: list[str], results: Results, rows: Rows, gs: str) -> 
         return
     rm = stat(pair_values(comp, 'sensor_filtered_vs_desired', 'rmse_n'))[1]
     mx = stat(pair_values(comp, 'sensor_filtered_vs_desired', 'max_dev_n'))[1]
-    target_row(tgt, f'exp4 [{gs}] after {it} iterations: filtered sensor RMSE <= 0.5 N',
-               f'{rm:.2f} N', rm <= 0.5, '0.84 N')
-    target_row(tgt, f'exp4 [{gs}] after {it} iterations: filtered sensor max dev <= 1.5 N',
-               f'{mx:.2f} N', mx <= 1.5, '2.78 N')
+    max_n, rmse_n = EXP4_TARGETS_N
+    target_row(tgt, f'exp4 [{gs}] after {it} iterations: filtered sensor RMSE <= {rmse_n:g} N',
+               f'{rm:.2f} N', rm <= rmse_n, _PAPER_EXP4_RMSE)
+    target_row(tgt, f'exp4 [{gs}] after {it} iterations: filtered sensor max dev <= {max_n:g} N',
+               f'{mx:.2f} N', mx <= max_n, _PAPER_EXP4_MAX)
     ratio = max(_rmse(c) / max(_rmse(u), 1e-12) for c, u in zip(comp, unc))
     target_row(tgt, f'exp4 [{gs}] compensation halves RMSE (compensated/uncompensated '
-               '<= 0.5)', f'ratio {ratio:.2f}', ratio <= 0.5, '0.49')
-    rel = max(_rmse(c) / max(_rmse(i), 1e-12) for c, i in zip(comp, imp))
+               f'<= {EXP4_HALVING_TARGET:g})', f'ratio {ratio:.2f}',
+               ratio <= EXP4_HALVING_TARGET, _PAPER_EXP4_HALVING)
+    _impedance_target(tgt, gs, comp, imp)
+
+
+def _impedance_target(tgt: list[str], gs: str, runs: Sequence[dict[str, Any]],
+                      imp: Sequence[dict[str, Any]]) -> None:
+    rel = max(_rmse(c) / max(_rmse(i), 1e-12) for c, i in zip(runs, imp))
     target_row(tgt, f'exp4 [{gs}] HSMIC below impedance on RMSE (HSMIC/impedance < 1)',
-               f'ratio {rel:.2f}', rel < 1.0, '0.78')
+               f'ratio {rel:.2f}', rel < 1.0, _PAPER_EXP4_VS_IMPEDANCE)
 
 
 def _exp4_uncompensated_targets(tgt: list[str], gs: str, unc: Sequence[dict[str, Any]],
                                 imp: Sequence[dict[str, Any]]) -> None:
-    """A row without iterative compensation (issue 14: max <= 0.7 N, RMSE <= 0.2 N)."""
+    """A row without iterative compensation (issue 14's max and RMSE targets)."""
     rm = stat(pair_values(unc, 'sensor_filtered_vs_desired', 'rmse_n'))[1]
     mx = stat(pair_values(unc, 'sensor_filtered_vs_desired', 'max_dev_n'))[1]
+    max_n, rmse_n = ISSUE14_EXP4_TARGETS_N
     target_row(tgt, f'exp4 [{gs}] without iterative compensation: filtered sensor RMSE <= '
-               '0.2 N', f'{rm:.2f} N', rm <= 0.2, '0.84 N (compensated)')
+               f'{rmse_n:g} N', f'{rm:.2f} N', rm <= rmse_n, f'{_PAPER_EXP4_RMSE} (compensated)')
     target_row(tgt, f'exp4 [{gs}] without iterative compensation: filtered sensor max dev '
-               '<= 0.7 N', f'{mx:.2f} N', mx <= 0.7, '2.78 N (compensated)')
-    rel = max(_rmse(c) / max(_rmse(i), 1e-12) for c, i in zip(unc, imp))
-    target_row(tgt, f'exp4 [{gs}] HSMIC below impedance on RMSE (HSMIC/impedance < 1)',
-               f'ratio {rel:.2f}', rel < 1.0, '0.78')
+               f'<= {max_n:g} N', f'{mx:.2f} N', mx <= max_n, f'{_PAPER_EXP4_MAX} (compensated)')
+    _impedance_target(tgt, gs, unc, imp)
 
 
 def targets_section(results: Results, rows: dict[str, Rows], forces3: list[float]) -> list[str]:
