@@ -22,6 +22,25 @@ LINTED = ['dobhsmic', 'sim_bridge', 'sim_experiments', 'test', 'scripts', 'bench
           'setup.py']
 MAX_LINES = 600
 """No source file outside the tests is longer (the guide is 400)."""
+GUIDE_LINES = 400
+GUIDE_FUNCTION_LINES = 80
+LONG_FILES = frozenset({
+    'dobhsmic/core/builder.py', 'dobhsmic/core/config.py', 'dobhsmic/core/description.py',
+    'dobhsmic/core/dynamics.py', 'dobhsmic/core/hsmic.py', 'dobhsmic/core/observer.py',
+    'dobhsmic/core/pipeline.py', 'dobhsmic/tools/bringup.py', 'dobhsmic/tools/record.py',
+    'sim_bridge/servo_bridge_node.py', 'sim_bridge/simulator.py', 'sim_bridge/world.py',
+    'sim_experiments/fault_session.py',
+})
+"""Files over the 400-line guide when it became a test: debts (still under 600: split one
+when you touch it and drop its entry; no new entries)."""
+LONG_FUNCTIONS = {
+    'dobhsmic/core/hsmic_kernel.py:hsmic_step': 'compiled kernel (numba)',
+    'dobhsmic/core/ik_kernel.py:ik_solve': 'compiled kernel (numba)',
+    'dobhsmic/core/chain_kinematics.py:fk_jacobian_into': 'compiled kernel (numba)',
+    'sim_experiments/cli.py:build_parser': 'argparse declarations, one flag after another',
+}
+"""Functions over the 80-line guide, and why: a compiled kernel is one numba body, its loops
+fused for speed and tested against its Python reference; a parser is flat declarations."""
 
 
 def _imported_modules(path: Path) -> set[str]:
@@ -82,6 +101,37 @@ def test_no_source_file_is_over_the_line_limit() -> None:
     long = {str(p.relative_to(ROOT)): n for p in sources
             if (n := len(p.read_text(encoding='utf-8').splitlines())) > MAX_LINES}
     assert not long, f'expected files of at most {MAX_LINES} lines, got {long}'
+
+
+def _guide_sources() -> list[Path]:
+    return sorted(p for t in LINTED if t != 'test' and (ROOT / t).exists()
+                  for p in ([ROOT / t] if (ROOT / t).is_file() else (ROOT / t).rglob('*.py')))
+
+
+def test_files_keep_to_the_size_guide() -> None:
+    """Files <= 400 lines, but for the listed debts."""
+    found = {p.relative_to(ROOT).as_posix(): n for p in _guide_sources()
+             if (n := len(p.read_text(encoding='utf-8').splitlines())) > GUIDE_LINES}
+    unlisted = {f: n for f, n in found.items() if f not in LONG_FILES}
+    assert not unlisted, f'expected files of at most 400 lines, got {unlisted}: split one'
+    stale = sorted(LONG_FILES - set(found))
+    assert not stale, f'now within the guide: drop {stale} from LONG_FILES'
+
+
+def test_functions_keep_to_the_size_guide() -> None:
+    """Functions <= 80 lines, but for the listed ones (with their reason)."""
+    long: dict[str, int] = {}
+    for p in _guide_sources():
+        rel = p.relative_to(ROOT).as_posix()
+        for node in ast.walk(ast.parse(p.read_text(encoding='utf-8'))):
+            if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
+                n = (node.end_lineno or node.lineno) - node.lineno + 1
+                if n > GUIDE_FUNCTION_LINES:
+                    long[f'{rel}:{node.name}'] = n
+    unlisted = {k: n for k, n in long.items() if k not in LONG_FUNCTIONS}
+    assert not unlisted, f'expected functions of at most 80 lines, got {unlisted}'
+    stale = sorted(set(LONG_FUNCTIONS) - set(long))
+    assert not stale, f'now within the guide: drop {stale} from LONG_FUNCTIONS'
 
 
 def test_core_imports_without_rclpy_on_the_path() -> None:
@@ -199,7 +249,11 @@ def test_lint_ament_style() -> None:
     assert result.returncode == 0, result.stdout[-6000:] + result.stderr
 
 
-def test_mypy_on_the_core() -> None:
-    result = subprocess.run([_tool('mypy'), '--no-incremental', 'dobhsmic/core'], cwd=ROOT,
-                            capture_output=True, text=True, timeout=600)
+def test_mypy_on_every_package() -> None:
+    """Mypy over pyproject's ``files`` (dobhsmic, sim_bridge, sim_experiments, benchmarks).
+
+    Incremental: ``.mypy_cache`` keeps a repeated run under a second.
+    """
+    result = subprocess.run([_tool('mypy'), '--cache-dir', str(ROOT / '.mypy_cache')],
+                            cwd=ROOT, capture_output=True, text=True, timeout=600)
     assert result.returncode == 0, result.stdout[-6000:] + result.stderr

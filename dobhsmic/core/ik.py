@@ -221,14 +221,9 @@ class IKSolver:
             InputError: On a malformed target or seed.
         """
         target_arr = _check_target(target_pose)
-        n = self.dynamics.n
-        if (type(q_seed) is np.ndarray and q_seed.shape == (n,) and q_seed.dtype == np.float64
-                and math.isfinite(sum(seed_list := q_seed.tolist()))):
-            seed = q_seed                                     # fast path of check_vector
-        else:
-            seed = check_vector('q_seed', q_seed, n)
-            seed_list = seed.tolist()
-        posture = (self._posture is not None and self.config.posture_gain > 0.0 and n > 6)
+        seed, seed_list = self._checked_seed(q_seed)
+        posture = (self._posture is not None and self.config.posture_gain > 0.0
+                   and self.dynamics.n > 6)
         if (self._chain is not None and not posture
                 and _within(seed_list, self._lower_list, self._upper_list)):
             result = self._solve_compiled(target_arr, seed)
@@ -242,22 +237,9 @@ class IKSolver:
         max_step = cfg.max_step_rad
         tol_m, tol_rad = cfg.tolerance_m, cfg.tolerance_rad
         damp_eye = self._damp_eye
-
-        if _within(seed_list, lower_list, upper_list):      # usual: the seed is admissible
-            q, q_list = seed.copy(), seed_list
-        else:
-            q = np.minimum(np.maximum(seed, lower), upper)
-            if max(map(abs, (q - seed).tolist())) > max_step:
-                q = _limit_step(seed, q, max_step)
-            q_list = q.tolist()
+        q, q_list = self._start(seed, seed_list)
         status = IKStatus.MAX_ITERATIONS
         iterations = 0
-        if q_list != kin.q_list:
-            kin.update(q, q_list)
-        if self._posture is not None and cfg.posture_gain > 0.0 and q.size > 6:
-            q = self._posture_step(q, self._posture)
-            q_list = q.tolist()
-            kin.update(q, q_list)
         current = kin.placement                               # tracks the updates: T = T(q)
         while True:
             delta = current.actInv(target)                    # T^-1 T_t
@@ -302,6 +284,37 @@ class IKSolver:
         if status is IKStatus.MAX_ITERATIONS and self._near_singular(q):
             status = IKStatus.SINGULAR
         return IKResult(q, status is IKStatus.CONVERGED, status, pos_err, rot_err, iterations)
+
+    def _checked_seed(self, q_seed: ArrayLike) -> tuple[Array, list[float]]:
+        """The seed as a float array and as a list (InputError when malformed)."""
+        n = self.dynamics.n
+        if (type(q_seed) is np.ndarray and q_seed.shape == (n,) and q_seed.dtype == np.float64
+                and math.isfinite(sum(seed_list := q_seed.tolist()))):
+            return q_seed, seed_list                          # fast path of check_vector
+        seed = check_vector('q_seed', q_seed, n)
+        return seed, seed.tolist()
+
+    def _start(self, seed: Array, seed_list: list[float]) -> tuple[Array, list[float]]:
+        """First iterate of the Python loop (the kinematics updated to it), rad.
+
+        The seed clamped into the joint limits (at most ``max_step_rad`` away), then the
+        posture step of a redundant arm.
+        """
+        kin = self._kin
+        if _within(seed_list, self._lower_list, self._upper_list):  # usual: admissible
+            q, q_list = seed.copy(), seed_list
+        else:
+            q = np.minimum(np.maximum(seed, self.lower_rad), self.upper_rad)
+            if max(map(abs, (q - seed).tolist())) > self.config.max_step_rad:
+                q = _limit_step(seed, q, self.config.max_step_rad)
+            q_list = q.tolist()
+        if q_list != kin.q_list:
+            kin.update(q, q_list)
+        if self._posture is not None and self.config.posture_gain > 0.0 and q.size > 6:
+            q = self._posture_step(q, self._posture)
+            q_list = q.tolist()
+            kin.update(q, q_list)
+        return q, q_list
 
     def _solve_compiled(self, target: Array, seed: Array) -> IKResult | None:
         """The loop as one compiled call; None when it hands the solve back (large error)."""
