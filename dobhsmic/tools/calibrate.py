@@ -29,6 +29,13 @@ from typing import Any
 
 import numpy as np
 
+from dobhsmic.tools.driver_args import (
+    add_driver_arguments,
+    add_model_arguments,
+    add_workspace_argument,
+    driver_robot,
+    given_workspace_box,
+)
 from dobhsmic.tools.node_main import run_on_node
 
 
@@ -36,11 +43,7 @@ def build_parser() -> argparse.ArgumentParser:
     """The command line of the ROS calibration tool."""
     p = argparse.ArgumentParser(prog='python -m dobhsmic.tools.calibrate',
                                 description=__doc__.split('\n')[0])
-    p.add_argument('--arm', default='', help='arm YAML name or file (config/arms/NAME.yaml)')
-    p.add_argument('--model-file', default='', help='URDF file (default: robot_description '
-                   'or the arm YAML)')
-    p.add_argument('--description-timeout', type=float, default=3.0,
-                   help='wait for /robot_description, s (0: do not)')
+    add_model_arguments(p)
     p.add_argument('--direction', type=float, nargs=3, default=(1.0, 0.0, 0.0),
                    help='path direction in the base frame')
     p.add_argument('--length', type=float, default=0.15, help='path length, m')
@@ -51,13 +54,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--ripple-order', type=int, default=6, help='ripple harmonic per motor rev')
     p.add_argument('--force-limit', type=float, default=30.0, help='stop above this force '
                    'estimate, N')
-    p.add_argument('--workspace', type=float, nargs=6, default=None,
-                   metavar=('XMIN', 'YMIN', 'ZMIN', 'XMAX', 'YMAX', 'ZMAX'),
-                   help='box the tool frame must stay in (base frame), m')
-    p.add_argument('--period', type=float, default=0.001, help='driver control period, s')
-    p.add_argument('--command-topic', default='/forward_position_controller/commands')
-    p.add_argument('--command-joints', nargs='*', default=None,
-                   help="the command controller's joint order (default: the model's)")
+    add_workspace_argument(p)
+    add_driver_arguments(p)
     p.add_argument('--coulomb', type=float, nargs='*', default=None,
                    help='nominal Coulomb friction per joint, N m (default: the model)')
     p.add_argument('--viscous', type=float, nargs='*', default=None,
@@ -65,7 +63,6 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--out', required=True, help='table file (.npz or .yaml)')
     p.add_argument('--observer', default='', help='set compensation_file of this observer '
                    'node afterwards (e.g. /disturbance_observer)')
-    p.add_argument('--timeout', type=float, default=2.0, help='joint-state timeout, s')
     return p
 
 
@@ -79,18 +76,15 @@ def calibrate(args: argparse.Namespace, node: Any) -> dict[str, Any]:
         run_free_space_calibration,
     )
     from dobhsmic.core.friction import FrictionModel
-    from dobhsmic.core.identification.limits import MotionLimits, WorkspaceBox
+    from dobhsmic.core.identification.limits import MotionLimits
     from dobhsmic.core.ik import IKConfig, IKSolver
     from dobhsmic.core.trajectory import LinearSegment
     from dobhsmic.nodes.robot_description import load_node_model
-    from dobhsmic.tools.ros_joint_robot import RosJointRobot
 
     model, source = load_node_model(node, parameter_text='', model_file=args.model_file,
                                     arm=args.arm, topic_timeout_s=args.description_timeout)
     node.get_logger().info(f'model {model.n} joints {list(model.joint_names)} from {source}')
-    robot = RosJointRobot(node, model.joint_names, period_s=args.period,
-                          command_topic=args.command_topic,
-                          command_joint_names=args.command_joints, timeout_s=args.timeout)
+    robot = driver_robot(node, model.joint_names, args)
     try:
         dyn = model.dynamics()
         q_start = robot.read().q_rad
@@ -102,8 +96,7 @@ def calibrate(args: argparse.Namespace, node: Any) -> dict[str, Any]:
         friction = FrictionModel(
             viscous_nm_s_rad=args.viscous if args.viscous else model.viscous_nm_s_rad,
             coulomb_nm=args.coulomb if args.coulomb else model.coulomb_nm)
-        box = (WorkspaceBox(tuple(args.workspace[:3]), tuple(args.workspace[3:]),
-                            (model.tool_frame,)) if args.workspace else None)
+        box = given_workspace_box(args.workspace, model.tool_frame)
         settings = CalibrationSettings(lift_m=args.lift, gain_per_s=args.gain,
                                        ripple_order=args.ripple_order,
                                        force_limit_n=args.force_limit)

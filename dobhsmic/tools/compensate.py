@@ -45,6 +45,12 @@ import numpy as np
 import yaml
 
 from dobhsmic.core.errors import ConfigError, require
+from dobhsmic.tools.driver_args import (
+    add_driver_arguments,
+    add_workspace_argument,
+    driver_robot,
+    given_workspace_box,
+)
 from dobhsmic.tools.node_main import run_on_node
 
 START_TOLERANCE_M = 0.005
@@ -79,13 +85,8 @@ def build_parser() -> argparse.ArgumentParser:
                    'the sensor or the observer, N')
     p.add_argument('--speed-fraction', type=float, default=0.5,
                    help='stop above this fraction of the joint speed limits')
-    p.add_argument('--workspace', type=float, nargs=6, default=None,
-                   metavar=('XMIN', 'YMIN', 'ZMIN', 'XMAX', 'YMAX', 'ZMAX'),
-                   help='box the tool frame must stay in (base frame), m')
-    p.add_argument('--period', type=float, default=0.001, help='driver control period, s')
-    p.add_argument('--command-topic', default='/forward_position_controller/commands')
-    p.add_argument('--command-joints', nargs='*', default=None,
-                   help="the command controller's joint order (default: the model's)")
+    add_workspace_argument(p)
+    add_driver_arguments(p, timeout_help='message timeout, s')
     p.add_argument('--observer', default='/disturbance_observer', help='observer node')
     p.add_argument('--observer-topic', default='/disturbance_observer/wrench')
     p.add_argument('--ft-topic', default='/ft_sensor/wrench')
@@ -93,7 +94,6 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--sync', choices=('exact', 'latest'), default='exact',
                    help='wrench per joint state: same stamp (lockstep) or the latest')
     p.add_argument('--out', required=True, help='final table (.npz)')
-    p.add_argument('--timeout', type=float, default=2.0, help='message timeout, s')
     return p
 
 
@@ -160,7 +160,6 @@ def _runner(args: argparse.Namespace, model: tuple[Any, Any, str], robot: Any,
     from dobhsmic.core.calibration_procedure import converged_ik
     from dobhsmic.core.contact_pass import ContactPassSettings, RobotContactRunner
     from dobhsmic.core.contact_safety import ContactSafety
-    from dobhsmic.core.identification.limits import WorkspaceBox
     from dobhsmic.core.ik import IKConfig, IKSolver
 
     settings, dyn, text = model
@@ -172,8 +171,7 @@ def _runner(args: argparse.Namespace, model: tuple[Any, Any, str], robot: Any,
     def factory(q0: Any) -> Any:
         return build_pipeline(settings, dyn, q0, trajectory=path, config=config)
 
-    box = (WorkspaceBox(tuple(args.workspace[:3]), tuple(args.workspace[3:]),
-                        (dyn.tool_frame,)) if args.workspace else None)
+    box = given_workspace_box(args.workspace, dyn.tool_frame)
     safety = ContactSafety(force_limit_n=args.force_limit, workspace=box,
                            speed_fraction=args.speed_fraction)
     timing = ContactPassSettings(desired_force_n=settings.desired_force_n,
@@ -192,7 +190,6 @@ def compensate(args: argparse.Namespace, node: Any) -> dict[str, Any]:
     from dobhsmic.core.compensation_procedure import run_iterative_compensation
     from dobhsmic.core.observer import TorqueCompensation
     from dobhsmic.tools.ros_force_feed import RosForceFeed
-    from dobhsmic.tools.ros_joint_robot import RosJointRobot
 
     out = Path(args.out if args.out.endswith('.npz') else args.out + '.npz')
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -204,9 +201,7 @@ def compensate(args: argparse.Namespace, node: Any) -> dict[str, Any]:
                         observer_topic=args.observer_topic, ft_topic=args.ft_topic,
                         sync=args.sync, timeout_s=args.timeout)
     feed.wait_for_publishers(args.timeout)
-    robot = RosJointRobot(node, dyn.joint_names, period_s=args.period,
-                          command_topic=args.command_topic,
-                          command_joint_names=args.command_joints, timeout_s=args.timeout)
+    robot = driver_robot(node, dyn.joint_names, args)
     feed.attach(robot)
     try:
         runner = _runner(args, model, robot, feed)

@@ -35,6 +35,13 @@ from typing import Any
 
 import numpy as np
 
+from dobhsmic.tools.driver_args import (
+    add_driver_arguments,
+    add_model_arguments,
+    add_workspace_argument,
+    driver_robot,
+    given_workspace_box,
+)
 from dobhsmic.tools.node_main import run_on_node
 
 DEFAULT_CLEARANCE_M = 0.13
@@ -47,24 +54,13 @@ WORKSPACE_TOP_M = 1.5
 
 def add_ros_arguments(p: argparse.ArgumentParser | Any) -> None:
     """The driver and safety options (shared by this tool and ``dobhsmic identify --ros``)."""
-    p.add_argument('--arm', default='', help='arm YAML name or file (config/arms/NAME.yaml)')
-    p.add_argument('--model-file', default='', help='URDF file (default: robot_description '
-                   'or the arm YAML)')
-    p.add_argument('--description-timeout', type=float, default=3.0,
-                   help='wait for /robot_description, s (0: do not)')
-    p.add_argument('--workspace', type=float, nargs=6, default=None,
-                   metavar=('XMIN', 'YMIN', 'ZMIN', 'XMAX', 'YMAX', 'ZMAX'),
-                   help='box the tool frame must stay in (base frame), m (default: around '
-                   'the start, see --clearance and --reach)')
+    add_model_arguments(p)
+    add_workspace_argument(p, ' (default: around the start, see --clearance and --reach)')
     p.add_argument('--clearance', type=float, default=DEFAULT_CLEARANCE_M,
                    help='default box: how far below its start the tool may go, m')
     p.add_argument('--reach', type=float, default=DEFAULT_REACH_M,
                    help='default box: half width around the start in x and y, m')
-    p.add_argument('--period', type=float, default=0.001, help='driver control period, s')
-    p.add_argument('--command-topic', default='/forward_position_controller/commands')
-    p.add_argument('--command-joints', nargs='*', default=None,
-                   help="the command controller's joint order (default: the model's)")
-    p.add_argument('--timeout', type=float, default=2.0, help='joint-state timeout, s')
+    add_driver_arguments(p)
     p.add_argument('--coulomb', type=float, nargs='*', default=None,
                    help='nominal Coulomb friction per joint, N m (default: the model): the '
                    "plan's torque check and the law of joints not swept")
@@ -91,8 +87,7 @@ def workspace_box(args: argparse.Namespace, tool_xyz_m: np.ndarray, tool_frame: 
     from dobhsmic.core.identification.limits import WorkspaceBox
 
     if args.workspace:
-        return WorkspaceBox(tuple(args.workspace[:3]), tuple(args.workspace[3:]),
-                            (tool_frame,))
+        return given_workspace_box(args.workspace, tool_frame)
     x, y, z = (float(v) for v in tool_xyz_m)
     return WorkspaceBox((x - args.reach, y - args.reach, z - args.clearance),
                         (x + args.reach, y + args.reach, z + WORKSPACE_TOP_M), (tool_frame,))
@@ -143,7 +138,6 @@ def identify_over_ros(args: argparse.Namespace, node: Any,
     from dobhsmic.core.friction import FrictionModel
     from dobhsmic.core.identification.settings import settings_from_overrides
     from dobhsmic.nodes.robot_description import load_node_model
-    from dobhsmic.tools.ros_joint_robot import RosJointRobot
 
     settings = settings_from_overrides(list(args.overrides), args.short)
     model, source = load_node_model(node, parameter_text='', model_file=args.model_file,
@@ -152,9 +146,7 @@ def identify_over_ros(args: argparse.Namespace, node: Any,
     logger.info(f'model {model.n} joints {list(model.joint_names)} from {source}')
     own = robot is None
     if robot is None:
-        robot = RosJointRobot(node, model.joint_names, period_s=args.period,
-                              command_topic=args.command_topic,
-                              command_joint_names=args.command_joints, timeout_s=args.timeout)
+        robot = driver_robot(node, model.joint_names, args)
     try:
         dyn = model.dynamics()
         tool = dyn.frame_pose(robot.read().q_rad)[:3, 3]

@@ -37,6 +37,7 @@ from std_msgs.msg import Float64MultiArray
 from dobhsmic.core.errors import DobhsmicError, InputError
 from dobhsmic.core.identification.robot_interface import JointSample
 from dobhsmic.core.joint_map import JointStateMap
+from dobhsmic.tools.driver_args import DEFAULT_COMMAND_TOPIC, DEFAULT_TIMEOUT_S
 
 Array = NDArray[np.float64]
 QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
@@ -50,9 +51,10 @@ class RosJointRobot:
     """The joint-command robot interface over ROS topics (module docstring)."""
 
     def __init__(self, node: Node, joint_names: Sequence[str], *, period_s: float,
-                 command_topic: str = '/forward_position_controller/commands',
+                 command_topic: str = DEFAULT_COMMAND_TOPIC,
                  command_joint_names: Sequence[str] | None = None,
-                 joint_state_topic: str = '/joint_states', timeout_s: float = 2.0) -> None:
+                 joint_state_topic: str = '/joint_states',
+                 timeout_s: float = DEFAULT_TIMEOUT_S) -> None:
         """Subscribe and advertise on ``node``.
 
         Args:
