@@ -8,9 +8,7 @@ from typing import Any
 
 from sim_experiments.report.figures import figure_exp1
 from sim_experiments.report.paper import AXES, PAPER_EXP1, PAPER_EXP1_SETTLE
-from sim_experiments.report.stats import fmt, stat
-
-Results = dict[tuple[Any, ...], dict[str, Any]]
+from sim_experiments.report.stats import Results, fmt, stat
 
 
 def exp1_runs(results: Results, name: str) -> list[dict[str, Any]]:

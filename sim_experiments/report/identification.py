@@ -26,10 +26,7 @@ from sim_experiments.report.paper import (
     ISSUE14_RATIO_TARGET,
 )
 from sim_experiments.report.rows import FAST_SUFFIX, IDENTIFIED_SUFFIX
-from sim_experiments.report.stats import fmt, matching, pair_values, stat
-
-Results = dict[tuple[Any, ...], dict[str, Any]]
-
+from sim_experiments.report.stats import Results, fmt, matching, pair_values, stat
 
 
 def _exp1(results: Results, variant: str, axis: str, key: str = 'max_dev') -> float:

@@ -10,10 +10,9 @@ from sim_experiments.report.exp1 import exp1_section
 from sim_experiments.report.identification import identification_section
 from sim_experiments.report.robots import robots_section
 from sim_experiments.report.rows import report_rows
+from sim_experiments.report.stats import Results
 from sim_experiments.report.tables import exp2_sections, exp3_sections, exp4_sections
 from sim_experiments.report.targets import exp1_variant_matrix, targets_section
-
-Results = dict[tuple[Any, ...], dict[str, Any]]
 
 NOTES_FILE = 'docs/results_notes.md'
 """Hand-maintained reasons and notes, copied into RESULTS.md (survives regeneration)."""

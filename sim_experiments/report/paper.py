@@ -5,8 +5,6 @@ from __future__ import annotations
 EXP1_TARGETS = (('fz', 1.5), ('fy', 1.5), ('fx', 3.0))
 EXP1_SETTLE_TARGET_S = 1.0
 EXP1_NAIVE_RATIO_TARGET = 1.0 / 3.0
-EXP2_BAND_TARGET_N = 0.2
-"""Experiment 2: the filtered sensor stays within this of the desired force, N."""
 EXP3_TARGETS_N = (1.5, 0.5)
 """Experiment 3: filtered sensor vs desired (max deviation, RMSE), N."""
 EXP4_TARGETS_N = (1.5, 0.5)

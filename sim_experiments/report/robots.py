@@ -18,9 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from sim_experiments.report.stats import fmt
-
-Results = dict[tuple[Any, ...], dict[str, Any]]
+from sim_experiments.report.stats import Results, fmt
 
 ARMS = (('rb03a1_like', 'RB03A1-like', '6'), ('ur5', 'UR5', '6'),
         ('panda', 'Panda', '7 (+2 fingers)'))

@@ -22,9 +22,9 @@ from sim_experiments.report.jobs import (
 from sim_experiments.report.markdown import NOTES_FILE, build_markdown
 from sim_experiments.report.robots import robot_jobs
 from sim_experiments.report.rows import available_gain_sets, exp1_variants, report_rows
+from sim_experiments.report.stats import Results
 
 Job = tuple[tuple[Any, ...], Callable[..., dict[str, Any]], tuple[Any, ...]]
-Results = dict[tuple[Any, ...], dict[str, Any]]
 
 
 def _build_jobs(seeds: Sequence[int], quick: bool, work: Path, variants: dict[str, list[str]],

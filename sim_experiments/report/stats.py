@@ -8,6 +8,10 @@ from typing import Any
 
 import numpy as np
 
+Results = dict[tuple[Any, ...], dict[str, Any]]
+"""Run results by job key ``(experiment, row, ...)``: the report's input."""
+Rows = dict[str, dict[str, Any]]
+"""Report rows by name (:mod:`sim_experiments.report.rows`)."""
 
 def stat(values: Sequence[float | None]) -> tuple[float, float]:
     """``(mean, worst)`` of the values that are not None or NaN (NaN, NaN if none)."""

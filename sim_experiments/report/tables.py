@@ -15,10 +15,16 @@ from sim_experiments.report.paper import (
     PAPER_TABLE6,
 )
 from sim_experiments.report.rows import CALIBRATED_SUFFIX
-from sim_experiments.report.stats import fmt, matching, pair_values, stat, window_mean
+from sim_experiments.report.stats import (
+    Results,
+    Rows,
+    fmt,
+    matching,
+    pair_values,
+    stat,
+    window_mean,
+)
 
-Results = dict[tuple[Any, ...], dict[str, Any]]
-Rows = dict[str, dict[str, Any]]
 PAIRS = ('sensor_filtered_vs_desired', 'observer_vs_desired', 'observer_vs_sensor_filtered',
          'naive_vs_sensor_filtered')
 

@@ -15,21 +15,19 @@ from sim_experiments.report.paper import (
     EXP1_NAIVE_RATIO_TARGET,
     EXP1_SETTLE_TARGET_S,
     EXP1_TARGETS,
-    EXP2_BAND_TARGET_N,
     EXP3_TARGETS_N,
     EXP4_HALVING_TARGET,
     EXP4_TARGETS_N,
     ISSUE14_EXP4_TARGETS_N,
     PAPER_EXP1,
+    PAPER_EXP2_BAND_N,
     PAPER_TABLE3,
     PAPER_TABLE4,
     PAPER_TABLE5,
     PAPER_TABLE6,
 )
-from sim_experiments.report.stats import matching, pair_values, settle_worst, stat
+from sim_experiments.report.stats import Results, Rows, matching, pair_values, settle_worst, stat
 
-Results = dict[tuple[Any, ...], dict[str, Any]]
-Rows = dict[str, dict[str, Any]]
 _PAPER_UNCOMPENSATED = PAPER_TABLE4['sensor_filtered_vs_desired']  # (max, RMSE), N
 _PAPER_COMPENSATED = PAPER_TABLE5['sensor_filtered_vs_desired']
 _PAPER_IMPEDANCE = PAPER_TABLE6['sensor_filtered_vs_desired']
@@ -82,7 +80,7 @@ def _exp2_targets(tgt: list[str], results: Results, rows: Rows) -> None:
         exp2 = [r['metrics'] for r in matching(results, 'exp2', gs)]
         if exp2:
             worst = stat(pair_values(exp2, 'sensor_filtered_vs_desired', 'max_dev_n'))[1]
-            band = EXP2_BAND_TARGET_N
+            band = PAPER_EXP2_BAND_N
             target_row(tgt, f'exp2 [{gs}] filtered sensor within +/-{band:g} N of desired '
                        '(all forces)', f'{worst:.2f} N', worst <= band, f'{band:g} N')
 
