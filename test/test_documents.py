@@ -121,3 +121,43 @@ def test_every_dotted_name_of_the_project_exists() -> None:
     assert len(seen) > 50
     missing = {n: sorted(set(f)) for n, f in seen.items() if not _resolves(n)}
     assert not missing, f'expected existing modules and attributes, got {missing}'
+
+
+ARCHITECTURE = ROOT / 'docs' / 'ARCHITECTURE.md'
+MAPPED = ('dobhsmic', 'sim_bridge', 'sim_experiments', 'benchmarks')
+
+
+def _architecture_tree() -> dict[str, str]:
+    """The text under each folder of ARCHITECTURE.md's layout tree, by folder path."""
+    text = ARCHITECTURE.read_text(encoding='utf-8')
+    block = text.split('```\n', 2)[1]
+    under: dict[str, str] = {}
+    stack: list[tuple[int, str]] = []
+    for line in block.splitlines():
+        indent = len(line) - len(line.lstrip())
+        entry = line.strip().split('  ')[0]
+        if entry.endswith('/') and ' ' not in entry:
+            while stack and stack[-1][0] >= indent:
+                stack.pop()
+            path = '/'.join([*(p for _, p in stack[-1:]), entry.rstrip('/')])
+            stack.append((indent, path))
+            under.setdefault(path, '')
+        for _, path in stack:
+            under[path] += line + '\n'
+    return under
+
+
+def test_the_architecture_map_names_every_module() -> None:
+    """Each module of the packages is named under its own folder in ARCHITECTURE.md."""
+    under = _architecture_tree()
+    assert {'dobhsmic', 'dobhsmic/core', 'dobhsmic/nodes', 'sim_bridge'} <= set(under)
+    missing = []
+    for pkg in MAPPED:
+        for p in sorted((ROOT / pkg).rglob('*.py')):
+            rel = p.relative_to(ROOT)
+            if p.name == '__init__.py' or '.venv' in rel.parts:
+                continue
+            folder = rel.parent.as_posix()
+            if not re.search(rf'(?<![\w.]){re.escape(p.stem)}\.py\b', under.get(folder, '')):
+                missing.append(rel.as_posix())
+    assert not missing, f'expected every module in docs/ARCHITECTURE.md, got none for {missing}'
