@@ -40,6 +40,14 @@ from dobhsmic.core.errors import ConfigError, as_float, require
 
 Array = NDArray[np.float64]
 
+DEFAULT_GAP_S = 0.05
+"""A stamp interval longer than this is a gap by default, s."""
+DEFAULT_MAX_FUTURE_S = 0.1
+"""Tolerance of a stamp ahead of the elapsed wall time by default, s."""
+DEFAULT_EFFORT_LIMIT_FACTOR = 1.05
+"""Efforts beyond this times the URDF effort limit are dropped by default (5 % covers the
+noise of a current-based torque signal)."""
+
 
 @dataclass(frozen=True)
 class SampleCheckConfig:
@@ -56,10 +64,10 @@ class SampleCheckConfig:
     """
 
     nominal_dt_s: float = 0.001
-    gap_s: float = 0.05
-    max_future_s: float = 0.1
+    gap_s: float = DEFAULT_GAP_S
+    max_future_s: float = DEFAULT_MAX_FUTURE_S
     resync_samples: int = 50
-    effort_limit_factor: float = 1.05
+    effort_limit_factor: float = DEFAULT_EFFORT_LIMIT_FACTOR
 
     def __post_init__(self) -> None:
         dt = as_float('nominal_dt_s', self.nominal_dt_s, positive=True)
@@ -87,9 +95,9 @@ class InputChecks:
             periods are used), s: the observer restarts warm.
     """
 
-    max_future_s: float = 0.1
-    effort_limit_factor: float = 1.05
-    gap_s: float = 0.05
+    max_future_s: float = DEFAULT_MAX_FUTURE_S
+    effort_limit_factor: float = DEFAULT_EFFORT_LIMIT_FACTOR
+    gap_s: float = DEFAULT_GAP_S
 
     def __post_init__(self) -> None:
         as_float('inputs.max_future_s', self.max_future_s, positive=True)

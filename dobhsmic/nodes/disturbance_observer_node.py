@@ -188,7 +188,7 @@ class DisturbanceObserverNode(Node):
     def _description(self, settings: ObserverSettings) -> tuple[str, str]:
         """URDF text from the parameter or the latched topic (``''`` if neither), source."""
         from dobhsmic.nodes.robot_description import parameter_or_topic_description
-        timeout_s = float(self.params.values.get('robot_description_timeout_s', 0.0))
+        timeout_s = float(self.params.values['robot_description_timeout_s'])
         text, source = parameter_or_topic_description(self, settings.robot_description,
                                                       timeout_s)
         return text, source or settings.arm or settings.model_file

@@ -200,7 +200,7 @@ class HsmicControllerNode(Node):
     def _description(self, settings: ControllerSettings) -> str:
         """URDF text from the parameter or the latched ``/robot_description`` ('' if none)."""
         from dobhsmic.nodes.robot_description import parameter_or_topic_description
-        timeout_s = float(self.params.values.get('robot_description_timeout_s', 0.0))
+        timeout_s = float(self.params.values['robot_description_timeout_s'])
         return parameter_or_topic_description(self, settings.robot_description, timeout_s)[0]
 
     # ------------------------------------------------------------------ parameters/services
