@@ -19,13 +19,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from dobhsmic.core.builder import TrajectorySettings
-from dobhsmic.core.config import (
-    CONTROL_DT_S,
-    DEFAULT_DESIRED_FORCE_N,
-    DEFAULT_GAIN_SET,
-    StartupConfig,
-)
+from dobhsmic.core.config import CONTROL_DT_S, DEFAULT_DESIRED_FORCE_N, StartupConfig
 from dobhsmic.core.errors import ConfigError, describe, require
+from dobhsmic.core.gain_sets import DEFAULT_GAIN_SET
 from sim_bridge.scene import DEFAULT_ARM, DEFAULT_PROFILE, DEFAULT_SEED, StartSpec, WorkpieceSpec
 
 Array = NDArray[np.float64]

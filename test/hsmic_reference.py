@@ -12,7 +12,8 @@ from numpy.typing import ArrayLike, NDArray
 import pinocchio as pin
 from scipy.linalg import lapack
 
-from dobhsmic.core.config import ControllerConfig, HsmicGains
+from dobhsmic.core.config import ControllerConfig
+from dobhsmic.core.gains import HsmicGains
 from dobhsmic.core.hsmic import (
     CartesianModel,
     CartesianState,

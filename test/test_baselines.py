@@ -10,7 +10,9 @@ import numpy.testing as npt
 import pytest
 
 from dobhsmic.core.baselines import ImpedanceController, ProportionalForceController
-from dobhsmic.core.config import ControllerConfig, ImpedanceGains, StartupConfig, load_gain_set
+from dobhsmic.core.config import ControllerConfig, StartupConfig
+from dobhsmic.core.gain_sets import load_gain_set
+from dobhsmic.core.gains import ImpedanceGains
 from dobhsmic.core.hsmic import CartesianState, ForceController
 from dobhsmic.core.pipeline import make_controller
 

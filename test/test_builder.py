@@ -17,9 +17,10 @@ from dobhsmic.core.builder import (
     build_pipeline,
     build_trajectory,
 )
-from dobhsmic.core.config import ControllerConfig, StartupConfig, load_gain_set
+from dobhsmic.core.config import ControllerConfig, StartupConfig
 from dobhsmic.core.errors import ConfigError
 from dobhsmic.core.friction import FrictionModel
+from dobhsmic.core.gain_sets import load_gain_set
 from dobhsmic.core.ik import IKConfig, IKSolver
 from dobhsmic.core.observer import MomentumObserver, ObserverConfig, TorqueCompensation
 from dobhsmic.core.pipeline import ForceControlPipeline, NoController, make_controller

@@ -11,16 +11,10 @@ import pytest
 import yaml
 
 from dobhsmic.core.builder import ControllerSettings
-from dobhsmic.core.config import (
-    ControllerConfig,
-    GainSet,
-    HsmicGains,
-    ImpedanceGains,
-    SafetyConfig,
-    StartupConfig,
-    load_gain_set,
-)
+from dobhsmic.core.config import ControllerConfig, SafetyConfig, StartupConfig
 from dobhsmic.core.errors import ConfigError
+from dobhsmic.core.gain_sets import GainSet, load_gain_set
+from dobhsmic.core.gains import HsmicGains, ImpedanceGains
 from dobhsmic.core.settings import parse
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -15,8 +15,10 @@ import numpy as np
 import numpy.testing as npt
 import pytest
 
-from dobhsmic.core.config import ControllerConfig, HsmicGains, StartupConfig, load_gain_set
+from dobhsmic.core.config import ControllerConfig, StartupConfig
 from dobhsmic.core.errors import InputError
+from dobhsmic.core.gain_sets import load_gain_set
+from dobhsmic.core.gains import HsmicGains
 from dobhsmic.core.hsmic import (
     CartesianState,
     HsmicController,

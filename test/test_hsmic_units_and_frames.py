@@ -20,13 +20,9 @@ import numpy as np
 import numpy.testing as npt
 import pinocchio as pin
 
-from dobhsmic.core.config import (
-    ControllerConfig,
-    GainSet,
-    HsmicGains,
-    StartupConfig,
-    load_gain_set,
-)
+from dobhsmic.core.config import ControllerConfig, StartupConfig
+from dobhsmic.core.gain_sets import GainSet, load_gain_set
+from dobhsmic.core.gains import HsmicGains
 from dobhsmic.core.hsmic import CartesianState, HsmicController
 
 FAST = StartupConfig(engage_delay_s=0.0, ramp_s=0.0, max_adjust_speed_m_s=10.0,

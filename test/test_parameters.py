@@ -154,7 +154,7 @@ def test_schema_bounds_are_the_core_bounds(node: str) -> None:
 
 
 def test_observer_gains_come_from_the_named_gain_set() -> None:
-    from dobhsmic.core.config import load_gain_set
+    from dobhsmic.core.gain_sets import load_gain_set
 
     assert ObserverSettings().gains() == load_gain_set('paper').observer_k_i
     assert ObserverSettings(gain_set='sim_tuned').gains() == (

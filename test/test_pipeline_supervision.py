@@ -14,8 +14,9 @@ import numpy as np
 import numpy.testing as npt
 import pytest
 
-from dobhsmic.core.config import ControllerConfig, SafetyConfig, StartupConfig, load_gain_set
+from dobhsmic.core.config import ControllerConfig, SafetyConfig, StartupConfig
 from dobhsmic.core.dynamics import RobotDynamics
+from dobhsmic.core.gain_sets import load_gain_set
 from dobhsmic.core.ik import IKSolver
 from dobhsmic.core.pipeline import ForceControlPipeline, PipelineOutput, make_controller
 from dobhsmic.core.supervision import SupervisionConfig

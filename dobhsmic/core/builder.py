@@ -28,12 +28,9 @@ from dobhsmic.core.config import (
     CONTROL_DT_S,
     CONTROLLER_TYPES,
     DEFAULT_DESIRED_FORCE_N,
-    DEFAULT_GAIN_SET,
     ControllerConfig,
-    GainSet,
     SafetyConfig,
     StartupConfig,
-    load_gain_set,
 )
 from dobhsmic.core.contact_wrench import PointContact, observer_residual_std
 from dobhsmic.core.description import JOINT_NAMES
@@ -41,6 +38,7 @@ from dobhsmic.core.dynamics import DEFAULT_JACOBIAN_DAMPING, RobotDynamics
 from dobhsmic.core.errors import ConfigError, require
 from dobhsmic.core.friction import FrictionModel
 from dobhsmic.core.ft_sensor import FtSensorAdapter
+from dobhsmic.core.gain_sets import DEFAULT_GAIN_SET, GainSet, load_gain_set
 from dobhsmic.core.identification.model_file import IdentifiedModel
 from dobhsmic.core.ik import IKConfig, IKSolver
 from dobhsmic.core.observer import MomentumObserver, ObserverConfig, TorqueCompensation

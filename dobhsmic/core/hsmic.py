@@ -21,7 +21,7 @@ C2 = 0.1 the sliding surface gives ``z_dot = -z + 2 e_f`` and ``xdot_eq = -0.1 z
 ``xdot -> 0.2 (F_hat - F_d)`` mm/s after a 1 s lag. With ``F_hat = -k depth`` (depth along
 +Z tool0, into the workpiece) the tool moves in when |F| is too small: stable.
 
-Units. See :mod:`dobhsmic.core.config`: translations are scaled to the gain set's unit (mm
+Units. See :mod:`dobhsmic.core.gain_sets`: translations are scaled to the gain set's unit (mm
 for the paper set) at this boundary by ``U = diag(u, u, u, 1, 1, 1)``. Eq. 30/31 is evaluated
 in controller units with ``M_u = U M_x U^-1`` and ``C_u = U C_x U^-1`` (``M_x``, ``C_x`` in
 SI from the dynamics): the diagonal blocks are unchanged, the translation-rotation blocks
@@ -67,8 +67,9 @@ from numpy.typing import ArrayLike, NDArray
 import pinocchio as pin
 from scipy.linalg import lapack
 
-from dobhsmic.core.config import ControllerConfig, HsmicGains
+from dobhsmic.core.config import ControllerConfig
 from dobhsmic.core.errors import InputError
+from dobhsmic.core.gains import HsmicGains
 from dobhsmic.core.hsmic_kernel import OUT_SIZE, STATUS_OK, hsmic_step, make_kernel_data
 
 Array = NDArray[np.float64]

@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
-from dobhsmic.core.config import load_gain_set
+from dobhsmic.core.gain_sets import load_gain_set
 from dobhsmic.core.paths import share_dir
 from sim_experiments.loading import load_scenario
 
