@@ -254,7 +254,16 @@ class RobotDynamics:
         return np.asarray(pin.computeGeneralizedGravity(self._model, self._data, self._q(q)))
 
     def inverse_dynamics(self, q: ArrayLike, dq: ArrayLike, ddq: ArrayLike) -> Array:
-        """``M ddq + C_r dq + G`` (n,), N m (recursive Newton-Euler)."""
+        """``M ddq + C_r dq + G`` (n,), N m (recursive Newton-Euler).
+
+        Args:
+            q: Joint positions (n,), rad.
+            dq: Joint velocities (n,), rad/s.
+            ddq: Joint accelerations (n,), rad/s^2.
+
+        Raises:
+            InputError: On a wrong shape or a non-finite value.
+        """
         return np.asarray(pin.rnea(self._model, self._data, self._q(q), self._dq(dq),
                                    check_vector('ddq', ddq, self.n)))
 
@@ -276,7 +285,13 @@ class RobotDynamics:
                                                    pin.LOCAL))
 
     def jacobian_dot(self, q: ArrayLike, dq: ArrayLike, frame: str | None = None) -> Array:
-        """Time derivative of :meth:`jacobian` along ``dq`` (6, n), LOCAL."""
+        """Time derivative of :meth:`jacobian` along ``dq`` (6, n), LOCAL.
+
+        Args:
+            q: Joint positions (n,), rad.
+            dq: Joint velocities (n,), rad/s.
+            frame: Model frame (None: the tool frame).
+        """
         fid = self._fid(frame)
         pin.computeJointJacobiansTimeVariation(self._model, self._data, self._q(q),
                                                self._dq(dq))
@@ -419,6 +434,11 @@ class RobotDynamics:
 
         ``theta`` holds ten parameters per body in Pinocchio's order
         (:meth:`inertial_parameters`); the armature is not part of it.
+
+        Args:
+            q: Joint positions (n,), rad.
+            dq: Joint velocities (n,), rad/s.
+            ddq: Joint accelerations (n,), rad/s^2.
         """
         return np.asarray(pin.computeJointTorqueRegressor(
             self._model, self._data, self._q(q), self._dq(dq), check_vector('ddq', ddq, self.n)))

@@ -396,6 +396,11 @@ class MomentumObserver:
 
         For :meth:`update_from_terms` on a pass shared with the controller.
 
+        Args:
+            q: Joint positions (n,), rad.
+            dq: Joint velocities (n,), rad/s.
+            tau: Motor-current joint torques (n,), N m.
+
         Raises:
             InputError: On a wrong shape or a non-finite value.
         """

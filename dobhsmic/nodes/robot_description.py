@@ -39,6 +39,11 @@ def wait_for_topic_description(node: Node, timeout_s: float, topic: str = TOPIC)
 
     A helper node in ``node``'s context is spun, never ``node`` itself: this works before
     ``node`` has an executor and inside one of its callbacks (a lifecycle configure).
+
+    Args:
+        node: The node that needs the URDF (its context, name and namespace are used).
+        timeout_s: How long to wait, s.
+        topic: The latched topic (robot_state_publisher's ``/robot_description``).
     """
     received: list[str] = []
 
