@@ -18,6 +18,7 @@ the procedure.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -72,19 +73,12 @@ class ContactSafety:
             j = int(bad[0])
             return (f'{names[j]} position: expected within [{low[j]:.4g}, {high[j]:.4g}] rad, '
                     f'got {q[j]:.4g} rad')
-        speed = self.speed_fraction * dynamics.velocity_limit_rad_s
-        bad = np.flatnonzero(np.abs(dq) > speed)
-        if bad.size:
-            j = int(bad[0])
-            return (f'{names[j]} speed: expected |dq| <= {speed[j]:.4g} rad/s, got '
-                    f'{dq[j]:.4g} rad/s')
-        effort = self.effort_fraction * dynamics.effort_limit_nm
-        bad = np.flatnonzero(np.abs(tau) > effort)
-        if bad.size:
-            j = int(bad[0])
-            return (f'{names[j]} effort: expected |tau| <= {effort[j]:.4g} N m, got '
-                    f'{tau[j]:.4g} N m')
-        return self._cartesian(tool_position_m, wrench_observer_tool0, wrench_sensor_tool0)
+        return (_first_above(names, 'speed', 'dq', dq,
+                             self.speed_fraction * dynamics.velocity_limit_rad_s, 'rad/s')
+                or _first_above(names, 'effort', 'tau', tau,
+                                self.effort_fraction * dynamics.effort_limit_nm, 'N m')
+                or self._cartesian(tool_position_m, wrench_observer_tool0,
+                                   wrench_sensor_tool0))
 
     def _cartesian(self, tool_position_m: Array, wrench_observer_tool0: Array,
                    wrench_sensor_tool0: Array) -> str | None:
@@ -102,3 +96,14 @@ class ContactSafety:
                 return (f'{what} force: expected |F| <= {self.force_limit_n:g} N, got '
                         f'{force:.4g} N')
         return None
+
+
+def _first_above(names: Sequence[str], what: str, symbol: str, values: Array,
+                 limit: Array, unit: str) -> str | None:
+    """The first joint whose ``|values|`` exceeds ``limit``, as a reason, or None."""
+    bad = np.flatnonzero(np.abs(values) > limit)
+    if not bad.size:
+        return None
+    j = int(bad[0])
+    return (f'{names[j]} {what}: expected |{symbol}| <= {limit[j]:.4g} {unit}, got '
+            f'{values[j]:.4g} {unit}')
