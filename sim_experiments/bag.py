@@ -24,6 +24,15 @@ TOPIC_FT_SENSOR = '/ft_sensor/wrench'
 TOPIC_CONTACT = '/servo_bridge/contact_wrench'
 TOPIC_COMMANDS = '/forward_position_controller/commands'
 TOPIC_STATE = '/hsmic_controller/state'
+TOPIC_TYPES = {
+    TOPIC_JOINT_STATES: 'sensor_msgs/msg/JointState',
+    TOPIC_OBSERVER_WRENCH: 'geometry_msgs/msg/WrenchStamped',
+    TOPIC_FT_SENSOR: 'geometry_msgs/msg/WrenchStamped',
+    TOPIC_CONTACT: 'geometry_msgs/msg/WrenchStamped',
+    TOPIC_COMMANDS: 'std_msgs/msg/Float64MultiArray',
+    TOPIC_STATE: 'std_msgs/msg/Float64MultiArray',
+}
+"""The message type of each topic of a run's bag, in connection order."""
 
 
 def _stamp(typestore: Any, t_s: float) -> Any:
@@ -81,20 +90,8 @@ def write_bag(path: Path, series: Mapping[str, Array], joint_names: Sequence[str
     types_ = store.types
     t_s = series['t_s']
     with BagWriter(path) as writer:  # crash-safe: chunks on disk every 0.25 s
-        conns = {
-            TOPIC_JOINT_STATES: writer.add_connection(
-                TOPIC_JOINT_STATES, 'sensor_msgs/msg/JointState', typestore=store),
-            TOPIC_OBSERVER_WRENCH: writer.add_connection(
-                TOPIC_OBSERVER_WRENCH, 'geometry_msgs/msg/WrenchStamped', typestore=store),
-            TOPIC_FT_SENSOR: writer.add_connection(
-                TOPIC_FT_SENSOR, 'geometry_msgs/msg/WrenchStamped', typestore=store),
-            TOPIC_CONTACT: writer.add_connection(
-                TOPIC_CONTACT, 'geometry_msgs/msg/WrenchStamped', typestore=store),
-            TOPIC_COMMANDS: writer.add_connection(
-                TOPIC_COMMANDS, 'std_msgs/msg/Float64MultiArray', typestore=store),
-            TOPIC_STATE: writer.add_connection(
-                TOPIC_STATE, 'std_msgs/msg/Float64MultiArray', typestore=store),
-        }
+        conns = {topic: writer.add_connection(topic, msgtype, typestore=store)
+                 for topic, msgtype in TOPIC_TYPES.items()}
         names = list(joint_names)
         joint_state = types_['sensor_msgs/msg/JointState']
         header_cls = types_['std_msgs/msg/Header']
