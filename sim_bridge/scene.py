@@ -27,10 +27,9 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-import yaml
 
 from dobhsmic.core.errors import ConfigError, describe, require
-from dobhsmic.core.paths import share_file
+from dobhsmic.core.paths import read_yaml, share_file
 from dobhsmic.core.settings import parse
 
 Array = NDArray[np.float64]
@@ -156,11 +155,7 @@ def read_scenario_file(path: str | Path) -> tuple[Path, dict[str, Any]]:
         ConfigError: On a missing file, YAML errors or a top level that is not a mapping.
     """
     file = resolve_scenario_file(path)
-    try:
-        with open(file, encoding='utf-8') as stream:
-            raw = yaml.safe_load(stream)
-    except yaml.YAMLError as exc:
-        raise ConfigError(f'{file}: expected valid YAML, got {exc}') from exc
+    raw = read_yaml(file, 'scenario')
     if raw is None:
         raw = {}
     require(isinstance(raw, dict), ConfigError,

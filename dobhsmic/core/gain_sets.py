@@ -41,7 +41,6 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-import yaml
 
 from dobhsmic.core.errors import ConfigError, describe, require
 from dobhsmic.core.gains import (
@@ -52,7 +51,7 @@ from dobhsmic.core.gains import (
     as_vec6,
     check_positive,
 )
-from dobhsmic.core.paths import share_file
+from dobhsmic.core.paths import read_yaml, share_file
 from dobhsmic.core.settings import check_keys, unflatten
 
 Array = NDArray[np.float64]
@@ -230,10 +229,7 @@ def load_gain_set(name_or_path: str | Path) -> GainSet:
         path = share_file(f'{GAIN_SET_DIR}/{text}.yaml')
     key = (str(path.resolve()), path.stat().st_mtime_ns)
     if key not in _GAIN_SETS:
-        try:
-            data = yaml.safe_load(path.read_text())
-        except yaml.YAMLError as exc:
-            raise ConfigError(f'{path}: expected valid YAML, got {exc}') from exc
+        data = read_yaml(path, 'gain set')
         require(isinstance(data, Mapping), ConfigError,
                 f'{path}: expected a mapping at the top level, got {describe(data)}')
         _GAIN_SETS[key] = GainSet.from_mapping(data)

@@ -1,10 +1,16 @@
-"""Locate the package's shared files (config, description) in a source tree or an install."""
+"""Locate the package's shared files (config, description) in a source tree or an install.
+
+:func:`read_yaml` reads any YAML file of the project with one error message shape.
+"""
 
 from __future__ import annotations
 
 import os
 from pathlib import Path
 import sys
+from typing import Any
+
+import yaml
 
 from dobhsmic.core.errors import ConfigError
 
@@ -60,3 +66,16 @@ def share_file(relative: str | Path) -> Path:
     if not path.exists():
         raise ConfigError(f'expected an existing file, got missing path {str(path)!r}')
     return path
+
+
+def read_yaml(path: str | Path, what: str) -> Any:
+    """The parsed content of the YAML file ``path`` (``what`` names it in errors).
+
+    Raises:
+        ConfigError: When the file cannot be read or is not valid YAML.
+    """
+    try:
+        return yaml.safe_load(Path(path).read_text(encoding='utf-8'))
+    except (OSError, yaml.YAMLError) as exc:
+        raise ConfigError(f'{what}: expected a readable YAML file, got {str(path)!r}: '
+                          f'{exc}') from exc

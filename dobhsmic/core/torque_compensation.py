@@ -13,7 +13,6 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-import yaml
 
 from dobhsmic.core.dynamics import RobotDynamics
 from dobhsmic.core.errors import (
@@ -23,6 +22,7 @@ from dobhsmic.core.errors import (
     describe,
     require,
 )
+from dobhsmic.core.paths import read_yaml
 
 Array = NDArray[np.float64]
 
@@ -219,13 +219,7 @@ class TorqueCompensation:
     @classmethod
     def from_yaml(cls, path: str | Path) -> TorqueCompensation:
         """Read ``{constant_nm: [6]}`` or ``{q_samples_rad: [[6]...], tau_nm: [[6]...]}``."""
-        try:
-            with open(path, encoding='utf-8') as handle:
-                raw = yaml.safe_load(handle)
-        except (OSError, yaml.YAMLError) as exc:
-            raise ConfigError(f'compensation YAML: expected a readable file, got '
-                              f'{str(path)!r}: {exc}') from exc
-        return cls.from_mapping(raw)
+        return cls.from_mapping(read_yaml(path, 'compensation YAML'))
 
     @classmethod
     def from_mapping(cls, raw: Any) -> TorqueCompensation:

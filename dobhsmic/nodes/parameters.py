@@ -32,9 +32,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from dobhsmic.core.errors import ConfigError, describe, require
+from dobhsmic.core.paths import read_yaml
 
 TYPES = ('bool', 'int', 'double', 'string', 'double_array', 'string_array')
 VALIDATORS = ('bounds<>', 'gt<>', 'gt_eq<>', 'lt<>', 'lt_eq<>', 'one_of<>', 'fixed_size<>',
@@ -282,10 +282,7 @@ def load_schema(path: str | Path, settings_defaults: Mapping[str, Any] | None = 
     file = Path(path)
     if not file.is_absolute() and not file.exists():
         file = SCHEMA_DIR / file
-    try:
-        raw = yaml.safe_load(file.read_text(encoding='utf-8'))
-    except (OSError, yaml.YAMLError) as exc:
-        raise ConfigError(f'{file}: expected a readable YAML schema, got {exc}') from exc
+    raw = read_yaml(file, 'parameter schema')
     require(isinstance(raw, dict) and len(raw) == 1, ConfigError,
             f'{file}: expected one top-level key (the node name), got {describe(raw)}')
     node, tree = next(iter(raw.items()))

@@ -36,6 +36,7 @@ from dobhsmic.core.identification.base_parameters import (
 )
 from dobhsmic.core.identification.friction_law import FrictionLaw
 from dobhsmic.core.identification.ripple import RippleModel
+from dobhsmic.core.paths import read_yaml
 
 Array = NDArray[np.float64]
 
@@ -151,12 +152,7 @@ class IdentifiedModel:
         Raises:
             ConfigError: On an unreadable file, another format or version, or bad values.
         """
-        try:
-            raw = yaml.safe_load(Path(path).read_text(encoding='utf-8'))
-        except (OSError, yaml.YAMLError) as exc:
-            raise ConfigError(f'identified model: expected a readable YAML file, got '
-                              f'{str(path)!r}: {exc}') from exc
-        return cls.from_mapping(raw)
+        return cls.from_mapping(read_yaml(path, 'identified model'))
 
     @classmethod
     def from_mapping(cls, raw: Any) -> IdentifiedModel:
