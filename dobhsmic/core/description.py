@@ -23,18 +23,15 @@ D' = 0.126 m behind ``tool0`` along Z, R(tool0 -> ft_sensor) = Rz(-120 deg) as e
 from __future__ import annotations
 
 from collections.abc import Sequence
-import dataclasses
 import math
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-import yaml
 
-from dobhsmic.core.errors import ConfigError, as_vector, require
-from dobhsmic.core.paths import share_file
 from dobhsmic.core.robot_spec import (
+    COM_SHIFT_DIRECTIONS,
+    DEFAULT_SPEC_FILE,
     JOINT_NAMES,
     Inertial,
     LinkSpec,
@@ -42,9 +39,11 @@ from dobhsmic.core.robot_spec import (
     RobotSpec,
     Shape,
     ToolSpec,
+    load_profile_perturbation,
+    load_spec,
     mat33,
+    nominal_spec,
     rot_z,
-    vec3,
 )
 
 __all__ = ['COM_SHIFT_DIRECTIONS', 'DEFAULT_SPEC_FILE', 'DESCRIPTION_FILES', 'JOINT_NAMES',
@@ -52,116 +51,8 @@ __all__ = ['COM_SHIFT_DIRECTIONS', 'DEFAULT_SPEC_FILE', 'DESCRIPTION_FILES', 'JO
            'generate_mjcf', 'generate_urdf', 'load_profile_perturbation', 'load_spec', 'main',
            'nominal_spec', 'write_description_files']
 
-DEFAULT_SPEC_FILE = 'config/robot/rb03a1_like.yaml'
-# Fixed, documented directions of the nominal centre-of-mass shift, one per link, in the link
-# frame. The shift has length ``com_shift_m`` along the normalised direction.
-COM_SHIFT_DIRECTIONS: tuple[tuple[float, float, float], ...] = (
-    (1.0, 1.0, 1.0), (1.0, -1.0, 1.0), (-1.0, 1.0, 1.0),
-    (1.0, 1.0, -1.0), (-1.0, -1.0, 1.0), (1.0, -1.0, -1.0))
-
 Array = NDArray[np.float64]
 
-
-def load_spec(path: str | Path = DEFAULT_SPEC_FILE) -> RobotSpec:
-    """Load a :class:`RobotSpec` from its YAML source.
-
-    Args:
-        path: YAML file, absolute or relative to the share directory.
-
-    Returns:
-        The validated spec.
-
-    Raises:
-        ConfigError: On missing keys or invalid values.
-    """
-    file = share_file(path)
-    with open(file, encoding='utf-8') as stream:
-        raw = yaml.safe_load(stream)
-    try:
-        return _spec_from_dict(raw)
-    except KeyError as exc:
-        raise ConfigError(f'{file}: expected key {exc.args[0]!r}, got none') from exc
-
-
-def _spec_from_dict(raw: dict[str, Any]) -> RobotSpec:
-    mdh_rows = raw['mdh']
-    require(len(mdh_rows) == 6, ConfigError, f'mdh: expected 6 rows, got {len(mdh_rows)}')
-    mdh = tuple((math.radians(r[0]), float(r[1]), float(r[2]), math.radians(r[3]))
-                for r in mdh_rows)
-    ranges = np.radians(np.array(raw['joint_range_deg'], dtype=float))
-    require(ranges.shape == (6, 2) and bool(np.all(ranges[:, 0] < ranges[:, 1])), ConfigError,
-            f'joint_range_deg: expected 6 [lower, upper] pairs, got {raw["joint_range_deg"]}')
-    links = []
-    for item in raw['links']:
-        s = item['shape']
-        shape = Shape(s['type'], vec3(s['centre']), radius_m=float(s.get('radius', 0.0)),
-                      length_m=float(s.get('length', 0.0)), axis=s.get('axis', 'z'),
-                      size_m=vec3(s.get('size', [0.0, 0.0, 0.0])))
-        mass = float(item['mass_kg'])
-        require(mass > 0.0, ConfigError, f'{item["name"]}: expected mass > 0, got {mass}')
-        links.append(LinkSpec(item['name'], mass, shape))
-    require(len(links) == 6, ConfigError, f'links: expected 6, got {len(links)}')
-    t = raw['tool']
-    tool = ToolSpec(float(t['sensor_housing']['mass_kg']), float(t['sensor_housing']['radius']),
-                    float(t['sensor_frame_offset_m']), float(t['sensor_yaw_deg']),
-                    float(t['shaft']['mass_kg']), float(t['shaft']['radius']),
-                    float(t['shaft']['length_m']), float(t['shaft']['tip_radius']))
-
-    def six(key: str) -> tuple[float, ...]:
-        vec = as_vector(key, raw[key], 6)
-        require(bool(np.all(vec > 0.0)), ConfigError, f'{key}: expected > 0, got {vec}')
-        return tuple(float(v) for v in vec)
-
-    return RobotSpec(
-        name=str(raw['name']), mdh=mdh, flange_offset_m=float(raw['flange_offset_m']),
-        lower_rad=tuple(float(v) for v in ranges[:, 0]),
-        upper_rad=tuple(float(v) for v in ranges[:, 1]),
-        max_speed_rad_s=tuple(math.radians(v) for v in six('max_speed_deg_s')),
-        reduction_ratio=six('reduction_ratio'), motor_inertia_kg_m2=six('motor_inertia_kg_m2'),
-        max_torque_nm=six('max_torque_nm'), base_mass_kg=float(raw['base_mass_kg']),
-        links=tuple(links), tool=tool)
-
-
-def nominal_spec(spec: RobotSpec, perturbation: NominalPerturbation) -> RobotSpec:
-    """Apply a nominal-model perturbation to the true spec.
-
-    Args:
-        spec: The true robot.
-        perturbation: Mass scales, CoM shift and tool mass.
-
-    Returns:
-        A new spec; the kinematics, limits and armature are unchanged.
-    """
-    links = []
-    for link, scale, direction in zip(spec.links, perturbation.link_mass_scale,
-                                      COM_SHIFT_DIRECTIONS):
-        unit = np.array(direction) / np.linalg.norm(direction)
-        offset = np.array(link.com_offset_m) + perturbation.com_shift_m * unit
-        links.append(dataclasses.replace(link, mass_kg=link.mass_kg * scale,
-                                         com_offset_m=vec3(offset)))
-    tool = spec.tool
-    if perturbation.tool_mass_kg is not None and not math.isclose(
-            perturbation.tool_mass_kg, tool.mass_kg, rel_tol=1e-12):
-        k = perturbation.tool_mass_kg / tool.mass_kg
-        tool = dataclasses.replace(tool, housing_mass_kg=tool.housing_mass_kg * k,
-                                   shaft_mass_kg=tool.shaft_mass_kg * k)
-    return dataclasses.replace(spec, links=tuple(links), tool=tool)
-
-
-def load_profile_perturbation(profile: str | Path) -> NominalPerturbation:
-    """Read the ``nominal_model`` section of a profile by name or path.
-
-    Args:
-        profile: A profile name such as ``'paper_like'`` or a YAML path.
-
-    Returns:
-        The perturbation it describes.
-    """
-    path = Path(profile)
-    if path.suffix not in ('.yaml', '.yml'):
-        path = Path('config/profiles') / f'{profile}.yaml'
-    with open(share_file(path), encoding='utf-8') as stream:
-        return NominalPerturbation.from_profile(yaml.safe_load(stream))
 
 
 # ----------------------------------------------------------------------------- URDF
