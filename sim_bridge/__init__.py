@@ -15,11 +15,12 @@ from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
     from sim_bridge.profile import SimProfile
-    from sim_bridge.simulator import SimulatedRobot, StepSignals
+    from sim_bridge.simulator import SimulatedRobot
+    from sim_bridge.step_signals import StepSignals
     from sim_bridge.world import CurvedWorkpiece, PlanarWorkpiece, SimWorld, WorldConfig
 
 _EXPORTS = {'SimProfile': 'sim_bridge.profile', 'SimulatedRobot': 'sim_bridge.simulator',
-            'StepSignals': 'sim_bridge.simulator', 'CurvedWorkpiece': 'sim_bridge.world',
+            'StepSignals': 'sim_bridge.step_signals', 'CurvedWorkpiece': 'sim_bridge.world',
             'PlanarWorkpiece': 'sim_bridge.world', 'SimWorld': 'sim_bridge.world',
             'WorldConfig': 'sim_bridge.world'}
 

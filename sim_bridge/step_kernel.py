@@ -4,7 +4,7 @@ One cycle is ``pre_step`` (clamp and queue the command, drive controls, the line
 friction), then for each of the ``m`` physics steps ``mj_step`` (with ``between_steps``
 before each step after the first: sum the applied torque, next interpolated control), then
 ``post_step`` (cycle-average torque, drive integrator, every signal of
-:class:`sim_bridge.simulator.StepSignals`). The formulas are those of
+:class:`sim_bridge.step_signals.StepSignals`). The formulas are those of
 :mod:`sim_bridge.simulator`, :mod:`sim_bridge.servo` and :mod:`sim_bridge.signals`, written
 as plain loops over float64 buffers in the order of the reference expressions, so the
 compiled result is bit-identical to them (``test/test_sim_step_kernel.py``).

@@ -15,7 +15,8 @@ from numpy.typing import ArrayLike, NDArray
 from dobhsmic.core.description import JOINT_NAMES
 from dobhsmic.core.identification.robot_interface import JointSample
 from sim_bridge.profile import SimProfile
-from sim_bridge.simulator import SimulatedRobot, StepSignals
+from sim_bridge.simulator import SimulatedRobot
+from sim_bridge.step_signals import StepSignals
 from sim_bridge.world import WorldConfig
 
 Array = NDArray[np.float64]

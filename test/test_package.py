@@ -28,7 +28,7 @@ LONG_FILES = frozenset({
     'dobhsmic/core/builder.py',
     'dobhsmic/core/dynamics.py', 'dobhsmic/core/hsmic.py', 'dobhsmic/core/observer.py',
     'dobhsmic/core/pipeline.py', 'dobhsmic/tools/bringup.py', 'dobhsmic/tools/record.py',
-    'sim_bridge/servo_bridge_node.py', 'sim_bridge/simulator.py', 'sim_bridge/world.py',
+    'sim_bridge/servo_bridge_node.py', 'sim_bridge/world.py',
     'sim_experiments/fault_session.py',
 })
 """Files over the 400-line guide when it became a test: debts (still under 600: split one
