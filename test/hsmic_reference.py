@@ -13,18 +13,16 @@ import pinocchio as pin
 from scipy.linalg import lapack
 
 from dobhsmic.core.config import ControllerConfig
-from dobhsmic.core.gains import HsmicGains
-from dobhsmic.core.hsmic import (
+from dobhsmic.core.force_controller import (
     CartesianModel,
     CartesianState,
     ControllerStep,
     ReferenceLike,
     check_wrench,
-    linear_stage_matrix,
-    solve_spd,
-    switching,
     with_desired_wrench,
 )
+from dobhsmic.core.gains import HsmicGains
+from dobhsmic.core.hsmic import linear_stage_matrix, solve_spd, switching
 
 Array = NDArray[np.float64]
 _dposv = lapack.dposv

@@ -11,9 +11,9 @@ import pytest
 
 from dobhsmic.core.baselines import ImpedanceController, ProportionalForceController
 from dobhsmic.core.config import ControllerConfig, StartupConfig
+from dobhsmic.core.force_controller import CartesianState, ForceController
 from dobhsmic.core.gain_sets import load_gain_set
 from dobhsmic.core.gains import ImpedanceGains
-from dobhsmic.core.hsmic import CartesianState, ForceController
 from dobhsmic.core.pipeline import make_controller
 
 FAST = StartupConfig(engage_delay_s=0.0, ramp_s=0.0, max_adjust_speed_m_s=10.0,

@@ -9,7 +9,7 @@ import pytest
 
 from dobhsmic.core.command_guard import CommandBounds, CommandGuard
 from dobhsmic.core.errors import ConfigError
-from dobhsmic.core.hsmic import apply_offset_tool0
+from dobhsmic.core.force_controller import apply_offset_tool0
 
 BOUNDS = CommandBounds(max_press_lead_m=0.001, max_lateral_lead_m=0.003,
                        max_lead_rot_rad=0.02, max_command_speed_m_s=0.05)

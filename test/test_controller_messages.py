@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from dobhsmic.core.hsmic import ControllerStep
+from dobhsmic.core.force_controller import ControllerStep
 from dobhsmic.core.pipeline import PipelineOutput
 from dobhsmic.core.supervisor import PHASE_CODES, REASON_CODES, STATE_LABELS
 from dobhsmic.nodes.controller_messages import command_message, state_message, state_values

@@ -17,16 +17,14 @@ import pytest
 
 from dobhsmic.core.config import ControllerConfig, StartupConfig
 from dobhsmic.core.errors import InputError
+from dobhsmic.core.force_controller import CartesianState, apply_offset_tool0, pose_error_tool0
 from dobhsmic.core.gain_sets import load_gain_set
 from dobhsmic.core.gains import HsmicGains
 from dobhsmic.core.hsmic import (
-    CartesianState,
     HsmicController,
-    apply_offset_tool0,
     eq21_gains,
     hsmic_equations,
     linear_stage_matrix,
-    pose_error_tool0,
     switching,
 )
 

@@ -19,7 +19,8 @@ import pytest
 
 from dobhsmic.core.config import ControllerConfig, StartupConfig
 from dobhsmic.core.errors import InputError
-from dobhsmic.core.hsmic import CartesianState, HsmicController
+from dobhsmic.core.force_controller import CartesianState
+from dobhsmic.core.hsmic import HsmicController
 from dobhsmic.core.trajectory import CartesianReference
 
 sys.path.insert(0, str(Path(__file__).parent))

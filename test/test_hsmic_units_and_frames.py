@@ -21,9 +21,10 @@ import numpy.testing as npt
 import pinocchio as pin
 
 from dobhsmic.core.config import ControllerConfig, StartupConfig
+from dobhsmic.core.force_controller import CartesianState
 from dobhsmic.core.gain_sets import GainSet, load_gain_set
 from dobhsmic.core.gains import HsmicGains
-from dobhsmic.core.hsmic import CartesianState, HsmicController
+from dobhsmic.core.hsmic import HsmicController
 
 FAST = StartupConfig(engage_delay_s=0.0, ramp_s=0.0, max_adjust_speed_m_s=10.0,
                      max_adjust_rot_rad_s=100.0)

@@ -12,7 +12,7 @@ import pytest
 from dobhsmic.core.config import ControllerConfig, SafetyConfig, StartupConfig
 from dobhsmic.core.dynamics import RobotDynamics
 from dobhsmic.core.errors import ConfigError, InputError
-from dobhsmic.core.hsmic import CartesianState, apply_offset_tool0, pose_error_tool0
+from dobhsmic.core.force_controller import CartesianState, apply_offset_tool0, pose_error_tool0
 from dobhsmic.core.ik import IKSolver
 from dobhsmic.core.pipeline import ForceControlPipeline, make_controller
 from dobhsmic.core.supervision import SupervisionConfig

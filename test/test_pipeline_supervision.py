@@ -166,7 +166,7 @@ def test_repeated_reengages_do_not_drift_from_the_plan(dyn: RobotDynamics) -> No
 
 
 def pose_error(out: PipelineOutput) -> np.ndarray:
-    from dobhsmic.core.hsmic import pose_error_tool0
+    from dobhsmic.core.force_controller import pose_error_tool0
 
     return pose_error_tool0(out.reference.pose, out.pose_command)
 

@@ -1,4 +1,4 @@
-"""Baseline force controllers with the :class:`dobhsmic.core.hsmic.ForceController` interface.
+"""Baseline force controllers (:class:`dobhsmic.core.force_controller.ForceController`).
 
 :class:`ImpedanceController` is the paper's "ordinary impedance controller" (Table 6): the
 hybrid impedance model of eq. 15 / eq. 16,
@@ -29,7 +29,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from dobhsmic.core.config import ControllerConfig
-from dobhsmic.core.hsmic import (
+from dobhsmic.core.force_controller import (
     CartesianModel,
     CartesianState,
     ControllerStep,

@@ -2,8 +2,8 @@
 
 The force limit of the pipeline acts on the wrench *estimate*; this guard does not rely on
 it. Whatever the controller, the reference or a late loop asks for, the commanded tool0 pose
-``T_cmd = T_d (+) offset`` (:func:`dobhsmic.core.hsmic.apply_offset_tool0`) is limited, in
-the desired tool0 axes, to
+``T_cmd = T_d (+) offset`` (:func:`dobhsmic.core.force_controller.apply_offset_tool0`) is
+limited, in the desired tool0 axes, to
 
 - a **lead** over the measured pose ``T_m`` (forward kinematics of the measured joints):
   along the pressing direction (tool0 +Z when the desired fz is < 0, -Z when > 0) at most

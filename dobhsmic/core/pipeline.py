@@ -51,18 +51,18 @@ from dobhsmic.core.command_guard import CommandGuard
 from dobhsmic.core.config import ControllerConfig
 from dobhsmic.core.dynamics import RobotDynamics
 from dobhsmic.core.errors import InputError
-from dobhsmic.core.force_guard import ForceMonitor, ForceStatus, ForceVerdict
-from dobhsmic.core.hsmic import (
+from dobhsmic.core.force_controller import (
     CartesianModel,
     CartesianState,
     ControllerStep,
     ForceController,
-    HsmicController,
     ReferenceLike,
     apply_offset_tool0,
     pose_error_tool0,
     with_desired_wrench,
 )
+from dobhsmic.core.force_guard import ForceMonitor, ForceStatus, ForceVerdict
+from dobhsmic.core.hsmic import HsmicController
 from dobhsmic.core.ik import IKSolver, IKStatus
 from dobhsmic.core.reference_clock import ClockSample, ReferenceClock, ResumeKind, scale_reference
 from dobhsmic.core.supervision import SupervisionConfig
@@ -168,7 +168,7 @@ class ForceControlPipeline:
     Args:
         dynamics: :class:`dobhsmic.core.dynamics.RobotDynamics` (nominal model).
         ik_solver: :class:`dobhsmic.core.ik.IKSolver` on the same model.
-        controller: A :class:`dobhsmic.core.hsmic.ForceController`.
+        controller: A :class:`dobhsmic.core.force_controller.ForceController`.
         trajectory: Reference trajectory (reference time since motion start).
         config: Controller configuration (``dt_s``, ``startup``, ``safety``).
         supervision: Holds, resumes, estimate checks, command bounds (defaults if None).

@@ -12,7 +12,7 @@ backoff 3, hold 4, disabled 5, ik_failed 6``), reason codes
 ``tau_s`` the reference time (it stops while holding), ``t_s`` the time of the joint state
 the cycle processed (since ``motion_start_s``; the message has no header).
 ``force_error_n`` = desired minus estimated tool0 fz (N); the sliding variable ``s`` and the
-compensator state ``z`` (:class:`dobhsmic.core.hsmic.ControllerStep`) are 0 on cycles
+compensator state ``z`` (:class:`dobhsmic.core.force_controller.ControllerStep`) are 0 on cycles
 without a controller step (holds).
 """
 
