@@ -70,7 +70,7 @@ class _Raw:
     def __init__(self) -> None:
         model = pin.buildModelFromUrdf(URDF)
         from dobhsmic.core.description import JOINT_NAMES
-        from dobhsmic.core.dynamics import read_transmissions
+        from dobhsmic.core.urdf_drives import read_transmissions
 
         ratio, inertia = read_transmissions(URDF, JOINT_NAMES)
         model.armature[:] = inertia * ratio * ratio

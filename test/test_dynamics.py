@@ -10,9 +10,10 @@ from numpy.testing import assert_allclose, assert_array_equal
 import pinocchio as pin
 import pytest
 
-from dobhsmic.core.dynamics import RobotDynamics, read_transmissions
+from dobhsmic.core.dynamics import RobotDynamics
 from dobhsmic.core.errors import ConfigError, InputError, ModelError
 from dobhsmic.core.friction import FrictionModel, smooth_sign, stribeck_friction
+from dobhsmic.core.urdf_drives import read_transmissions
 
 ROOT = Path(__file__).resolve().parents[1]
 URDF = ROOT / 'description' / 'rb03a1_like.urdf'

@@ -31,7 +31,6 @@ from __future__ import annotations
 from collections.abc import Sequence
 import math
 from pathlib import Path
-import xml.etree.ElementTree as ET
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -43,6 +42,7 @@ from dobhsmic.core.errors import InputError, ModelError, check_vector
 from dobhsmic.core.friction import FrictionModel
 from dobhsmic.core.jacobian_inverse import JacobianInverse, invert_jacobian
 from dobhsmic.core.terms import CartesianDynamics, JointTerms
+from dobhsmic.core.urdf_drives import read_transmissions
 
 Array = NDArray[np.float64]
 
@@ -87,48 +87,6 @@ class ToolKinematics:
         return np.asarray(pin.computeFrameJacobian(self._model, self._data, q, self._fid,
                                                    pin.LOCAL))
 
-
-def read_transmissions(urdf_path: str | Path,
-                       joint_names: Sequence[str]) -> tuple[Array, Array]:
-    """Read reduction ratio N and motor inertia J_m per joint from URDF transmissions.
-
-    Args:
-        urdf_path: URDF file.
-        joint_names: Joints to look up, in order.
-
-    Returns:
-        ``(reduction_ratio, motor_inertia_kg_m2)`` arrays; joints without a transmission get
-        ``N = 1`` and ``J_m = 0``.
-
-    Raises:
-        ModelError: On an unreadable file or non-numeric entries.
-    """
-    try:
-        root = ET.parse(str(urdf_path)).getroot()
-    except (ET.ParseError, OSError) as exc:
-        raise ModelError(f'URDF: expected a readable XML file, got {str(urdf_path)!r}: {exc}') \
-            from exc
-    ratio = {name: 1.0 for name in joint_names}
-    inertia = {name: 0.0 for name in joint_names}
-    for trans in root.iter('transmission'):
-        joint = trans.find('joint')
-        actuator = trans.find('actuator')
-        if joint is None or actuator is None or joint.get('name') not in ratio:
-            continue
-        name = str(joint.get('name'))
-        red = actuator.find('mechanicalReduction')
-        if red is None:
-            red = trans.find('mechanicalReduction')
-        mot = actuator.find('motorInertia')
-        try:
-            if red is not None and red.text:
-                ratio[name] = float(red.text)
-            if mot is not None and mot.text:
-                inertia[name] = float(mot.text)
-        except ValueError as exc:
-            raise ModelError(f'transmission of {name}: expected numbers, got {exc}') from exc
-    return (np.array([ratio[n] for n in joint_names]),
-            np.array([inertia[n] for n in joint_names]))
 
 
 class RobotDynamics:

@@ -24,7 +24,7 @@ def ripple_cycles_per_rad(order: int, reduction_ratio: ArrayLike) -> Array | Non
         order: Ripple harmonic per motor revolution (a motor datasheet figure); 0 or less
             means no ripple model.
         reduction_ratio: Reduction ratio per joint (6,), e.g. from the URDF transmissions
-            (:func:`dobhsmic.core.dynamics.read_transmissions`).
+            (:func:`dobhsmic.core.urdf_drives.read_transmissions`).
 
     Returns:
         ``w`` per joint (6,), rad/rad, or None when ``order <= 0``.

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from pathlib import Path
 import xml.etree.ElementTree as ET
 
 import numpy as np
@@ -96,3 +97,29 @@ def read_urdf_drive_data(urdf_xml: str, joint_names: Sequence[str]) -> UrdfDrive
         inertia[i] = _number(actuator.find('motorInertia') if actuator is not None else None,
                              None, what)
     return UrdfDriveData(ratio, inertia, effort, viscous, coulomb)
+
+
+def read_transmissions(urdf_path: str | Path,
+                       joint_names: Sequence[str]) -> tuple[Array, Array]:
+    """Reduction ratio N and motor inertia J_m per joint from a URDF file's transmissions.
+
+    Args:
+        urdf_path: URDF file.
+        joint_names: Joints to look up, in order.
+
+    Returns:
+        ``(reduction_ratio, motor_inertia_kg_m2)`` arrays; joints without a transmission get
+        ``N = 1`` and ``J_m = 0`` (kg m^2).
+
+    Raises:
+        ModelError: On an unreadable file, malformed XML or non-numeric entries.
+    """
+    try:
+        text = Path(urdf_path).read_text(encoding='utf-8')
+    except OSError as exc:
+        raise ModelError(f'URDF: expected a readable file, got {str(urdf_path)!r}: {exc}') \
+            from exc
+    data = read_urdf_drive_data(text, joint_names)
+    ratio, inertia = data.reduction_ratio, data.motor_inertia_kg_m2
+    return np.where(np.isnan(ratio), 1.0, ratio), np.where(np.isnan(inertia), 0.0, inertia)
+
