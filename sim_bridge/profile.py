@@ -16,10 +16,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from dobhsmic.core.errors import ConfigError, as_vector, require
-from dobhsmic.core.paths import share_file
+from dobhsmic.core.paths import read_yaml, share_file
 
 Vector6 = tuple[float, ...]
 """One value per joint (six for the RB03A1-like arm the shipped profiles describe)."""
@@ -291,8 +290,7 @@ class SimProfile:
         if path.suffix not in ('.yaml', '.yml'):
             path = Path(PROFILE_DIR) / f'{name_or_path}.yaml'
         file = share_file(path)
-        with open(file, encoding='utf-8') as stream:
-            raw = yaml.safe_load(stream)
+        raw = read_yaml(file, 'profile')
         require(isinstance(raw, dict), ConfigError,
                 f'{file}: expected a mapping, got {type(raw).__name__}')
         try:

@@ -26,10 +26,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from dobhsmic.core.errors import ConfigError, as_vector, require
-from dobhsmic.core.paths import share_file
+from dobhsmic.core.paths import read_yaml, share_file
 from dobhsmic.core.tool_mount import ToolMount
 
 ARM_DIR = 'config/arms'
@@ -127,8 +126,7 @@ class ArmConfig:
         if path.suffix not in ('.yaml', '.yml'):
             path = Path(ARM_DIR) / f'{name_or_path}.yaml'
         file = share_file(path)
-        with open(file, encoding='utf-8') as stream:
-            raw = yaml.safe_load(stream)
+        raw = read_yaml(file, 'arm YAML')
         try:
             return cls.from_mapping(raw, source_file=str(file))
         except ConfigError as exc:

@@ -105,11 +105,12 @@ def controller_values(params_file: str, overrides: Sequence[str]) -> dict[str, A
     parameters such as ``input_sync``) are left out.
     """
     from dobhsmic.core.builder import ControllerSettings
+    from dobhsmic.core.paths import read_yaml
     from dobhsmic.core.settings import defaults
 
     values: dict[str, Any] = {}
     if params_file:
-        raw = yaml.safe_load(Path(params_file).read_text(encoding='utf-8')) or {}
+        raw = read_yaml(params_file, '--controller-params') or {}
         require(isinstance(raw, dict), ConfigError,
                 f'--controller-params: expected a mapping, got {type(raw).__name__}')
         nested = [v['ros__parameters'] for v in raw.values()
