@@ -8,6 +8,7 @@ import numpy as np
 import numpy.testing as npt
 import pytest
 
+from dobhsmic.core.baselines import NoController
 from dobhsmic.core.builder import (
     ControllerSettings,
     ObserverSettings,
@@ -23,7 +24,7 @@ from dobhsmic.core.friction import FrictionModel
 from dobhsmic.core.gain_sets import load_gain_set
 from dobhsmic.core.ik import IKConfig, IKSolver
 from dobhsmic.core.observer import MomentumObserver, ObserverConfig, TorqueCompensation
-from dobhsmic.core.pipeline import ForceControlPipeline, NoController, make_controller
+from dobhsmic.core.pipeline import ForceControlPipeline, make_controller
 from dobhsmic.core.settings import parse
 from dobhsmic.core.trajectory import LinearSegment
 

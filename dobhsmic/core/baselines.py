@@ -21,6 +21,8 @@ sensor as input.
 
 Both use the gain set's translation unit, the start-up phases and adjustment limits of
 :class:`dobhsmic.core.config.StartupConfig` exactly as HSMIC does.
+
+:class:`NoController` is controller type ``none`` (experiment 1): no adjustment at all.
 """
 
 from __future__ import annotations
@@ -159,3 +161,27 @@ class ProportionalForceController:
         limit = ramp * self._limit
         w = np.clip(-self._kp * e_f, -limit, limit)
         return ControllerStep(w * self._dt / self._u, e_f, np.zeros(6), np.zeros(6), phase)
+
+
+class NoController:
+    """Controller type ``none`` (experiment 1): never adjusts the planned trajectory.
+
+    Args:
+        config: Controller configuration (kept for the pipeline; not used).
+    """
+
+    def __init__(self, config: ControllerConfig) -> None:
+        self.config = config
+
+    def reset(self) -> None:
+        """Nothing to reset."""
+
+    def set_desired_wrench(self, wrench_tool0: ArrayLike) -> None:
+        """Record the new F_d (it is not used)."""
+        self.config = with_desired_wrench(self.config, wrench_tool0)
+
+    def update(self, t_s: float, measured: CartesianState, reference: ReferenceLike,
+               wrench_tool0: Array, dyn: CartesianModel) -> ControllerStep:
+        """Return a zero adjustment (phase ``'waiting'``)."""
+        zero = np.zeros(6)
+        return ControllerStep(zero, zero, zero, zero, 'waiting')

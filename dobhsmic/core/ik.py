@@ -225,7 +225,7 @@ class IKSolver:
         posture = (self._posture is not None and self.config.posture_gain > 0.0
                    and self.dynamics.n > 6)
         if (self._chain is not None and not posture
-                and _within(seed_list, self._lower_list, self._upper_list)):
+                and within_limits(seed_list, self._lower_list, self._upper_list)):
             result = self._solve_compiled(target_arr, seed)
             if result is not None:
                 return result
@@ -268,7 +268,7 @@ class IKSolver:
             # the array clamp runs only when one binds).
             q_new = q + jac.T.dot(y)
             new_list = q_new.tolist()
-            if not _within(new_list, lower_list, upper_list):
+            if not within_limits(new_list, lower_list, upper_list):
                 q_new = np.minimum(np.maximum(q_new, lower), upper)
                 new_list = q_new.tolist()
             iterations += 1
@@ -301,7 +301,7 @@ class IKSolver:
         posture step of a redundant arm.
         """
         kin = self._kin
-        if _within(seed_list, self._lower_list, self._upper_list):  # usual: admissible
+        if within_limits(seed_list, self._lower_list, self._upper_list):  # usual: admissible
             q, q_list = seed.copy(), seed_list
         else:
             q = np.minimum(np.maximum(seed, self.lower_rad), self.upper_rad)
@@ -357,8 +357,11 @@ def _check_target(target_pose: ArrayLike) -> Array:
     return arr
 
 
-def _within(values: list[float], lower: list[float], upper: list[float]) -> bool:
-    """True when ``lower[i] <= values[i] <= upper[i]`` for every i (False on NaN)."""
+def within_limits(values: list[float], lower: list[float], upper: list[float]) -> bool:
+    """True when ``lower[i] <= values[i] <= upper[i]`` for every i (False on NaN).
+
+    Plain floats (``tolist()``): faster than numpy comparisons on 6 or 7 values.
+    """
     for v, lo, hi in zip(values, lower, upper):
         if not lo <= v <= hi:
             return False

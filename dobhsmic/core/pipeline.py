@@ -46,24 +46,21 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from dobhsmic.core.baselines import ImpedanceController, ProportionalForceController
+from dobhsmic.core.baselines import ImpedanceController, NoController, ProportionalForceController
 from dobhsmic.core.command_guard import CommandGuard
 from dobhsmic.core.config import ControllerConfig
 from dobhsmic.core.dynamics import RobotDynamics
 from dobhsmic.core.errors import InputError
 from dobhsmic.core.force_controller import (
-    CartesianModel,
     CartesianState,
     ControllerStep,
     ForceController,
-    ReferenceLike,
     apply_offset_tool0,
     pose_error_tool0,
-    with_desired_wrench,
 )
 from dobhsmic.core.force_guard import ForceMonitor, ForceStatus, ForceVerdict
 from dobhsmic.core.hsmic import HsmicController
-from dobhsmic.core.ik import IKSolver, IKStatus
+from dobhsmic.core.ik import IKSolver, IKStatus, within_limits
 from dobhsmic.core.reference_clock import ClockSample, ReferenceClock, ResumeKind, scale_reference
 from dobhsmic.core.supervision import SupervisionConfig
 from dobhsmic.core.supervisor import Mode, Report, Supervisor
@@ -76,37 +73,6 @@ FLAGS: tuple[str, ...] = ('nonfinite_input', 'ik_failed', 'limit_clamped', 'spee
 _STATUS_TEXT: dict[IKStatus, str] = {s: str(s.value) for s in IKStatus}
 _NO_FLAGS: frozenset[str] = frozenset()
 
-
-def _within(values: list[float], lower: list[float], upper: list[float]) -> bool:
-    """True when ``lower[i] <= values[i] <= upper[i]`` for every i (False on NaN)."""
-    for v, lo, hi in zip(values, lower, upper):
-        if not lo <= v <= hi:
-            return False
-    return True
-
-
-class NoController:
-    """Controller type ``none`` (experiment 1): never adjusts the planned trajectory.
-
-    Args:
-        config: Controller configuration (kept for the pipeline; not used).
-    """
-
-    def __init__(self, config: ControllerConfig) -> None:
-        self.config = config
-
-    def reset(self) -> None:
-        """Nothing to reset."""
-
-    def set_desired_wrench(self, wrench_tool0: ArrayLike) -> None:
-        """Record the new F_d (it is not used)."""
-        self.config = with_desired_wrench(self.config, wrench_tool0)
-
-    def update(self, t_s: float, measured: CartesianState, reference: ReferenceLike,
-               wrench_tool0: Array, dyn: CartesianModel) -> ControllerStep:
-        """Return a zero adjustment (phase ``'waiting'``)."""
-        zero = np.zeros(6)
-        return ControllerStep(zero, zero, zero, zero, 'waiting')
 
 
 def make_controller(config: ControllerConfig) -> ForceController:
@@ -451,14 +417,14 @@ class ForceControlPipeline:
 
     def _clamp(self, q_cmd: Array, last: Array, flags: set[str]) -> Array:
         """Joint limits and joint speed limits (step 7; on Python floats when nothing binds)."""
-        if _within(q_cmd.tolist(), self._lower_list, self._upper_list):
+        if within_limits(q_cmd.tolist(), self._lower_list, self._upper_list):
             clipped = q_cmd
         else:
             clipped = np.minimum(np.maximum(q_cmd, self._lower), self._upper)
             if (clipped != q_cmd).any():
                 flags.add('limit_clamped')
         dq_cmd = clipped - last
-        if _within(dq_cmd.tolist(), self._neg_max_step_list, self._max_step_list):
+        if within_limits(dq_cmd.tolist(), self._neg_max_step_list, self._max_step_list):
             limited = dq_cmd
         else:
             limited = np.minimum(np.maximum(dq_cmd, self._neg_max_step), self._max_step)
