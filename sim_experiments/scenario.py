@@ -18,10 +18,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from dobhsmic.core.builder import TrajectorySettings
 from dobhsmic.core.config import CONTROL_DT_S, DEFAULT_DESIRED_FORCE_N, StartupConfig
 from dobhsmic.core.errors import ConfigError, describe, require
 from dobhsmic.core.gain_sets import DEFAULT_GAIN_SET
+from dobhsmic.core.trajectory import TrajectorySettings
 from sim_bridge.scene import DEFAULT_ARM, DEFAULT_PROFILE, DEFAULT_SEED, StartSpec, WorkpieceSpec
 
 Array = NDArray[np.float64]
@@ -51,7 +51,7 @@ class MotionSpec:
             ``v_c (3 tau^2 - 2 tau^3)``); the motion lasts ``length / speed + blend_s`` and the
             metrics window runs to its end, deceleration included.
 
-    The defaults are those of :class:`dobhsmic.core.builder.TrajectorySettings`.
+    The defaults are those of :class:`dobhsmic.core.trajectory.TrajectorySettings`.
     """
 
     direction: tuple[float, ...] = TrajectorySettings.direction

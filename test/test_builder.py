@@ -12,7 +12,6 @@ from dobhsmic.core.baselines import NoController
 from dobhsmic.core.builder import (
     ControllerSettings,
     ObserverSettings,
-    TrajectorySettings,
     build_dynamics,
     build_observer,
     build_pipeline,
@@ -26,7 +25,7 @@ from dobhsmic.core.ik import IKConfig, IKSolver
 from dobhsmic.core.observer import MomentumObserver, ObserverConfig, TorqueCompensation
 from dobhsmic.core.pipeline import ForceControlPipeline, make_controller
 from dobhsmic.core.settings import parse
-from dobhsmic.core.trajectory import LinearSegment
+from dobhsmic.core.trajectory import LinearSegment, TrajectorySettings
 
 Q0 = np.deg2rad([0.0, 30.0, -30.0, 0.0, 90.0, 0.0])
 

@@ -3,8 +3,11 @@
 Two settings classes hold everything a user configures, with every default in one place:
 :class:`ObserverSettings` (the ``disturbance_observer`` node's parameters) and
 :class:`ControllerSettings` (the ``hsmic_controller`` node's). Their fields are the node
-parameter names (nested sections give the dotted names, ``startup.ramp_s``), so a node and
-the in-process runner build the same objects from the same flat values:
+parameter names (nested sections give the dotted names, ``startup.ramp_s``; the sections
+are the classes of the modules they configure, e.g. ``trajectory.*``
+:class:`~dobhsmic.core.trajectory.TrajectorySettings`, ``gains.*``
+:class:`~dobhsmic.core.gain_sets.GainOverrides`), so a node and the in-process runner build
+the same objects from the same flat values:
 
 * :func:`build_dynamics` - the nominal :class:`~dobhsmic.core.dynamics.RobotDynamics`;
 * :func:`build_observer` - :class:`~dobhsmic.core.observer.MomentumObserver` with K_I from
@@ -19,7 +22,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import ClassVar
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -38,7 +40,7 @@ from dobhsmic.core.dynamics import DEFAULT_JACOBIAN_DAMPING, RobotDynamics
 from dobhsmic.core.errors import ConfigError, require
 from dobhsmic.core.friction import FrictionModel
 from dobhsmic.core.ft_sensor import FtSensorAdapter
-from dobhsmic.core.gain_sets import DEFAULT_GAIN_SET, GainSet, load_gain_set
+from dobhsmic.core.gain_sets import DEFAULT_GAIN_SET, GainOverrides, GainSet, load_gain_set
 from dobhsmic.core.identification.model_file import IdentifiedModel
 from dobhsmic.core.ik import IKConfig, IKSolver
 from dobhsmic.core.observer import MomentumObserver, ObserverConfig, TorqueCompensation
@@ -47,13 +49,7 @@ from dobhsmic.core.paths import share_file
 from dobhsmic.core.pipeline import ForceControlPipeline, make_controller
 from dobhsmic.core.sample_timing import InputChecks
 from dobhsmic.core.supervision import SupervisionConfig
-from dobhsmic.core.trajectory import (
-    DEFAULT_BLEND_S,
-    DEFAULT_PROFILE,
-    PROFILES,
-    LinearSegment,
-    Trajectory,
-)
+from dobhsmic.core.trajectory import LinearSegment, Trajectory, TrajectorySettings
 
 DEFAULT_MODEL_FILE = 'description/rb03a1_like_nominal_paper_like.urdf'
 """The nominal model of the shipped arm under the ``paper_like`` profile."""
@@ -69,97 +65,6 @@ def _distinct(names: tuple[str, ...]) -> None:
     require(len(set(names)) == len(names) and bool(names), ConfigError,
             f'joint_names: expected distinct names, got {list(names)}')
 
-
-@dataclass(frozen=True)
-class TrajectorySettings:
-    """The planned straight line from the start pose, orientation kept.
-
-    Attributes:
-        direction: Motion direction in ``base_link`` (normalised; not all zero when moving).
-        length_m: Motion length (>= 0), m; 0 holds the start pose for ``duration_s``.
-        speed_m_s: Cruise speed (> 0), m/s.
-        duration_s: Duration when ``length_m`` is 0 (> 0), s.
-        profile: Time scaling: ``'trapezoid'`` or ``'quintic'``.
-        blend_s: Trapezoid blend duration (> 0), s.
-    """
-
-    direction: tuple[float, float, float] = (1.0, 0.0, 0.0)
-    length_m: float = 0.15
-    speed_m_s: float = 0.01
-    duration_s: float = 30.0
-    profile: str = DEFAULT_PROFILE
-    blend_s: float = DEFAULT_BLEND_S
-
-    def __post_init__(self) -> None:
-        require(self.length_m >= 0.0, ConfigError,
-                f'trajectory.length_m: expected >= 0, got {self.length_m}')
-        require(self.length_m == 0.0 or float(np.linalg.norm(self.direction)) > 1e-12,
-                ConfigError, 'trajectory.direction: expected a non-zero vector, got zero')
-        require(self.speed_m_s > 0.0 and self.duration_s > 0.0 and self.blend_s > 0.0,
-                ConfigError, 'trajectory: expected speed_m_s, duration_s and blend_s > 0, '
-                f'got {self.speed_m_s}, {self.duration_s}, {self.blend_s}')
-        require(self.profile in PROFILES, ConfigError,
-                f'trajectory.profile: expected one of {list(PROFILES)}, got {self.profile!r}')
-
-    @property
-    def unit_direction(self) -> np.ndarray:
-        """The normalised direction of motion."""
-        d = np.asarray(self.direction, dtype=float)
-        return d / float(np.linalg.norm(d))
-
-
-@dataclass(frozen=True)
-class GainOverrides:
-    """Entries replacing those of the named gain set (empty / 0 = the set's value).
-
-    Attributes:
-        selection: Diagonal of S (6 values of 0 and 1).
-        m_d: Diagonal of M_d.
-        c_d: Diagonal of C_d.
-        k_d: Diagonal of K_d.
-        c1: Diagonal of C1.
-        c2: Diagonal of C2.
-        a: Diagonal of A.
-        d: Diagonal of D.
-        boundary_layer: Boundary-layer widths.
-        kp: Proportional controller gains.
-        epsilon: Switching gain (> 0 overrides).
-    """
-
-    selection: tuple[float, ...] = ()
-    m_d: tuple[float, ...] = ()
-    c_d: tuple[float, ...] = ()
-    k_d: tuple[float, ...] = ()
-    c1: tuple[float, ...] = ()
-    c2: tuple[float, ...] = ()
-    a: tuple[float, ...] = ()
-    d: tuple[float, ...] = ()
-    boundary_layer: tuple[float, ...] = ()
-    kp: tuple[float, ...] = ()
-    epsilon: float = 0.0
-
-    LAYOUT: ClassVar[dict[str, str]] = {
-        'selection': 'selection', 'm_d': 'impedance.m_d', 'c_d': 'impedance.c_d',
-        'k_d': 'impedance.k_d', 'c1': 'sliding_mode.c1', 'c2': 'sliding_mode.c2',
-        'a': 'sliding_mode.a', 'd': 'sliding_mode.d',
-        'boundary_layer': 'sliding_mode.boundary_layer', 'kp': 'proportional.kp'}
-    """Field -> key in the gain-set file layout."""
-
-    def __post_init__(self) -> None:
-        for name in self.LAYOUT:
-            value = getattr(self, name)
-            require(len(value) in (0, 6), ConfigError,
-                    f'gains.{name}: expected 6 values or none, got {len(value)}')
-        require(self.epsilon >= 0.0, ConfigError,
-                f'gains.epsilon: expected >= 0 (0 = the set), got {self.epsilon}')
-
-    def layout_overrides(self) -> dict[str, object]:
-        """The set entries to replace, as dotted keys of the gain-set layout."""
-        out: dict[str, object] = {self.LAYOUT[n]: list(getattr(self, n))
-                                  for n in self.LAYOUT if getattr(self, n)}
-        if self.epsilon > 0.0:
-            out['sliding_mode.epsilon'] = self.epsilon
-        return out
 
 
 @dataclass(frozen=True)

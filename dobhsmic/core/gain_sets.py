@@ -37,7 +37,7 @@ from collections.abc import Mapping
 import copy
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 from numpy.typing import NDArray
@@ -238,3 +238,57 @@ def load_gain_set(name_or_path: str | Path) -> GainSet:
 
 _GAIN_SETS: dict[tuple[str, int], GainSet] = {}
 """Parsed gain sets by resolved file and modification time: each file version is read once."""
+
+
+@dataclass(frozen=True)
+class GainOverrides:
+    """Entries replacing those of the named gain set (empty / 0 = the set's value).
+
+    Attributes:
+        selection: Diagonal of S (6 values of 0 and 1).
+        m_d: Diagonal of M_d.
+        c_d: Diagonal of C_d.
+        k_d: Diagonal of K_d.
+        c1: Diagonal of C1.
+        c2: Diagonal of C2.
+        a: Diagonal of A.
+        d: Diagonal of D.
+        boundary_layer: Boundary-layer widths.
+        kp: Proportional controller gains.
+        epsilon: Switching gain (> 0 overrides).
+    """
+
+    selection: tuple[float, ...] = ()
+    m_d: tuple[float, ...] = ()
+    c_d: tuple[float, ...] = ()
+    k_d: tuple[float, ...] = ()
+    c1: tuple[float, ...] = ()
+    c2: tuple[float, ...] = ()
+    a: tuple[float, ...] = ()
+    d: tuple[float, ...] = ()
+    boundary_layer: tuple[float, ...] = ()
+    kp: tuple[float, ...] = ()
+    epsilon: float = 0.0
+
+    LAYOUT: ClassVar[dict[str, str]] = {
+        'selection': 'selection', 'm_d': 'impedance.m_d', 'c_d': 'impedance.c_d',
+        'k_d': 'impedance.k_d', 'c1': 'sliding_mode.c1', 'c2': 'sliding_mode.c2',
+        'a': 'sliding_mode.a', 'd': 'sliding_mode.d',
+        'boundary_layer': 'sliding_mode.boundary_layer', 'kp': 'proportional.kp'}
+    """Field -> key in the gain-set file layout."""
+
+    def __post_init__(self) -> None:
+        for name in self.LAYOUT:
+            value = getattr(self, name)
+            require(len(value) in (0, 6), ConfigError,
+                    f'gains.{name}: expected 6 values or none, got {len(value)}')
+        require(self.epsilon >= 0.0, ConfigError,
+                f'gains.epsilon: expected >= 0 (0 = the set), got {self.epsilon}')
+
+    def layout_overrides(self) -> dict[str, object]:
+        """The set entries to replace, as dotted keys of the gain-set layout."""
+        out: dict[str, object] = {self.LAYOUT[n]: list(getattr(self, n))
+                                  for n in self.LAYOUT if getattr(self, n)}
+        if self.epsilon > 0.0:
+            out['sliding_mode.epsilon'] = self.epsilon
+        return out

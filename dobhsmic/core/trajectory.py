@@ -30,6 +30,7 @@ from __future__ import annotations
 
 from bisect import bisect_right
 from collections.abc import Sequence
+from dataclasses import dataclass
 import math
 from typing import NamedTuple, Protocol
 
@@ -344,3 +345,41 @@ class WaypointPath:
         scale = self.length_m / leg
         return _interp(self._pos[i], self._pos[i + 1], self.poses[i][:3, :3], self._rots[i],
                        frac, sd * scale, sdd * scale, self._dps[i])
+
+
+@dataclass(frozen=True)
+class TrajectorySettings:
+    """The planned straight line from the start pose, orientation kept.
+
+    Attributes:
+        direction: Motion direction in ``base_link`` (normalised; not all zero when moving).
+        length_m: Motion length (>= 0), m; 0 holds the start pose for ``duration_s``.
+        speed_m_s: Cruise speed (> 0), m/s.
+        duration_s: Duration when ``length_m`` is 0 (> 0), s.
+        profile: Time scaling: ``'trapezoid'`` or ``'quintic'``.
+        blend_s: Trapezoid blend duration (> 0), s.
+    """
+
+    direction: tuple[float, float, float] = (1.0, 0.0, 0.0)
+    length_m: float = 0.15
+    speed_m_s: float = 0.01
+    duration_s: float = 30.0
+    profile: str = DEFAULT_PROFILE
+    blend_s: float = DEFAULT_BLEND_S
+
+    def __post_init__(self) -> None:
+        require(self.length_m >= 0.0, ConfigError,
+                f'trajectory.length_m: expected >= 0, got {self.length_m}')
+        require(self.length_m == 0.0 or float(np.linalg.norm(self.direction)) > 1e-12,
+                ConfigError, 'trajectory.direction: expected a non-zero vector, got zero')
+        require(self.speed_m_s > 0.0 and self.duration_s > 0.0 and self.blend_s > 0.0,
+                ConfigError, 'trajectory: expected speed_m_s, duration_s and blend_s > 0, '
+                f'got {self.speed_m_s}, {self.duration_s}, {self.blend_s}')
+        require(self.profile in PROFILES, ConfigError,
+                f'trajectory.profile: expected one of {list(PROFILES)}, got {self.profile!r}')
+
+    @property
+    def unit_direction(self) -> np.ndarray:
+        """The normalised direction of motion."""
+        d = np.asarray(self.direction, dtype=float)
+        return d / float(np.linalg.norm(d))
