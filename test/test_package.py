@@ -25,7 +25,6 @@ MAX_LINES = 600
 GUIDE_LINES = 400
 GUIDE_FUNCTION_LINES = 80
 LONG_FILES = frozenset({
-    'dobhsmic/core/dynamics.py',
     'dobhsmic/core/pipeline.py', 'dobhsmic/tools/bringup.py', 'dobhsmic/tools/record.py',
     'sim_bridge/servo_bridge_node.py', 'sim_bridge/world.py',
     'sim_experiments/fault_session.py',

@@ -30,8 +30,8 @@ posture step applies and every error stays below the small-error bound; otherwis
 other models) the loop below runs in Python on Pinocchio. The two agree to rounding
 (``test/test_ik_kernel.py``). The Python loop remembers the kinematics of the last evaluated
 ``q`` (joint Jacobians and the tool placement in the solver's own
-:class:`dobhsmic.core.dynamics.ToolKinematics`), so a warm start from the previous solution
-needs one kinematic pass per converged one-iteration solve.
+:class:`dobhsmic.core.tool_kinematics.ToolKinematics`), so a warm start from the previous
+solution needs one kinematic pass per converged one-iteration solve.
 """
 
 from __future__ import annotations
