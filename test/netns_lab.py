@@ -29,6 +29,10 @@ import sys
 import time
 from typing import Any
 
+DDS_PROFILE = Path(__file__).resolve().parents[1] / 'config' / 'fastdds_multihost.xml'
+PROFILE_VARIABLES = ('FASTRTPS_DEFAULT_PROFILES_FILE', 'FASTDDS_DEFAULT_PROFILES_FILE')
+"""Fast DDS 2.x (Jazzy) and 3.x read the profile file named by these."""
+
 
 def _ip(*args: str, check: bool = True) -> subprocess.CompletedProcess[str]:
     return subprocess.run(['ip', *args], capture_output=True, text=True, check=check,
@@ -79,6 +83,7 @@ class NetnsLab:
         self.fifo = fifo
         self.relay: subprocess.Popen[str] | None = None
         self.relay_stats: dict[str, Any] = {}
+        self.udp_before: dict[str, dict[str, int]] = {}
 
     def __enter__(self) -> NetnsLab:
         try:
@@ -95,11 +100,20 @@ class NetnsLab:
         """``argv`` run inside namespace ``host`` ('a', 'b' or 'm')."""
         return ['ip', 'netns', 'exec', self.ns[host], *argv]
 
-    def ros_env(self, base: dict[str, str] | None = None,
-                static_peers: bool = False, host: str = 'a') -> dict[str, str]:
-        """Environment for ROS processes in the namespaces (see the module docstring)."""
+    def ros_env(self, base: dict[str, str] | None = None, static_peers: bool = False,
+                host: str = 'a', dds_profile: bool = False) -> dict[str, str]:
+        """Environment for ROS processes in the namespaces (see the module docstring).
+
+        ``dds_profile``: with the shipped Fast DDS profile (:data:`DDS_PROFILE`, the README's
+        multi-host section), else Fast DDS's defaults.
+        """
         env = dict(os.environ if base is None else base)
         env['FASTDDS_BUILTIN_TRANSPORTS'] = 'UDPv4'
+        for name in PROFILE_VARIABLES:
+            if dds_profile:
+                env[name] = str(DDS_PROFILE)
+            else:
+                env.pop(name, None)
         if static_peers:
             env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
             env['ROS_STATIC_PEERS'] = self.addr['b' if host == 'a' else 'a']
@@ -124,7 +138,31 @@ class NetnsLab:
                 _ip('-n', ns, 'link', 'set', dev, 'up')
             _ip('-n', self.ns[side], 'addr', 'add', f'{self.addr[side]}/24', 'dev', inner)
             _ip('-n', self.ns[side], 'route', 'add', 'default', 'dev', inner)
+        self.udp_before = {host: self.udp_counters(host) for host in ('a', 'b')}
         self.start_relay()
+
+    def udp_counters(self, host: str) -> dict[str, int]:
+        """The kernel's UDP counters of namespace ``host`` (``/proc/net/snmp``, ``Udp:``).
+
+        ``RcvbufErrors`` counts datagrams dropped because a receiving socket (a DDS
+        participant's) was full; ``InCsumErrors`` those with a bad checksum.
+        """
+        text = subprocess.run(self.exec_argv(host, ['cat', '/proc/net/snmp']),
+                              capture_output=True, text=True, check=True, timeout=30).stdout
+        rows = [ln.split()[1:] for ln in text.splitlines() if ln.startswith('Udp:')]
+        return dict(zip(rows[0], (int(v) for v in rows[1]))) if len(rows) >= 2 else {}
+
+    def udp_errors(self) -> dict[str, dict[str, int]]:
+        """Receive errors per namespace since :meth:`up`.
+
+        ``RcvbufErrors``, ``InErrors``, ``InCsumErrors`` of :meth:`udp_counters`.
+        """
+        out = {}
+        for host, before in self.udp_before.items():
+            now = self.udp_counters(host)
+            out[host] = {k: now.get(k, 0) - before.get(k, 0)
+                         for k in ('InErrors', 'RcvbufErrors', 'InCsumErrors')}
+        return out
 
     def start_relay(self) -> None:
         """Start the relay in namespace M (waits until it has its sockets)."""
@@ -141,16 +179,23 @@ class NetnsLab:
         if 'relaying' not in line:
             raise RuntimeError(f'netem relay did not start: {line}{self.relay.stderr.read()}')
 
+    def set_link(self, up: bool) -> None:
+        """Take the link down (every frame dropped) or bring it back (the relay's signals)."""
+        if self.relay is not None and self.relay.poll() is None:
+            self.relay.send_signal(signal.SIGUSR2 if up else signal.SIGUSR1)
+
     def stop_relay(self) -> dict[str, Any]:
-        """Stop the relay; return its statistics."""
+        """Stop the relay; return its statistics (and the namespaces' ``udp_errors``)."""
         if self.relay is None:
             return self.relay_stats
+        udp = self.udp_errors()
         if self.relay.poll() is None:
             self.relay.send_signal(signal.SIGTERM)
         try:
             out, _ = self.relay.communicate(timeout=10)
             lines = [ln for ln in out.splitlines() if ln.startswith('{')]
             self.relay_stats = json.loads(lines[-1]) if lines else {}
+            self.relay_stats['udp_errors'] = udp
         except subprocess.TimeoutExpired:
             self.relay.kill()
             self.relay.communicate()
@@ -223,3 +268,76 @@ def measure_udp(lab: NetnsLab, n: int = 2000, rate_hz: float = 1000.0,
     q = (lambda p: float(np.quantile(d, p))) if len(d) else (lambda p: float('nan'))
     return {'sent': n, 'received': len(d), 'loss': 1.0 - len(d) / n, 'delay_ms_min': q(0.0),
             'delay_ms_median': q(0.5), 'delay_ms_p99': q(0.99), 'delay_ms_max': q(1.0)}
+
+
+def directions(stats: dict[str, Any]) -> dict[str, dict[str, Any]]:
+    """The per-direction entries (``'IF->IF'``) of the relay's statistics."""
+    return {k: v for k, v in stats.items() if '->' in k and isinstance(v, dict)}
+
+
+_STREAM = """
+import json, sys, time
+import rclpy
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from std_msgs.msg import Float64MultiArray
+role, n = sys.argv[1], int(sys.argv[2])
+rclpy.init()
+node = rclpy.create_node('netns_stream_' + role)
+qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+if role == 'pub':
+    pub = node.create_publisher(Float64MultiArray, '/netns_stream', qos)
+    t0 = time.monotonic()
+    while pub.get_subscription_count() == 0 and time.monotonic() - t0 < 60:
+        rclpy.spin_once(node, timeout_sec=0.05)
+    time.sleep(0.5)
+    msg = Float64MultiArray(data=[0.0] * 17)
+    t0 = time.monotonic()
+    for i in range(n):
+        msg.data[0] = float(i)
+        pub.publish(msg)
+        delay = t0 + (i + 1) * 1e-3 - time.monotonic()
+        if delay > 0:
+            time.sleep(delay)
+    time.sleep(1.0)  # repairs of the last samples
+else:
+    got = []
+    node.create_subscription(Float64MultiArray, '/netns_stream',
+                             lambda m: got.append((int(m.data[0]), time.monotonic())), qos)
+    print('ready', flush=True)
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < 60 and (not got or got[-1][0] < n - 1
+                                         or time.monotonic() - got[-1][1] < 0.5):
+        rclpy.spin_once(node, timeout_sec=0.01)
+        if got and time.monotonic() - got[-1][1] > 3.0:
+            break
+    gaps = [b[1] - a[1] for a, b in zip(got, got[1:])]
+    print(json.dumps({'received': len({g[0] for g in got}),
+                      'max_gap_ms': 1e3 * max(gaps) if gaps else None}), flush=True)
+node.destroy_node()
+rclpy.shutdown()
+"""
+
+
+def measure_reliable_stream(lab: NetnsLab, env: dict[str, str], n: int = 2000,
+                            priority: int = 0) -> dict[str, Any]:
+    """A reliable 1 kHz stream (writer history 100) from B to A; what A received.
+
+    Args:
+        lab: The namespaces.
+        env: Environment of both processes (:meth:`NetnsLab.ros_env`).
+        n: Samples sent.
+        priority: SCHED_FIFO priority of both processes (0: normal scheduling).
+
+    Returns:
+        ``sent``, ``received`` (distinct samples) and ``max_gap_ms`` between deliveries.
+    """
+    prefix = ['chrt', '-f', str(priority)] if priority else []
+    rx = subprocess.Popen(lab.exec_argv('a', [*prefix, sys.executable, '-c', _STREAM, 'sub',
+                                              str(n)]), stdout=subprocess.PIPE, env=env,
+                          text=True)
+    assert rx.stdout is not None
+    assert rx.stdout.readline().strip() == 'ready'
+    subprocess.run(lab.exec_argv('b', [*prefix, sys.executable, '-c', _STREAM, 'pub', str(n)]),
+                   env=env, check=True, timeout=120)
+    out, _ = rx.communicate(timeout=90)
+    return {'sent': n, **json.loads(out.strip().splitlines()[-1])}
