@@ -223,10 +223,13 @@ def realtime_run(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
 
     bag = tmp_path_factory.mktemp('netns') / 'rt_bag'
     outage: dict[str, float] = {}
+    priority = RT_PRIORITY if fifo_available(RT_PRIORITY) else 0
+    # The recorder below the nodes, as sim_experiments.fault_session runs it.
+    rec_prefix = ['chrt', '-f', str(RT_PRIORITY - 10)] if priority else []
     with NetnsLab(delay_ms=5.0, loss=0.01, seed=2, fifo=RELAY_PRIORITY) as lab:
         env = lab.ros_env(dds_profile=True)
         rec = subprocess.Popen(lab.exec_argv('a', [
-            sys.executable, '-m', 'dobhsmic.tools.record', '-o', str(bag),
+            *rec_prefix, sys.executable, '-m', 'dobhsmic.tools.record', '-o', str(bag),
             '/servo_bridge/contact_wrench', '/hsmic_controller/state',
             '/forward_position_controller/commands']), env=env, stderr=subprocess.PIPE,
             text=True)
@@ -242,7 +245,7 @@ def realtime_run(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
                 lab, 'realtime', {'duration_s': RT_DURATION_S}, env, timeout_s=180.0,
                 controller={'startup.engage_delay_s': 0.5, 'startup.ramp_s': 1.0,
                             'gain_set': 'sim_tuned'},
-                priority=RT_PRIORITY if fifo_available(RT_PRIORITY) else 0, on_line=on_line)
+                priority=priority, on_line=on_line)
         finally:
             rec.send_signal(signal.SIGINT)
             rec_err = rec.communicate(timeout=30)[1]
