@@ -25,6 +25,8 @@ from the fork until :func:`install` unblocks them (a signal during the interpret
 stays pending and is handled then), and ``PR_SET_PDEATHSIG`` (SIGTERM when the parent dies).
 A process that finds :data:`PARENT_PID_ENV` in its environment (set by ``dobhsmic run`` and
 the launch file) asks for the same SIGTERM when that parent dies (:func:`exit_with_parent`).
+Where the spawner takes no ``preexec_fn`` (``ros2 launch``), :func:`exec_prefix` is a command
+prefix that execs the command with the same mask.
 """
 
 from __future__ import annotations
@@ -42,6 +44,11 @@ STOP_SIGNALS: tuple[signal.Signals, ...] = (signal.SIGINT, signal.SIGTERM)
 PARENT_PID_ENV = 'DOBHSMIC_PARENT_PID'
 """Environment variable with the pid of the process whose death stops this one."""
 _PR_SET_PDEATHSIG = 1
+BLOCK_AND_EXEC_CODE = ('import os, sys, _signal as s; '
+                       's.pthread_sigmask(s.SIG_BLOCK, {s.SIGINT, s.SIGTERM}); '
+                       'os.execvp(sys.argv[1], sys.argv[1:])')
+""":func:`exec_prefix` where ``env`` cannot block signals: ``python -S -c`` this (``_signal``
+is built in; importing ``signal`` builds enums, tens of ms under load)."""
 
 
 class StopRequest:
@@ -241,6 +248,46 @@ def exit_with_parent(env: dict[str, str] | Any = None) -> bool:
 def prepare_children() -> None:
     """Resolve what :func:`child_preexec` calls, in the parent (before any fork)."""
     _prctl()
+
+
+def exec_prefix(*, use_env: bool = True) -> list[str]:
+    """A command prefix that execs the command with SIGINT/SIGTERM blocked.
+
+    ``prefix + argv`` starts ``argv`` as :func:`child_preexec` does (without the death
+    signal: :func:`exit_with_parent` arms it from :data:`PARENT_PID_ENV`), for spawners that
+    take a command only (the launch file's ``prefix``): a signal during the interpreter's
+    start-up stays pending until the entry point's :func:`install` unblocks it. GNU ``env
+    --block-signal`` (coreutils >= 8.31: a C program, the mask is set within ~1 ms of the
+    exec), else ``python -S -c`` :data:`BLOCK_AND_EXEC_CODE` (~20 ms, a signal in that window
+    still gets the default action).
+
+    Args:
+        use_env: Prefer ``env`` when it can block signals (False: the Python prefix).
+
+    Returns:
+        The prefix (argv items).
+    """
+    env = _env_blocking_signals() if use_env else None
+    if env is not None:
+        return [env, '--block-signal=INT,TERM']
+    return [sys.executable, '-S', '-c', BLOCK_AND_EXEC_CODE]
+
+
+@functools.lru_cache(maxsize=1)
+def _env_blocking_signals() -> str | None:
+    """The path of an ``env`` that supports ``--block-signal`` (None: none here)."""
+    import shutil
+    import subprocess
+
+    env = shutil.which('env')
+    if env is None:
+        return None
+    try:
+        done = subprocess.run([env, '--block-signal=INT,TERM', 'true'], capture_output=True,
+                              timeout=10.0, check=False)
+    except (OSError, subprocess.TimeoutExpired):
+        return None
+    return env if done.returncode == 0 else None
 
 
 def child_preexec() -> None:

@@ -16,17 +16,24 @@ controller matches the observer wrench to the joint state of the same stamp. Wit
 ``tool0`` by eq. 12 (experiment 2); its ``wrench_topic`` parameter overrides the topic.
 
 With ``managed:=true`` the observer and the controller start as lifecycle nodes
-(``--managed``, :mod:`dobhsmic.nodes.lifecycle`); launch configures each and activates it once
-it is inactive (``ros2 lifecycle get /hsmic_controller`` shows the state; ``ros2 lifecycle set
-/hsmic_controller deactivate`` holds the arm, ``activate`` resumes). On Ctrl-C each runs its
-shutdown transition.
+(``--managed``, :mod:`dobhsmic.nodes.lifecycle`); a ``lifecycle_manager`` process (``python -m
+dobhsmic.tools.lifecycle_manager``, as ``dobhsmic run --managed`` does in a thread) configures
+both, then activates them, and exits (``ros2 lifecycle get /hsmic_controller`` shows the
+state; ``ros2 lifecycle set /hsmic_controller deactivate`` holds the arm, ``activate``
+resumes). On Ctrl-C each node runs its shutdown transition. A process, not launch_ros'
+``ChangeState`` events: a Ctrl-C while such a request was pending made ``ros2 launch`` exit 1
+(``cannot use Destroyable because destruction was requested``, launch_ros 0.26.6).
 ``composed:=true`` runs the nodes in one ``dobhsmic_container`` process on one executor
 (:mod:`dobhsmic.nodes.container`, as ``dobhsmic run --composed``) with the same parameter
 files and settings, each targeted at its node (``-p NODE:PARAM:=VALUE``).
 
-Each node gets ``DOBHSMIC_PARENT_PID`` (this launch process): it stops with SIGTERM from the
-kernel when ``ros2 launch`` dies. (``ros2 launch`` answers SIGTERM by exiting at once and
-leaving its processes behind, as it logs; Ctrl-C/SIGINT stops them in order.)
+Every process starts through :func:`dobhsmic.stop.exec_prefix` (SIGINT/SIGTERM blocked across
+the exec until the entry point's stop handlers are installed, as ``dobhsmic run`` starts its
+nodes): a Ctrl-C during a node's start-up is handled (exit 0), not a ``KeyboardInterrupt``
+traceback or a death by the signal. ``exec_name`` keeps the ``[servo_bridge-1]`` labels.
+Each gets ``DOBHSMIC_PARENT_PID`` (this launch process): it stops with SIGTERM from the kernel
+when ``ros2 launch`` dies (``ros2 launch`` answers SIGTERM by exiting at once and leaving its
+processes behind, as it logs; Ctrl-C/SIGINT stops them in order).
 
 ``launch`` is imported only inside :func:`generate_launch_description`, so this file can be
 imported (and checked) on machines without ``launch`` installed.
@@ -35,6 +42,8 @@ imported (and checked) on machines without ``launch`` installed.
 from __future__ import annotations
 
 import os
+import shlex
+import sys
 from typing import Any
 
 PACKAGE = 'dobhsmic'
@@ -47,7 +56,9 @@ EXECUTABLES = {
 CONTAINER_EXECUTABLE = 'dobhsmic_container'
 """The composed process's executable (``composed:=true``)."""
 MANAGED_NODES = ('disturbance_observer', 'hsmic_controller')
-"""Nodes started as lifecycle nodes with ``managed:=true``."""
+"""Nodes started as lifecycle nodes with ``managed:=true`` (in activation order)."""
+LIFECYCLE_MANAGER_MODULE = 'dobhsmic.tools.lifecycle_manager'
+"""Run as ``python -m`` with ``managed:=true``: configures, then activates the nodes."""
 PARAM_FILES = {
     'servo_bridge': 'servo_bridge.yaml',
     'disturbance_observer': 'observer.yaml',
@@ -99,7 +110,7 @@ def _node_actions(context: Any) -> list[Any]:
     from ament_index_python.packages import get_package_share_directory
     from launch_ros.actions import Node
 
-    from dobhsmic.stop import PARENT_PID_ENV
+    from dobhsmic.stop import PARENT_PID_ENV, exec_prefix
     from dobhsmic.tools.bringup import COMPONENTS
 
     def arg(name: str) -> str:
@@ -110,7 +121,9 @@ def _node_actions(context: Any) -> list[Any]:
     settings = node_settings(arg('mode'), arg('scenario'), arg('wrench_source'))
     names = [n for n in PARAM_FILES
              if n != 'disturbance_observer' or arg('start_observer').lower() == 'true']
-    env = {PARENT_PID_ENV: str(os.getpid())}  # dobhsmic.stop.exit_with_parent
+    process = {'output': 'screen', 'emulate_tty': True,
+               'additional_env': {PARENT_PID_ENV: str(os.getpid())},  # stop.exit_with_parent
+               'prefix': shlex.join(exec_prefix())}
     managed = arg('managed').lower() in ('true', '1')
     if arg('composed').lower() in ('true', '1'):
         if managed:
@@ -122,41 +135,27 @@ def _node_actions(context: Any) -> list[Any]:
         for name in names:
             for key, value in settings[name].items():
                 ros_arguments += ['-p', f'{name}:{key}:={_param_text(value)}']
-        return [Node(package=PACKAGE, executable=CONTAINER_EXECUTABLE, output='screen',
-                     emulate_tty=True, additional_env=env,
+        return [Node(package=PACKAGE, executable=CONTAINER_EXECUTABLE,
+                     exec_name=CONTAINER_EXECUTABLE, **process,
                      arguments=[f'{n}={COMPONENTS[n]}' for n in names],
                      ros_arguments=ros_arguments)]
     actions: list[Any] = []
     for name in names:
-        common = {'package': PACKAGE, 'executable': EXECUTABLES[name], 'name': name,
-                  'output': 'screen', 'emulate_tty': True, 'additional_env': env,
-                  'parameters': [config[name], settings[name]]}
-        if managed and name in MANAGED_NODES:
-            actions += _managed(common)
-        else:
-            actions.append(Node(**common))
+        lifecycle = managed and name in MANAGED_NODES
+        actions.append(Node(package=PACKAGE, executable=EXECUTABLES[name], name=name,
+                            exec_name=name, arguments=['--managed'] if lifecycle else [],
+                            parameters=[config[name], settings[name]], **process))
+    if managed:
+        actions.append(_lifecycle_manager([n for n in MANAGED_NODES if n in names], process))
     return actions
 
 
-def _managed(common: dict[str, Any]) -> list[Any]:
-    """A lifecycle node, configured by launch and activated once it is inactive."""
-    from launch.actions import EmitEvent, RegisterEventHandler
-    from launch.events import matches_action
-    from launch_ros.actions import LifecycleNode
-    from launch_ros.event_handlers import OnStateTransition
-    from launch_ros.events.lifecycle import ChangeState
-    from lifecycle_msgs.msg import Transition
+def _lifecycle_manager(nodes: list[str], process: dict[str, Any]) -> Any:
+    """The ``lifecycle_manager`` process: configures, then activates ``nodes``, then exits."""
+    from launch.actions import ExecuteProcess
 
-    node = LifecycleNode(namespace='', arguments=['--managed'], **common)
-
-    def change(transition: int) -> Any:
-        return EmitEvent(event=ChangeState(lifecycle_node_matcher=matches_action(node),
-                                           transition_id=transition))
-
-    activate = RegisterEventHandler(OnStateTransition(
-        target_lifecycle_node=node, start_state='configuring', goal_state='inactive',
-        entities=[change(Transition.TRANSITION_ACTIVATE)]))
-    return [node, activate, change(Transition.TRANSITION_CONFIGURE)]
+    return ExecuteProcess(cmd=[sys.executable, '-m', LIFECYCLE_MANAGER_MODULE, ','.join(nodes)],
+                          name='lifecycle_manager', **process)
 
 
 def _param_text(value: Any) -> str:

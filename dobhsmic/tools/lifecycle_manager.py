@@ -6,6 +6,9 @@ controller, so the controller's first commands see estimates). A private rclpy c
 the caller's process needs no ROS set-up of its own and the signal handling stays the
 caller's. Stopping is the nodes' own business: on SIGINT/SIGTERM each runs its shutdown
 transition (:meth:`dobhsmic.nodes.lifecycle.ManagedNode.on_process_stop`).
+
+``python -m dobhsmic.tools.lifecycle_manager NODE[,NODE...]`` does the same as a process and
+exits once the nodes are active (the launch file's ``managed:=true``; :func:`main`).
 """
 
 from __future__ import annotations
@@ -13,7 +16,7 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 import threading
 import time
-from typing import Any
+from typing import Any, Protocol
 
 STEPS = ('configure', 'activate')
 
@@ -22,8 +25,15 @@ class LifecycleError(RuntimeError):
     """A managed node did not reach the state it was asked for."""
 
 
+class StopFlag(Protocol):
+    """What abandons a bring-up: a :class:`threading.Event` or :data:`dobhsmic.stop.REQUEST`."""
+
+    def is_set(self) -> bool:
+        """True once the run is stopping."""
+
+
 def bring_up(nodes: Sequence[str], *, timeout_s: float = 60.0,
-             stop: threading.Event | None = None,
+             stop: StopFlag | None = None,
              log: Callable[[str], None] = print) -> list[str]:
     """Configure, then activate ``nodes`` (names, in order) through ``~/change_state``.
 
@@ -73,7 +83,7 @@ def bring_up(nodes: Sequence[str], *, timeout_s: float = 60.0,
         context.try_shutdown()
 
 
-def _call(ex: Any, client: Any, request: Any, deadline: float, stop: threading.Event,
+def _call(ex: Any, client: Any, request: Any, deadline: float, stop: StopFlag,
           name: str, step: str) -> bool:
     """One transition; False when stopped, raises on a refusal or a timeout."""
     while not client.service_is_ready():
@@ -93,3 +103,39 @@ def _call(ex: Any, client: Any, request: Any, deadline: float, stop: threading.E
     if not future.result().success:
         raise LifecycleError(f'{name}: {step} refused (see its log)')
     return True
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``python -m dobhsmic.tools.lifecycle_manager NODE[,NODE...]``: configure, activate, exit.
+
+    Args:
+        argv: Node names, comma-separated or not (``sys.argv[1:]`` when None).
+
+    Returns:
+        0 when every node is active, or when SIGINT/SIGTERM stopped it (at any moment, a
+        transition pending or not: the nodes run their own shutdown), 1 when a node refused
+        a transition or did not answer in time, 2 on a usage error.
+    """
+    import sys
+
+    from dobhsmic import stop as stopping
+
+    request = stopping.install(immediate=True)  # a signal before rclpy is up: exit 0
+    names = [n for arg in (sys.argv[1:] if argv is None else argv) for n in arg.split(',') if n]
+    if not names:
+        print('usage: python -m dobhsmic.tools.lifecycle_manager NODE[,NODE...]',
+              file=sys.stderr)
+        return 2
+    stopping.set_immediate(False)
+    try:
+        bring_up(names, stop=request, log=lambda line: print(line, flush=True))
+    except LifecycleError as exc:
+        print(f'lifecycle: error: {exc}', file=sys.stderr, flush=True)
+        return 1
+    finally:
+        stopping.ignore_further()
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
