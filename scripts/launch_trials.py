@@ -10,9 +10,10 @@ Signals: ``ctrl-c`` (SIGINT to the process group, as a terminal does), ``sigint`
 after the start. A trial is clean when ``ros2 launch`` exits 0 (SIGTERM: ``ros2 launch``
 exits by the signal by design upstream; its code is recorded), no output line is a
 traceback, FATAL or error line, and no node process is alive 10 s after the exit. Each trial
-also records when launch's own handlers were in place (``handlers_s``: the SIGTERM bit of
-``SigCgt`` in ``/proc/PID/status``; before it ``ros2`` is still loading its plugins, an
-upstream window) and the class of a miss. One JSON line per trial; the log of a miss is
+also records when ``ros2 launch`` printed its first ``[launch]`` line (``launch_s``: its
+LaunchService exists, its SIGINT handling follows within milliseconds; before it ``ros2`` is
+still importing and loading its plugins, an upstream window), where a traceback was hit
+(``where``) and the class of a miss. One JSON line per trial; the log of a miss is
 kept in ``--log-dir``.
 """
 
@@ -38,7 +39,6 @@ ERROR = re.compile(r'\[ERROR\]')
 MODES = {'default': [], 'managed': ['managed:=true'], 'composed': ['composed:=true']}
 SIGNALS = ('ctrl-c', 'sigint', 'sigterm')
 LEFT_WAIT_S = 10.0
-SIGTERM_BIT = 1 << (signal.SIGTERM - 1)
 
 
 def node_marks() -> list[str]:
@@ -59,23 +59,10 @@ def alive(marks: list[str]) -> list[int]:
     return [p for p in pids if p != os.getpid()]
 
 
-def caught_sigterm(pid: int) -> bool:
-    """True when ``pid`` has a handler for SIGTERM (launch's, once ``ros2`` runs it)."""
-    try:
-        status = Path(f'/proc/{pid}/status').read_text()
-    except OSError:
-        return False
-    line = next((ln for ln in status.splitlines() if ln.startswith('SigCgt:')), 'SigCgt: 0')
-    return bool(int(line.split()[1], 16) & SIGTERM_BIT)
-
-
-def watch_handlers(pid: int, t0: float, until: threading.Event, out: dict[str, float]) -> None:
-    """Record in ``out['handlers_s']`` when ``pid`` first catches SIGTERM (polled, 2 ms)."""
-    while not until.is_set():
-        if caught_sigterm(pid):
-            out['handlers_s'] = time.monotonic() - t0
-            return
-        time.sleep(0.002)
+def read_lines(stream: Any, t0: float, out: list[tuple[float, str]]) -> None:
+    """Collect ``(seconds since t0, line)`` from ``stream`` until it closes."""
+    for line in stream:
+        out.append((time.monotonic() - t0, line.rstrip('\n')))
 
 
 def where(text: str) -> str:
@@ -94,6 +81,8 @@ def classify(code: int | None, how: str, bad: list[str], left: int, text: str) -
         return 'ros2cli-plugins'  # KeyboardInterrupt while ros2 loads its plugins
     if code == -signal.SIGINT and not text.strip():
         return 'ros2cli-interpreter'  # before Python's own handler: the default action
+    if code == signal.SIGINT and '[launch]' not in text:
+        return 'ros2cli-before-launch'  # KeyboardInterrupt caught by ros2cli: exit 2
     if any('process has died' in ln for ln in bad):
         return 'node-died'
     if bad:
@@ -115,10 +104,9 @@ def trial(seed: int, how: str, mode: str, latest_s: float, marks: list[str],
     t0 = time.monotonic()
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                             start_new_session=True)
-    stop_watch = threading.Event()
-    seen: dict[str, float] = {}
-    watcher = threading.Thread(target=watch_handlers, args=(proc.pid, t0, stop_watch, seen))
-    watcher.start()
+    lines: list[tuple[float, str]] = []
+    reader = threading.Thread(target=read_lines, args=(proc.stdout, t0, lines), daemon=True)
+    reader.start()
     time.sleep(max(0.0, at_s - (time.monotonic() - t0)))
     sent_s = time.monotonic() - t0
     if how == 'ctrl-c':
@@ -126,15 +114,15 @@ def trial(seed: int, how: str, mode: str, latest_s: float, marks: list[str],
     else:
         proc.send_signal(signal.SIGINT if how == 'sigint' else signal.SIGTERM)
     t_sig = time.monotonic()
-    stop_watch.set()
-    watcher.join()
     try:
-        text, _ = proc.communicate(timeout=30)
-        code: int | None = proc.returncode
+        code: int | None = proc.wait(timeout=30)
     except subprocess.TimeoutExpired:
         os.killpg(proc.pid, signal.SIGKILL)
-        text, _ = proc.communicate()
         code = None
+        proc.wait()
+    reader.join(5.0)
+    text = '\n'.join(line for _, line in lines)
+    launch_s = next((t for t, line in lines if '[launch]' in line), None)
     exit_s = time.monotonic() - t_sig
     deadline = time.monotonic() + LEFT_WAIT_S
     while alive(marks) and time.monotonic() < deadline:
@@ -149,10 +137,31 @@ def trial(seed: int, how: str, mode: str, latest_s: float, marks: list[str],
         log_dir.mkdir(parents=True, exist_ok=True)
         (log_dir / f'{mode}_{how}_{seed}.log').write_text(text)
     return {'mode': mode, 'how': how, 'seed': seed, 'at_s': round(sent_s, 3),
-            'handlers_s': round(seen['handlers_s'], 3) if 'handlers_s' in seen else None,
+            'launch_s': None if launch_s is None else round(launch_s, 3),
             'code': code, 'exit_s': round(exit_s, 2), 'left': len(left), 'bad': bad[:4],
             'errors': errors[:2], 'where': where(text),
             'miss': miss, 'clean': not miss}
+
+
+def summary(rows: list[dict[str, Any]]) -> str:
+    """Clean/N per mode and signal with the miss classes, and the upstream window."""
+    out = []
+    for mode in MODES:
+        for how in SIGNALS:
+            sel = [r for r in rows if r['mode'] == mode and r['how'] == how]
+            if not sel:
+                continue
+            misses: dict[str, int] = {}
+            for r in sel:
+                if r['miss']:
+                    misses[r['miss']] = misses.get(r['miss'], 0) + 1
+            out.append(f'{mode} {how}: {sum(r["clean"] for r in sel)}/{len(sel)} clean '
+                       f'{misses or ""}')
+    window = sorted(r['launch_s'] for r in rows if r.get('launch_s') is not None)
+    if window:
+        out.append(f'first [launch] line at {window[0]:.2f}-{window[-1]:.2f} s '
+                   f'(median {window[len(window) // 2]:.2f} s, {len(window)} runs)')
+    return '\n'.join(out)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -165,18 +174,30 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--latest-s', type=float, default=8.0)
     parser.add_argument('--budget-s', type=float, default=float('inf'),
                         help='start no trial after this many seconds')
-    parser.add_argument('--out', type=Path)
+    parser.add_argument('--out', type=Path, help='JSON lines, appended; trials already in it '
+                        'are skipped (a series in chunks)')
     parser.add_argument('--log-dir', type=Path, default=Path('launch_trial_logs'))
+    parser.add_argument('--summary', action='store_true', help='print the table of --out')
     args = parser.parse_args(argv)
+    if args.summary:
+        print(summary([json.loads(ln) for ln in args.out.read_text().splitlines() if ln]))
+        return 0
     marks = node_marks()
+    done = set()
+    if args.out is not None and args.out.exists():
+        rows = [json.loads(ln) for ln in args.out.read_text().splitlines() if ln.strip()]
+        done = {(r['mode'], r['how'], r['seed']) for r in rows}
     t_end = time.monotonic() + args.budget_s
     for k, how in enumerate(SIGNALS):
         if how not in args.signals.split(','):
             continue
         for i in range(args.n):
+            seed = args.seed + 100 * k + i
+            if (args.mode, how, seed) in done:
+                continue
             if time.monotonic() > t_end:
                 return 0
-            row = trial(args.seed + 100 * k + i, how, args.mode, args.latest_s, marks,
+            row = trial(seed, how, args.mode, args.latest_s, marks,
                         args.log_dir)
             line = json.dumps(row)
             print(line, flush=True)
