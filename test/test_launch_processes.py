@@ -86,7 +86,17 @@ def _signalled_at_start(argv: list[str], sig: signal.Signals, *,
     while once_blocked and not _blocked(proc.pid) and time.monotonic() < deadline:
         time.sleep(0.0005)
     os.killpg(proc.pid, sig)
-    out, _ = proc.communicate(timeout=EXIT_TIMEOUT_S)
+    return _finish(proc, argv)
+
+
+def _finish(proc: subprocess.Popen[str], argv: list[str]) -> subprocess.CompletedProcess[str]:
+    """Wait for ``proc``'s exit; on a timeout kill its group (None: it did not exit)."""
+    try:
+        out, _ = proc.communicate(timeout=EXIT_TIMEOUT_S)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        out, _ = proc.communicate()
+        return subprocess.CompletedProcess(argv, None, out, '')  # type: ignore[arg-type]
     return subprocess.CompletedProcess(argv, proc.returncode, out, '')
 
 
@@ -109,9 +119,13 @@ def test_a_signal_during_the_start_up_is_handled_through_the_prefix(
 
 
 def test_without_the_prefix_the_same_signal_kills_the_starting_process() -> None:
-    """The window the prefix closes: the interpreter starts before any handler of ours."""
-    done = _signalled_at_start(ENTRY_POINTS['observer'], signal.SIGINT, once_blocked=False)
-    assert done.returncode != 0 or 'KeyboardInterrupt' in done.stdout, done.stdout
+    """The window the prefix closes: the interpreter starts before any handler of ours.
+
+    SIGTERM: its default action is the same in every shell (a background job inherits
+    SIGINT ignored, which would hide the window).
+    """
+    done = _signalled_at_start(ENTRY_POINTS['observer'], signal.SIGTERM, once_blocked=False)
+    assert done.returncode == -signal.SIGTERM, done.stdout
 
 
 class GateNode:
@@ -177,8 +191,9 @@ def test_the_manager_process_configures_then_activates_each_node_once(
     for g in gates:
         g.release.set()
     names = [g.node.get_name() for g in gates]
-    out, _ = (proc := _manager(names)).communicate(timeout=EXIT_TIMEOUT_S)
-    assert proc.returncode == 0, out
+    done = _finish(_manager(names), names)
+    out = done.stdout
+    assert done.returncode == 0, out
     assert out.splitlines() == [f'{names[0]}: configured', f'{names[1]}: configured',
                                 f'{names[0]}: active', f'{names[1]}: active'], out
     assert [g.calls for g in gates] == [['configure', 'activate']] * 2
@@ -190,8 +205,9 @@ def test_ctrl_c_while_a_transition_is_pending_exits_0(gates: list[GateNode]) -> 
     assert gates[0].entered.wait(EXIT_TIMEOUT_S), 'the manager never asked to configure'
     t0 = time.monotonic()
     os.killpg(proc.pid, signal.SIGINT)
-    out, _ = proc.communicate(timeout=EXIT_TIMEOUT_S)
-    assert proc.returncode == 0, out
+    done = _finish(proc, [])
+    out = done.stdout
+    assert done.returncode == 0, out
     assert 'Traceback' not in out and 'error' not in out, out
     assert time.monotonic() - t0 < 5.0, 'expected the manager to stop within its 0.1 s spin'
     gates[0].release.set()
@@ -209,10 +225,10 @@ def test_a_refused_configure_is_exit_1_with_the_node_named(context: Any) -> None
     thread = threading.Thread(target=ex.spin, daemon=True)
     thread.start()
     try:
-        out, _ = (proc := _manager([name])).communicate(timeout=EXIT_TIMEOUT_S)
+        done = _finish(_manager([name]), [name])
     finally:
         ex.shutdown()
         thread.join(5.0)
         gate.node.destroy_node()
-    assert proc.returncode == 1, out
-    assert f'lifecycle: error: {name}: configure refused' in out, out
+    assert done.returncode == 1, done.stdout
+    assert f'lifecycle: error: {name}: configure refused' in done.stdout, done.stdout
