@@ -59,6 +59,23 @@ def alive(marks: list[str]) -> list[int]:
     return [p for p in pids if p != os.getpid()]
 
 
+def describe(pid: int) -> str:
+    """A left-over process: its executable, state, parent, signal masks and stack top."""
+    try:
+        cmd = Path(f'/proc/{pid}/cmdline').read_bytes().split(b'\0')
+        status = dict(ln.split(':', 1) for ln in Path(f'/proc/{pid}/status').read_text()
+                      .splitlines() if ':' in ln)
+        wchan = Path(f'/proc/{pid}/wchan').read_text()
+        tasks = sorted(Path(f'/proc/{pid}/task').iterdir())
+        stacks = {Path(t / 'stack').read_text().split('\n')[0].split(' ')[-1] for t in tasks}
+    except OSError:
+        return f'{pid} gone'
+    name = ' '.join(os.path.basename(c.decode()) for c in cmd[:3])
+    fields = ' '.join(f'{k}={status.get(k, "").strip()}'
+                      for k in ('State', 'PPid', 'SigBlk', 'SigCgt', 'SigPnd', 'ShdPnd'))
+    return f'{pid} {name} {fields} wchan={wchan} threads={len(tasks)} stacks={sorted(stacks)}'
+
+
 def read_lines(stream: Any, t0: float, out: list[tuple[float, str]]) -> None:
     """Collect ``(seconds since t0, line)`` from ``stream`` until it closes."""
     for line in stream:
@@ -76,13 +93,23 @@ def where(text: str) -> str:
 
 
 def classify(code: int | None, how: str, bad: list[str], left: int, text: str) -> str:
-    """The class of a trial ('' when clean)."""
-    if 'ros2cli' in text and 'Traceback' in text and '[launch]' not in text:
-        return 'ros2cli-plugins'  # KeyboardInterrupt while ros2 loads its plugins
-    if code == -signal.SIGINT and not text.strip():
-        return 'ros2cli-interpreter'  # before Python's own handler: the default action
-    if code == signal.SIGINT and '[launch]' not in text:
-        return 'ros2cli-before-launch'  # KeyboardInterrupt caught by ros2cli: exit 2
+    """The class of a trial ('' when clean).
+
+    ``ros2-*``: the signal came before ``ros2 launch`` printed its first ``[launch]`` line
+    (the upstream window: ``-interpreter`` the interpreter's start-up and site hooks,
+    ``-imports`` the ``ros2`` script's imports and ros2cli's plugin loading (a
+    ``KeyboardInterrupt`` traceback), ``-main`` inside ros2launch's main (ros2cli catches the
+    ``KeyboardInterrupt``: exit 2)).
+    """
+    before_launch = '[launch]' not in text
+    if before_launch and code != 0 and how != 'sigterm':
+        if 'init_import_site' in text or not text.strip():
+            return 'ros2-interpreter'
+        if 'Traceback' in text:
+            return 'ros2-imports'
+        return 'ros2-main' if code == signal.SIGINT else f'ros2-exit-{code}'
+    if any('exit code 255' in ln for ln in bad) and 'Unknown child process pid' in text:
+        return 'launch-reaper-race'  # asyncio's watcher lost the exit status to a poll()
     if any('process has died' in ln for ln in bad):
         return 'node-died'
     if bad:
@@ -128,6 +155,7 @@ def trial(seed: int, how: str, mode: str, latest_s: float, marks: list[str],
     while alive(marks) and time.monotonic() < deadline:
         time.sleep(0.2)
     left = alive(marks)
+    left_info = [describe(pid) for pid in left]
     for pid in left:
         os.kill(pid, signal.SIGKILL)
     bad = [ln for ln in text.splitlines() if BAD.search(ln)]
@@ -138,13 +166,25 @@ def trial(seed: int, how: str, mode: str, latest_s: float, marks: list[str],
         (log_dir / f'{mode}_{how}_{seed}.log').write_text(text)
     return {'mode': mode, 'how': how, 'seed': seed, 'at_s': round(sent_s, 3),
             'launch_s': None if launch_s is None else round(launch_s, 3),
-            'code': code, 'exit_s': round(exit_s, 2), 'left': len(left), 'bad': bad[:4],
+            'code': code, 'exit_s': round(exit_s, 2), 'left': len(left),
+            'left_info': left_info, 'bad': bad[:4],
             'errors': errors[:2], 'where': where(text),
             'miss': miss, 'clean': not miss}
 
 
-def summary(rows: list[dict[str, Any]]) -> str:
+def reclassify(row: dict[str, Any], log_dir: Path) -> str:
+    """The class of a stored trial by the current :func:`classify` (its log, if kept)."""
+    if not row['miss']:
+        return ''
+    log = log_dir / f'{row["mode"]}_{row["how"]}_{row["seed"]}.log'
+    text = log.read_text() if log.exists() else ''
+    return classify(row['code'], row['how'], row['bad'], row['left'], text)
+
+
+def summary(rows: list[dict[str, Any]], log_dir: Path) -> str:
     """Clean/N per mode and signal with the miss classes, and the upstream window."""
+    for row in rows:
+        row['miss'] = reclassify(row, log_dir)
     out = []
     for mode in MODES:
         for how in SIGNALS:
@@ -180,7 +220,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--summary', action='store_true', help='print the table of --out')
     args = parser.parse_args(argv)
     if args.summary:
-        print(summary([json.loads(ln) for ln in args.out.read_text().splitlines() if ln]))
+        print(summary([json.loads(ln) for ln in args.out.read_text().splitlines() if ln],
+                      args.log_dir))
         return 0
     marks = node_marks()
     done = set()
