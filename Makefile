@@ -19,8 +19,11 @@ run: setup
 		--set controller.gain_set=$(GAIN_SET) --set observer.free_space_calibration=$(CALIBRATE) \
 		--ros $(if $(filter true,$(COMPOSED)),--composed) --out $(OUT)
 
+# Two phases, one command: the pure-CPU modules on two workers, then the tests marked serial
+# (ROS, real-time, wall-clock, DDS; test/conftest.py decides) alone, so timing stays quiet.
 test: setup
-	@$(BIN)/python -m pytest -q
+	@$(BIN)/python -m pytest -q -n 2 --dist loadfile -m 'not serial' && \
+		$(BIN)/python -m pytest -q -m serial
 
 test-fast: setup
 	@$(BIN)/python -m pytest -q -m 'not ros and not slow'
