@@ -332,10 +332,13 @@ def test_realtime_across_hosts_resumes(realtime_run: dict[str, Any]) -> None:
           f'{dev[tc > t_active + SETTLED_S].max():.1f} N); late cycles '
           f'{100 * late_fraction:.1f} %, cycles without a new command '
           f'{100 * stale_fraction:.1f} %')
-    assert tc[-1] - t_back >= BACK_WITHIN_S + 1.0  # a window long enough to judge
     if late_fraction > HEALTHY_LATE or stale_fraction > HEALTHY_STALE:
         pytest.skip(f'loop not on time ({100 * late_fraction:.1f} % late cycles, '
                     f'{100 * stale_fraction:.1f} % without a new command): band not judged '
                     f'(back after {back_s} s, worst slice then {drift_n:.1f} N)')
+    # The window matters to the band only: under load the outage (set off by the
+    # 'ramp -> active' line) can start late in the fixed-length run (a loaded landing run:
+    # outage over at 3.54 s of 6.5 s), which says nothing of the hold and the resume.
+    assert tc[-1] - t_back >= BACK_WITHIN_S + 1.0  # a window long enough to judge
     assert back_s is not None and back_s <= BACK_WITHIN_S, slices
     assert drift_n <= STAY_N, slices
