@@ -113,6 +113,17 @@ def test_parameters_are_validated() -> None:
         realtime.request_from({'realtime.cpus': '4096'})
 
 
+@pytest.mark.parametrize('module', ['dobhsmic.nodes.hsmic_controller_node',
+                                    'sim_bridge.servo_bridge_node'])
+def test_the_schema_defaults_are_the_unset_request(module: str) -> None:
+    import importlib
+
+    schema = importlib.import_module(module).SCHEMA
+    values = {k: v for k, v in schema.defaults().items() if k.startswith('realtime.')}
+    assert set(values) == {'realtime.priority', 'realtime.cpus', 'realtime.lock_memory'}
+    assert realtime.request_from(values) == RealtimeRequest()
+
+
 _CHILD = """
 import os, sys
 from dobhsmic.nodes import realtime  # imported first: the stdlib is root's

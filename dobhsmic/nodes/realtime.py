@@ -104,11 +104,13 @@ def request_from(values: dict[str, Any]) -> RealtimeRequest:
     Raises:
         ConfigError: On a priority outside 0..99 or an unavailable CPU.
     """
-    priority = int(values.get('realtime.priority', 0))
+    unset = RealtimeRequest()  # what a missing key means (the schemas' defaults too)
+    priority = int(values.get('realtime.priority', unset.priority))
     if not 0 <= priority <= MAX_PRIORITY:
         raise ConfigError(f'realtime.priority: expected 0..{MAX_PRIORITY}, got {priority}')
-    cpus = parse_cpus(values.get('realtime.cpus', '')) or ()
-    return RealtimeRequest(priority, cpus, bool(values.get('realtime.lock_memory', False)))
+    cpus = parse_cpus(values.get('realtime.cpus', unset.cpus)) or ()
+    return RealtimeRequest(priority, cpus,
+                           bool(values.get('realtime.lock_memory', unset.lock_memory)))
 
 
 @dataclass
