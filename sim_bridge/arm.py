@@ -39,7 +39,7 @@ from numpy.typing import NDArray
 
 from dobhsmic.core.arm_config import ArmConfig
 from dobhsmic.core.description import DEFAULT_SPEC_FILE, load_spec
-from dobhsmic.core.errors import ConfigError, as_vector, require
+from dobhsmic.core.errors import ConfigError, as_vector, check_keys, require
 from sim_bridge.profile import SimProfile
 
 Array = NDArray[np.float64]
@@ -170,10 +170,8 @@ def _load_sim_arm(config: ArmConfig) -> SimArm:
     sim = config.simulation or {}
     require(isinstance(sim, dict), ConfigError,
             f'simulation: expected a mapping, got {sim!r}')
-    known = {'builder', 'spec_file', 'reference_q_rad', 'profile_scaling', 'cell_offset_m'}
-    unknown = sorted(set(sim) - known)
-    require(not unknown, ConfigError,
-            f'simulation: expected keys among {sorted(known)}, got unknown {unknown}')
+    check_keys('simulation', sim,
+               {'builder', 'spec_file', 'reference_q_rad', 'profile_scaling', 'cell_offset_m'})
     builder = str(sim.get('builder', 'urdf'))
     require(builder in ('spec', 'urdf'), ConfigError,
             f'simulation.builder: expected spec or urdf, got {builder!r}')

@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from dobhsmic.core.errors import ConfigError, as_vector, require
+from dobhsmic.core.errors import ConfigError, as_vector, check_keys, require
 from dobhsmic.core.paths import read_yaml, share_file
 
 Vector6 = tuple[float, ...]
@@ -326,10 +326,7 @@ class SimProfile:
             section = raw[key]
             require(isinstance(section, dict), ConfigError,
                     f'{key}: expected a mapping, got {section!r}')
-            fields = {f.name for f in dataclasses.fields(kind)}
-            bad = sorted(set(section) - fields)
-            require(not bad, ConfigError,
-                    f'{key}: expected keys among {sorted(fields)}, got unknown {bad}')
+            check_keys(key, section, {f.name for f in dataclasses.fields(kind)})
             values = {k: _convert(v) for k, v in section.items()}
             try:
                 built[key] = kind(**values)

@@ -27,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from dobhsmic.core.errors import ConfigError, as_vector, require
+from dobhsmic.core.errors import ConfigError, as_vector, check_keys, require
 from dobhsmic.core.paths import read_yaml, share_file
 from dobhsmic.core.tool_mount import ToolMount
 
@@ -148,11 +148,8 @@ class ArmConfig:
                 f'expected keys name and model, got {sorted(raw)}')
         model = raw['model']
         require(isinstance(model, dict), ConfigError, f'model: expected a mapping, got {model!r}')
-        keys = {'urdf', 'joints', 'base_frame', 'tool_frame', 'ft_sensor_frame', 'tool_mount',
-                'drives', 'locked_joints'}
-        bad = sorted(set(model) - keys)
-        require(not bad, ConfigError,
-                f'model: expected keys among {sorted(keys)}, got unknown {bad}')
+        check_keys('model', model, {'urdf', 'joints', 'base_frame', 'tool_frame',
+                                    'ft_sensor_frame', 'tool_mount', 'drives', 'locked_joints'})
         joints = model.get('joints')
         require(isinstance(joints, list) and bool(joints)
                 and all(isinstance(j, str) for j in joints), ConfigError,

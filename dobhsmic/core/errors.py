@@ -5,6 +5,7 @@ Every message says what was expected and what was received ("expected X, got Y")
 
 from __future__ import annotations
 
+from collections.abc import Collection, Mapping
 import math
 from typing import Any
 
@@ -160,6 +161,22 @@ def require(condition: bool, error: type[DobhsmicError], message: str) -> None:
     """
     if not condition:
         raise error(message)
+
+
+def check_keys(section: str, mapping: Mapping[str, Any], allowed: Collection[str]) -> None:
+    """Raise :class:`ConfigError` when ``mapping`` has keys outside ``allowed``.
+
+    Args:
+        section: Where the mapping sits (the message's prefix), e.g. ``'tool_mount'``.
+        mapping: The mapping read from a file or parameters.
+        allowed: The keys it may have.
+
+    Raises:
+        ConfigError: "expected keys among [...], got unknown [...]".
+    """
+    unknown = sorted(set(mapping) - set(allowed))
+    require(not unknown, ConfigError,
+            f'{section}: expected keys among {sorted(allowed)}, got unknown {unknown}')
 
 
 def describe(value: Any) -> str:

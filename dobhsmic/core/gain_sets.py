@@ -42,7 +42,7 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.typing import NDArray
 
-from dobhsmic.core.errors import ConfigError, describe, require
+from dobhsmic.core.errors import ConfigError, check_keys, describe, require
 from dobhsmic.core.gains import (
     HsmicGains,
     ImpedanceGains,
@@ -52,7 +52,7 @@ from dobhsmic.core.gains import (
     check_positive,
 )
 from dobhsmic.core.paths import read_yaml, share_file
-from dobhsmic.core.settings import check_keys, unflatten
+from dobhsmic.core.settings import unflatten
 
 Array = NDArray[np.float64]
 

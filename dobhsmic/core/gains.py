@@ -16,8 +16,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from dobhsmic.core.errors import ConfigError, as_float, as_vector, require
-from dobhsmic.core.settings import check_keys, unflatten
+from dobhsmic.core.errors import ConfigError, as_float, as_vector, check_keys, require
+from dobhsmic.core.settings import unflatten
 
 Array = NDArray[np.float64]
 Vec6 = tuple[float, float, float, float, float, float]

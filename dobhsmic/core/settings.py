@@ -75,13 +75,6 @@ def unflatten(mapping: Mapping[str, Any]) -> dict[str, Any]:
     return out
 
 
-def check_keys(section: str, mapping: Mapping[str, Any], allowed: set[str]) -> None:
-    """Raise :class:`ConfigError` when ``mapping`` has keys outside ``allowed``."""
-    unknown = sorted(set(mapping) - allowed)
-    require(not unknown, ConfigError,
-            f'{section}: expected keys among {sorted(allowed)}, got unknown {unknown}')
-
-
 def init_fields(cls: type) -> list[dataclasses.Field[Any]]:
     """The constructor fields of a settings dataclass (private and ``init=False`` ones out)."""
     return [f for f in dataclasses.fields(cls) if f.init and not f.name.startswith('_')]

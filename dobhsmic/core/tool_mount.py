@@ -20,7 +20,7 @@ import math
 from typing import Any
 import xml.etree.ElementTree as ET
 
-from dobhsmic.core.errors import ConfigError, ModelError, as_float, require
+from dobhsmic.core.errors import ConfigError, ModelError, as_float, check_keys, require
 
 
 @dataclass(frozen=True)
@@ -95,10 +95,7 @@ class ToolMount:
         """
         require(isinstance(raw, dict), ConfigError,
                 f'tool_mount: expected a mapping, got {raw!r}')
-        known = set(cls.__dataclass_fields__)
-        unknown = sorted(set(raw) - known)
-        require(not unknown, ConfigError,
-                f'tool_mount: expected keys among {sorted(known)}, got unknown {unknown}')
+        check_keys('tool_mount', raw, cls.__dataclass_fields__)
         require('flange_link' in raw, ConfigError,
                 'tool_mount: expected key flange_link, got none')
         values: dict[str, Any] = {

@@ -19,6 +19,7 @@ from dobhsmic.core.errors import (
     ConfigError,
     InputError,
     as_vector,
+    check_keys,
     describe,
     require,
 )
@@ -226,10 +227,8 @@ class TorqueCompensation:
         """Build from a mapping (see :meth:`from_yaml`)."""
         require(isinstance(raw, Mapping), ConfigError,
                 f'compensation: expected a mapping, got {describe(raw)}')
-        allowed = {'constant_nm', 'q_samples_rad', 'tau_nm', 'mode', 'window'}
-        unknown = sorted(set(raw) - allowed)
-        require(not unknown, ConfigError,
-                f'compensation: expected keys among {sorted(allowed)}, got unknown {unknown}')
+        check_keys('compensation', raw,
+                   {'constant_nm', 'q_samples_rad', 'tau_nm', 'mode', 'window'})
         if 'constant_nm' in raw:
             require('q_samples_rad' not in raw and 'tau_nm' not in raw, ConfigError,
                     'compensation: expected either constant_nm or a table, got both')
